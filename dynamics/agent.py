@@ -1,0 +1,162 @@
+"""One agent of the network: its state, initial condition, input bound and drift f_i."""
+
+from __future__ import annotations
+
+import keyword
+from dataclasses import dataclass
+from fractions import Fraction
+from functools import cached_property
+
+import sympy
+
+from dynamics.coupling import Dynamics, ExplicitDynamics, PairwiseCoupling, _check_symbols
+from dynamics.errors import ModelError
+from dynamics.numbers import is_list_like, to_exact
+from dynamics.symbols import neighbor_symbols, own_symbols
+
+__all__ = ["Agent", "check_identifier"]
+
+
+def check_identifier(name: object, field: str, what: str) -> str:
+    """Return ``name`` if it is a valid identifier for ``what``, else raise ModelError."""
+    if not isinstance(name, str):
+        raise ModelError(field, f"the {what} must be a string, got {type(name).__name__} {name!r}.")
+    if not name.isidentifier() or not name.isascii() or keyword.iskeyword(name):
+        raise ModelError(field, f"the {what} {name!r} is not an identifier (letters, digits, _).")
+    if name.startswith("_"):
+        raise ModelError(field, f"the {what} {name!r} must not start with an underscore.")
+    if len(name) > 64:
+        raise ModelError(field, f"the {what} {name!r} is longer than 64 characters.")
+    return name
+
+
+@dataclass(frozen=True)
+class Agent:
+    """Agent i of (single:integrator): dx_i/dt = f_i(x_i, x_j(i)) + v_i, |v_i| <= v_max(i).
+
+    Parameters
+    ----------
+    name
+        Identifier, unique in the network.
+    state
+        Component names, shared by all agents of a network.
+    x0
+        The initial state X_i0, one exact number per component.
+    v_max
+        The input bound v_max(i) > 0 of (input:bound).
+    neighbors
+        Ordered neighbour names j_1..j_{N_i}; the agent reads their states.
+    dynamics
+        f_i, explicit or as a pairwise-coupling template.
+    lam
+        Optional lambda(i) in (0, 1) of Theorem discretizations:for:planning; ``None`` uses
+        the network's default.
+
+    Raises
+    ------
+    ModelError
+        When any field violates the setting; ``field`` names it (``v_max``, ``f[1]``).
+    """
+
+    name: str
+    state: tuple[str, ...]
+    x0: tuple[Fraction, ...]
+    v_max: Fraction
+    neighbors: tuple[str, ...]
+    dynamics: Dynamics
+    lam: Fraction | None = None
+
+    def __post_init__(self) -> None:
+        check_identifier(self.name, "name", "agent name")
+        state = tuple(self.state)
+        if not state:
+            raise ModelError("state", "the state must have at least one component.")
+        object.__setattr__(self, "state", state)
+        if not is_list_like(self.x0):
+            raise ModelError("x0", f"expected a list of {len(state)} numbers, got {self.x0!r}.")
+        if len(self.x0) != len(state):
+            raise ModelError(
+                "x0",
+                f"has {len(self.x0)} components but the state has {len(state)} "
+                f"({', '.join(state)}).",
+            )
+        object.__setattr__(
+            self, "x0", tuple(to_exact(v, f"x0[{k}]") for k, v in enumerate(self.x0))
+        )
+        v_max = to_exact(self.v_max, "v_max")
+        if v_max <= 0:
+            raise ModelError("v_max", f"must be positive, got {float(v_max):g}.")
+        object.__setattr__(self, "v_max", v_max)
+        if not is_list_like(self.neighbors):
+            raise ModelError(
+                "neighbors", f"expected a list of agent names, got {self.neighbors!r}."
+            )
+        neighbors = tuple(self.neighbors)
+        seen: set[str] = set()
+        for k, j in enumerate(neighbors):
+            check_identifier(j, f"neighbors[{k}]", "neighbour name")
+            if j == self.name:
+                raise ModelError(
+                    f"neighbors[{k}]", f"agent {self.name!r} lists itself as a neighbour."
+                )
+            if j in seen:
+                raise ModelError(f"neighbors[{k}]", f"neighbour {j!r} is listed twice.")
+            seen.add(j)
+        object.__setattr__(self, "neighbors", neighbors)
+        if self.lam is not None:
+            lam = to_exact(self.lam, "lambda")
+            if not 0 < lam < 1:
+                raise ModelError("lambda", f"must satisfy 0 < lambda < 1, got {float(lam):g}.")
+            object.__setattr__(self, "lam", lam)
+        self._check_dynamics()
+
+    def _check_dynamics(self) -> None:
+        dyn = self.dynamics
+        if isinstance(dyn, PairwiseCoupling):
+            if dyn.state != self.state:
+                raise ModelError(
+                    "coupling",
+                    f"the template's state {dyn.state} differs from the agent's {self.state}.",
+                )
+            return
+        if not isinstance(dyn, ExplicitDynamics):
+            raise ModelError("f", f"expected ExplicitDynamics or PairwiseCoupling, got {dyn!r}.")
+        n = len(self.state)
+        if dyn.f.shape[0] != n:
+            raise ModelError(
+                "f",
+                f"has {dyn.f.shape[0]} components but the state has {n} ({', '.join(self.state)}).",
+            )
+        _check_symbols(dyn.f, set(self.symbols), "f")
+
+    @property
+    def n(self) -> int:
+        """State dimension."""
+        return len(self.state)
+
+    @property
+    def own_symbols(self) -> tuple[sympy.Symbol, ...]:
+        """Symbols of the agent's own components."""
+        return own_symbols(self.state)
+
+    @property
+    def neighbor_symbols(self) -> tuple[tuple[sympy.Symbol, ...], ...]:
+        """Symbols of each neighbour's components, in neighbour order."""
+        return tuple(neighbor_symbols(self.state, j) for j in self.neighbors)
+
+    @property
+    def symbols(self) -> tuple[sympy.Symbol, ...]:
+        """All symbols f_i may use: own components, then the stacked neighbour states."""
+        return self.own_symbols + tuple(s for block in self.neighbor_symbols for s in block)
+
+    @cached_property
+    def f(self) -> sympy.ImmutableMatrix:
+        """f_i as an explicit column of n SymPy expressions (expanded from a template)."""
+        if isinstance(self.dynamics, PairwiseCoupling):
+            return self.dynamics.expand(self.neighbors)
+        return self.dynamics.f
+
+    @property
+    def uses_template(self) -> bool:
+        """Whether f_i is given by a pairwise-coupling template."""
+        return isinstance(self.dynamics, PairwiseCoupling)

@@ -1,0 +1,291 @@
+"""Expressions are data, never code: a whitelisted parser from text to SymPy, and back.
+
+The parser walks Python's :mod:`ast` and accepts only numbers, known names, ``+ - * / **``,
+unary plus and minus, parentheses and calls of the functions in :data:`FUNCTIONS`. It builds
+SymPy objects directly; nothing in the input is ever evaluated as code (no ``eval``,
+``sympify`` or ``parse_expr``).
+"""
+
+from __future__ import annotations
+
+import ast
+from collections.abc import Callable, Mapping
+from fractions import Fraction
+
+import sympy
+from sympy.printing.str import StrPrinter
+
+from dynamics.errors import ExpressionError
+
+__all__ = [
+    "FUNCTIONS",
+    "MAX_DEPTH",
+    "MAX_EXPONENT",
+    "MAX_LENGTH",
+    "expression_text",
+    "parse_expression",
+]
+
+#: The functions an expression may call, by the name used in spec files.
+FUNCTIONS: Mapping[str, Callable[[sympy.Expr], sympy.Expr]] = {
+    "sin": sympy.sin,
+    "cos": sympy.cos,
+    "tan": sympy.tan,
+    "exp": sympy.exp,
+    "log": sympy.log,
+    "sqrt": sympy.sqrt,
+    "tanh": sympy.tanh,
+    "atan": sympy.atan,
+    "sinh": sympy.sinh,
+    "cosh": sympy.cosh,
+    "abs": sympy.Abs,
+}
+
+#: Longest expression text accepted.
+MAX_LENGTH = 10_000
+#: Deepest nesting of operations accepted.
+MAX_DEPTH = 64
+#: Largest magnitude of a (constant) exponent.
+MAX_EXPONENT = 64
+#: Largest bit length of a numerator or denominator appearing in a constant.
+MAX_BITS = 4096
+
+_BAD_VALUES = (sympy.zoo, sympy.nan, sympy.oo, -sympy.oo, sympy.I)
+
+
+class _Parser:
+    def __init__(
+        self,
+        text: str,
+        names: Mapping[str, sympy.Expr],
+        field: str,
+        explain_unknown: Callable[[str], str | None] | None,
+    ) -> None:
+        self.text = text
+        self.names = names
+        self.field = field
+        self.explain_unknown = explain_unknown
+
+    def fail(self, message: str) -> ExpressionError:
+        return ExpressionError(self.field, message)
+
+    def token(self, node: ast.AST) -> str:
+        segment = ast.get_source_segment(self.text, node)
+        if segment is None:
+            return type(node).__name__
+        return segment if len(segment) <= 60 else segment[:57] + "..."
+
+    def build(self, node: ast.AST, depth: int) -> sympy.Expr:
+        if depth > MAX_DEPTH:
+            raise self.fail(f"the expression is nested deeper than {MAX_DEPTH} levels.")
+        result = self._build(node, depth)
+        self._check_value(result, node)
+        return result
+
+    def _check_value(self, value: sympy.Expr, node: ast.AST) -> None:
+        if any(value.has(bad) for bad in _BAD_VALUES):
+            raise self.fail(
+                f"'{self.token(node)}' is undefined or not real (it evaluates to {value})."
+            )
+        if value.is_number:
+            if value.is_extended_real is False:
+                raise self.fail(f"'{self.token(node)}' is not a real number.")
+            for atom in value.atoms(sympy.Rational):
+                if max(atom.p.bit_length(), atom.q.bit_length()) > MAX_BITS:
+                    raise self.fail(f"'{self.token(node)}' is a number too large to be useful.")
+
+    def _build(self, node: ast.AST, depth: int) -> sympy.Expr:
+        if isinstance(node, ast.Expression):
+            return self.build(node.body, depth + 1)
+        if isinstance(node, ast.Constant):
+            return self._number(node)
+        if isinstance(node, ast.Name):
+            return self._name(node)
+        if isinstance(node, ast.UnaryOp):
+            operand = self.build(node.operand, depth + 1)
+            if isinstance(node.op, ast.USub):
+                return -operand
+            if isinstance(node.op, ast.UAdd):
+                return operand
+            raise self.fail(f"operator in '{self.token(node)}' is not allowed; use + - * / **.")
+        if isinstance(node, ast.BinOp):
+            return self._binop(node, depth)
+        if isinstance(node, ast.Call):
+            return self._call(node, depth)
+        raise self.fail(
+            f"'{self.token(node)}' is not allowed: expressions may only contain numbers, state "
+            "components, parameters, + - * / ** and calls of " + ", ".join(FUNCTIONS) + "."
+        )
+
+    def _number(self, node: ast.Constant) -> sympy.Expr:
+        value = node.value
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(f"'{self.token(node)}' is not a number.")
+        text = ast.get_source_segment(self.text, node) or repr(value)
+        if len(text) > 100:
+            raise self.fail(f"the number '{self.token(node)}' is longer than 100 characters.")
+        if isinstance(value, int):
+            return sympy.Integer(value)
+        try:
+            exact = Fraction(text.replace("_", ""))
+        except ValueError:
+            raise self.fail(f"'{self.token(node)}' is not a decimal number.") from None
+        return sympy.Rational(exact.numerator, exact.denominator)
+
+    def _name(self, node: ast.Name) -> sympy.Expr:
+        name = node.id
+        if name.startswith("__"):
+            raise self.fail(f"the name '{name}' is not allowed.")
+        if name in self.names:
+            return self.names[name]
+        if name in FUNCTIONS:
+            raise self.fail(f"'{name}' is a function; call it as {name}(...).")
+        explanation = self.explain_unknown(name) if self.explain_unknown else None
+        if explanation:
+            raise self.fail(explanation)
+        raise self.fail(f"unknown symbol '{name}'.")
+
+    def _binop(self, node: ast.BinOp, depth: int) -> sympy.Expr:
+        op = node.op
+        if not isinstance(op, ast.Add | ast.Sub | ast.Mult | ast.Div | ast.Pow):
+            raise self.fail(f"operator in '{self.token(node)}' is not allowed; use + - * / **.")
+        left = self.build(node.left, depth + 1)
+        right = self.build(node.right, depth + 1)
+        if isinstance(op, ast.Add):
+            return left + right
+        if isinstance(op, ast.Sub):
+            return left - right
+        if isinstance(op, ast.Mult):
+            return left * right
+        if isinstance(op, ast.Div):
+            if right == 0:
+                raise self.fail(f"division by zero in '{self.token(node)}'.")
+            return left / right
+        # Power: the exponent must be a constant of moderate size.
+        if not right.is_number:
+            raise self.fail(
+                f"the exponent in '{self.token(node)}' must be a constant; write "
+                "exp(b*log(a)) for a variable exponent."
+            )
+        if abs(float(right)) > MAX_EXPONENT:
+            raise self.fail(
+                f"the exponent in '{self.token(node)}' exceeds {MAX_EXPONENT} in magnitude."
+            )
+        if left == 0 and bool(right <= 0):
+            raise self.fail(f"'{self.token(node)}' divides by zero.")
+        result = sympy.Pow(left, right)
+        # SymPy folds (x**a)**b into x**(a*b); the folded exponent obeys the same limit, so
+        # that every accepted expression prints back as accepted text.
+        for power in result.atoms(sympy.Pow):
+            if power.exp.is_number and abs(float(power.exp)) > MAX_EXPONENT:
+                raise self.fail(
+                    f"'{self.token(node)}' has the exponent {power.exp}, more than "
+                    f"{MAX_EXPONENT} in magnitude."
+                )
+        return result
+
+    def _call(self, node: ast.Call, depth: int) -> sympy.Expr:
+        func = node.func
+        if not isinstance(func, ast.Name):
+            raise self.fail(f"'{self.token(func)}' is not a callable function name.")
+        if func.id not in FUNCTIONS:
+            raise self.fail(
+                f"unknown function '{func.id}'; allowed are " + ", ".join(FUNCTIONS) + "."
+            )
+        if node.keywords or len(node.args) != 1 or isinstance(node.args[0], ast.Starred):
+            raise self.fail(f"{func.id}() takes exactly one argument in '{self.token(node)}'.")
+        argument = self.build(node.args[0], depth + 1)
+        return FUNCTIONS[func.id](argument)
+
+
+def _nesting_depth(text: str) -> int:
+    depth = best = 0
+    for ch in text:
+        if ch in "([{":
+            depth += 1
+            best = max(best, depth)
+        elif ch in ")]}":
+            depth -= 1
+    return best
+
+
+def parse_expression(
+    text: object,
+    names: Mapping[str, sympy.Expr],
+    *,
+    field: str = "",
+    explain_unknown: Callable[[str], str | None] | None = None,
+) -> sympy.Expr:
+    """Parse one expression string into a SymPy expression without executing it.
+
+    Parameters
+    ----------
+    text
+        The expression, for example ``"k*sin(x_a2 - x)"``. A plain number is accepted too.
+    names
+        What each allowed name stands for: state symbols and parameter values.
+    field
+        Location reported in errors (``agents[2].f[1]``).
+    explain_unknown
+        Optional hook returning a message for a name not in ``names`` (for instance, that
+        it refers to an agent that is not a neighbour).
+
+    Returns
+    -------
+    sympy.Expr
+        The expression, with parameters replaced by their values.
+
+    Raises
+    ------
+    ExpressionError
+        Naming the offending token, for anything outside the whitelisted grammar.
+
+    Examples
+    --------
+    >>> import sympy
+    >>> x = sympy.Symbol("x", real=True)
+    >>> parse_expression("2*sin(x)/3", {"x": x})
+    2*sin(x)/3
+    """
+    if isinstance(text, bool):
+        raise ExpressionError(field, f"expected an expression string, got {text!r}.")
+    if isinstance(text, int | float | Fraction):
+        text = str(text)
+    if not isinstance(text, str):
+        raise ExpressionError(field, f"expected an expression string, got {type(text).__name__}.")
+    if len(text) > MAX_LENGTH:
+        raise ExpressionError(field, f"the expression is longer than {MAX_LENGTH} characters.")
+    if not text.strip():
+        raise ExpressionError(field, "the expression is empty.")
+    if _nesting_depth(text) > MAX_DEPTH:
+        raise ExpressionError(field, f"the expression is nested deeper than {MAX_DEPTH} levels.")
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError as exc:
+        where = f" at column {exc.offset}" if exc.offset else ""
+        raise ExpressionError(field, f"cannot parse {text!r}{where}: {exc.msg}.") from None
+    except (RecursionError, MemoryError, ValueError):
+        raise ExpressionError(field, "the expression is too deeply nested to parse.") from None
+    parser = _Parser(text.strip(), names, field, explain_unknown)
+    try:
+        return parser.build(tree, 0)
+    except RecursionError:
+        raise ExpressionError(field, "the expression is too deeply nested to parse.") from None
+
+
+class _SpecPrinter(StrPrinter):  # type: ignore[misc]
+    """Prints SymPy expressions in the spec-file grammar, so the text parses back."""
+
+    def _print_Abs(self, expr: sympy.Abs) -> str:
+        return f"abs({self._print(expr.args[0])})"
+
+    def _print_Exp1(self, expr: sympy.Expr) -> str:
+        return "exp(1)"
+
+    def _print_Pi(self, expr: sympy.Expr) -> str:
+        return "(4*atan(1))"
+
+
+def expression_text(expr: sympy.Expr) -> str:
+    """Spell ``expr`` in the spec-file grammar; :func:`parse_expression` reads it back."""
+    return str(_SpecPrinter({"order": "lex"}).doprint(expr))

@@ -1,0 +1,224 @@
+"""A network of interacting agents over one horizon: the paper's setting, validated."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from fractions import Fraction
+from functools import cached_property
+from types import MappingProxyType
+
+import networkx as nx
+
+from dynamics.agent import Agent, check_identifier
+from dynamics.coupling import PairwiseCoupling
+from dynamics.errors import ModelError
+from dynamics.expressions import FUNCTIONS
+from dynamics.numbers import is_list_like, to_exact
+from dynamics.symbols import TEMPLATE_NEIGHBOR
+
+__all__ = ["Network", "check_state"]
+
+
+def check_state(state: object) -> tuple[str, ...]:
+    """Validate the component names of the state and return them as a tuple."""
+    if not is_list_like(state):
+        raise ModelError("state", f"expected a list of component names, got {state!r}.")
+    names: tuple[str, ...] = tuple(state)  # type: ignore[arg-type]
+    if not names:
+        raise ModelError("state", "the state must have at least one component (n >= 1).")
+    for k, c in enumerate(names):
+        check_identifier(c, f"state[{k}]", "component name")
+        if c in FUNCTIONS:
+            raise ModelError(f"state[{k}]", f"the component name {c!r} is a function name.")
+    if len(set(names)) != len(names):
+        raise ModelError("state", f"component names must be unique, got {list(names)}.")
+    return names
+
+
+@dataclass(frozen=True)
+class Network:
+    """N agents with common state dimension n, a horizon [0, T] and a duration tau.
+
+    Parameters
+    ----------
+    name
+        Identifier of the network.
+    state
+        Component names; n = len(state) >= 1.
+    agents
+        The agents, in order. Each neighbour name must be an agent of the network.
+    T
+        Horizon T > 0.
+    tau
+        Technical duration with 0 < tau < T (reachset:includedin:sigma:inflated).
+    parameters
+        Named constants (exact), already substituted into every f_i; kept for reference.
+    lam
+        Default lambda(i) in (0, 1) for agents that do not set their own; ``None`` leaves it
+        to the design stage.
+    coupling
+        The network's pairwise-coupling template, if any agent uses one.
+
+    Raises
+    ------
+    ModelError
+        With ``field`` a path in the spec schema (``agents[2].neighbors[0]``, ``horizon.tau``).
+    """
+
+    name: str
+    state: tuple[str, ...]
+    agents: tuple[Agent, ...]
+    T: Fraction
+    tau: Fraction
+    parameters: Mapping[str, Fraction] = field(default_factory=dict)
+    lam: Fraction | None = None
+    coupling: PairwiseCoupling | None = None
+
+    def __post_init__(self) -> None:
+        check_identifier(self.name, "name", "network name")
+        state = check_state(self.state)
+        object.__setattr__(self, "state", state)
+        self._check_horizon()
+        self._check_parameters(state)
+        if self.lam is not None:
+            lam = to_exact(self.lam, "design.lambda")
+            if not 0 < lam < 1:
+                raise ModelError(
+                    "design.lambda", f"must satisfy 0 < lambda < 1, got {float(lam):g}."
+                )
+            object.__setattr__(self, "lam", lam)
+        self._check_agents(state)
+
+    def _check_horizon(self) -> None:
+        T = to_exact(self.T, "horizon.T")
+        if T <= 0:
+            raise ModelError("horizon.T", f"must be positive, got {float(T):g}.")
+        tau = to_exact(self.tau, "horizon.tau")
+        if not 0 < tau < T:
+            raise ModelError(
+                "horizon.tau",
+                f"must satisfy 0 < tau < T, got tau = {float(tau):g} and T = {float(T):g}.",
+            )
+        object.__setattr__(self, "T", T)
+        object.__setattr__(self, "tau", tau)
+
+    def _check_parameters(self, state: tuple[str, ...]) -> None:
+        if not isinstance(self.parameters, Mapping):
+            raise ModelError("parameters", "expected a mapping from names to numbers.")
+        params: dict[str, Fraction] = {}
+        for key, value in self.parameters.items():
+            where = f"parameters.{key}"
+            check_identifier(key, where, "parameter name")
+            if key in FUNCTIONS or key in state:
+                raise ModelError(
+                    where,
+                    f"the parameter name {key!r} is already a "
+                    f"{'function' if key in FUNCTIONS else 'state component'}.",
+                )
+            params[key] = to_exact(value, where)
+        object.__setattr__(self, "parameters", MappingProxyType(params))
+
+    def _check_agents(self, state: tuple[str, ...]) -> None:
+        if not is_list_like(self.agents):
+            raise ModelError("agents", "expected a list of agents.")
+        agents = tuple(self.agents)
+        if not agents:
+            raise ModelError("agents", "the network has no agents; give at least one.")
+        index: dict[str, int] = {}
+        for k, agent in enumerate(agents):
+            if not isinstance(agent, Agent):
+                raise ModelError(f"agents[{k}]", f"expected an Agent, got {type(agent).__name__}.")
+            if agent.name in index:
+                raise ModelError(
+                    f"agents[{k}].name",
+                    f"agent name {agent.name!r} is already used by agents[{index[agent.name]}].",
+                )
+            if agent.state != state:
+                raise ModelError(
+                    f"agents[{k}]",
+                    f"agent {agent.name!r} has state {list(agent.state)} but the "
+                    f"network's is {list(state)}.",
+                )
+            index[agent.name] = k
+        self._check_symbol_names(state, index)
+        for k, agent in enumerate(agents):
+            for m, j in enumerate(agent.neighbors):
+                if j not in index:
+                    raise ModelError(f"agents[{k}].neighbors[{m}]", f"{j!r} is not an agent.")
+        object.__setattr__(self, "agents", agents)
+
+    def _check_symbol_names(self, state: tuple[str, ...], index: Mapping[str, int]) -> None:
+        """Own, neighbour and parameter names must never denote the same symbol."""
+        foreign = {f"{c}_{a}": a for a in [*index, TEMPLATE_NEIGHBOR] for c in state}
+        for k, c in enumerate(state):
+            if c in foreign:
+                raise ModelError(
+                    f"state[{k}]",
+                    f"the component name {c!r} clashes with the component "
+                    f"{c!r} of agent {foreign[c]!r}; rename one of them.",
+                )
+        for key in self.parameters:
+            if key in foreign:
+                raise ModelError(
+                    f"parameters.{key}",
+                    f"the parameter name {key!r} is also the name of a "
+                    f"component of agent {foreign[key]!r}; rename the parameter.",
+                )
+
+    # -- access -------------------------------------------------------------------------
+
+    @property
+    def n(self) -> int:
+        """State dimension, common to all agents."""
+        return len(self.state)
+
+    def __len__(self) -> int:
+        return len(self.agents)
+
+    def __iter__(self) -> Iterator[Agent]:
+        return iter(self.agents)
+
+    @cached_property
+    def _index(self) -> Mapping[str, int]:
+        return MappingProxyType({a.name: k for k, a in enumerate(self.agents)})
+
+    def index(self, name: str) -> int:
+        """Position of agent ``name`` in :attr:`agents`."""
+        try:
+            return self._index[name]
+        except KeyError:
+            raise KeyError(f"{name!r} is not an agent of network {self.name!r}.") from None
+
+    def agent(self, name: str) -> Agent:
+        """The agent called ``name``."""
+        return self.agents[self.index(name)]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Agent names in order."""
+        return tuple(a.name for a in self.agents)
+
+    def lambda_of(self, agent: Agent | str) -> Fraction | None:
+        """lambda(i): the agent's own value, else the network default (``None`` if neither)."""
+        a = self.agent(agent) if isinstance(agent, str) else agent
+        return a.lam if a.lam is not None else self.lam
+
+    @cached_property
+    def graph(self) -> nx.DiGraph:
+        """The communication graph: edge (j, i) when j is a neighbour of i (i reads j).
+
+        The graph is frozen; nodes are agent names in order, and each edge (j, i) carries
+        ``position``, the index of j in i's ordered neighbour list.
+        """
+        g = nx.DiGraph(name=self.name)
+        g.add_nodes_from(self.names)
+        for agent in self.agents:
+            for position, j in enumerate(agent.neighbors):
+                g.add_edge(j, agent.name, position=position)
+        return nx.freeze(g)
+
+    @property
+    def edges(self) -> list[tuple[str, str]]:
+        """All edges (j, i) of the communication graph, grouped by the reading agent i."""
+        return [(j, a.name) for a in self.agents for j in a.neighbors]

@@ -1,0 +1,115 @@
+"""Exact numbers from spec files and Python input.
+
+Every quantity of the model (x0, v_max, lambda, T, tau, parameters) is an exact
+:class:`fractions.Fraction`. The reading rule, the same for spec files and Python values:
+
+- an ``int`` is itself;
+- a ``float`` is the binary64 value it holds, exactly;
+- a string is read by :class:`fractions.Fraction` (``"1/3"``, ``"0.1"``, ``"2e-3"``) and
+  is exactly the rational it spells;
+- spec files keep the text of their numeric literals, so ``0.1`` written in YAML, JSON or
+  TOML means exactly 1/10, as the engineer wrote it (see :mod:`dynamics.spec`).
+
+NaN, infinities and booleans are rejected.
+"""
+
+from __future__ import annotations
+
+import math
+from decimal import Decimal
+from fractions import Fraction
+
+from dynamics.errors import ModelError
+
+__all__ = ["ExactNumber", "format_exact", "is_list_like", "to_exact"]
+
+ExactNumber = int | float | str | Fraction | Decimal
+
+#: Longest numeric text accepted; longer literals are almost certainly an attack or a mistake.
+MAX_NUMBER_TEXT = 200
+
+
+def is_list_like(value: object) -> bool:
+    """Whether ``value`` is a list or tuple of items (a string is not)."""
+    return isinstance(value, list | tuple)
+
+
+def to_exact(value: object, field: str = "") -> Fraction:
+    """Read ``value`` as an exact rational.
+
+    Parameters
+    ----------
+    value
+        An ``int``, ``float``, ``Fraction``, ``Decimal`` or a string such as ``"1/3"``.
+    field
+        Location reported in the error.
+
+    Returns
+    -------
+    Fraction
+        The exact value.
+
+    Raises
+    ------
+    ModelError
+        For booleans, NaN, infinities, malformed strings and other types.
+
+    Examples
+    --------
+    >>> to_exact("1/3")
+    Fraction(1, 3)
+    >>> to_exact(0.5)
+    Fraction(1, 2)
+    """
+    if isinstance(value, bool):
+        raise ModelError(field, f"expected a number, got the boolean {value!r}.")
+    if isinstance(value, Fraction):
+        return value
+    if isinstance(value, int):
+        return Fraction(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ModelError(field, f"expected a finite number, got {value!r}.")
+        return Fraction(value)
+    if isinstance(value, Decimal):
+        if not value.is_finite():
+            raise ModelError(field, f"expected a finite number, got {value}.")
+        return Fraction(value)
+    if isinstance(value, str):
+        text = value.strip().replace("_", "")
+        if len(text) > MAX_NUMBER_TEXT:
+            raise ModelError(field, f"the number text is longer than {MAX_NUMBER_TEXT} characters.")
+        try:
+            result = Fraction(text)
+        except (ValueError, ZeroDivisionError):
+            raise ModelError(
+                field, f'expected a number such as 0.5 or "1/3", got {value!r}.'
+            ) from None
+        return result
+    raise ModelError(field, f"expected a number, got {type(value).__name__} {value!r}.")
+
+
+def format_exact(value: Fraction) -> int | str:
+    """Spell an exact rational for a spec file: an ``int`` when integral, else a string.
+
+    A finite decimal is written in decimal (``"0.25"``), anything else as ``"p/q"``; both
+    read back exactly with :func:`to_exact`.
+    """
+    if value.denominator == 1:
+        return value.numerator
+    den = value.denominator
+    twos = fives = 0
+    while den % 2 == 0:
+        den //= 2
+        twos += 1
+    while den % 5 == 0:
+        den //= 5
+        fives += 1
+    if den == 1 and max(twos, fives) <= 30:
+        digits = max(twos, fives)
+        scaled = value * 10**digits
+        sign = "-" if scaled < 0 else ""
+        mag = str(abs(scaled.numerator))
+        mag = mag.rjust(digits + 1, "0")
+        return f"{sign}{mag[:-digits]}.{mag[-digits:]}"
+    return f"{value.numerator}/{value.denominator}"

@@ -1,0 +1,473 @@
+"""Spec files: YAML, JSON and TOML descriptions of a network, all with one schema.
+
+The schema (names are a public contract)::
+
+    name: ring4
+    state: [x, y]
+    horizon: {T: 1.0, tau: 0.25}
+    parameters: {k: 0.8}                  # optional
+    design: {lambda: 0.5}                 # optional
+    coupling:                             # optional: f_i = self + sum_j pair
+      pair: ["k*sin(x_j - x)", "k*sin(y_j - y)"]
+      self: ["-0.1*x", "-0.1*y"]          # optional
+    agents:
+      - name: a1
+        x0: [0.0, 0.0]
+        v_max: 1.0
+        neighbors: [a2, a4]               # optional, ordered
+        f: ["k*(x_a2 - x)", "k*(y_a2 - y)"]   # optional when coupling is given
+        lambda: 0.4                       # optional
+
+Numeric literals are read exactly as written (``0.1`` is 1/10); strings such as ``"1/3"``
+are exact too. Expressions are parsed by :mod:`dynamics.expressions`, never evaluated.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import tomllib
+from collections.abc import Callable, Mapping
+from decimal import Decimal, InvalidOperation
+from fractions import Fraction
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import sympy
+import yaml
+
+from dynamics.agent import Agent, check_identifier
+from dynamics.coupling import ExplicitDynamics, PairwiseCoupling
+from dynamics.errors import ModelError, SpecError
+from dynamics.expressions import expression_text, parse_expression
+from dynamics.network import Network, check_state
+from dynamics.numbers import format_exact, to_exact
+from dynamics.symbols import TEMPLATE_NEIGHBOR, neighbor_symbols, own_symbols
+
+__all__ = [
+    "EXAMPLE_PREFIX",
+    "FORMATS",
+    "dump_spec",
+    "example_names",
+    "example_text",
+    "load_network",
+    "network_from_mapping",
+    "network_to_mapping",
+    "parse_spec_text",
+]
+
+#: Prefix naming a built-in example instead of a file: ``example:ring4``.
+EXAMPLE_PREFIX = "example:"
+#: Spec formats by file extension.
+FORMATS = {".yaml": "yaml", ".yml": "yaml", ".json": "json", ".toml": "toml"}
+#: Largest spec file read, in bytes.
+MAX_SPEC_BYTES = 64 * 1024 * 1024
+
+_TOP_KEYS = ("name", "state", "horizon", "parameters", "design", "coupling", "agents")
+_AGENT_KEYS = ("name", "x0", "v_max", "neighbors", "f", "lambda")
+
+
+# -- reading the three formats --------------------------------------------------------
+
+
+class _ExactYamlLoader(yaml.SafeLoader):
+    """SafeLoader that keeps float literals exact (Decimal) and rejects duplicate keys."""
+
+
+def _yaml_float(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> object:
+    text = str(node.value).replace("_", "")
+    if ":" in text:  # YAML 1.1 sexagesimal; no exact reading is worth supporting
+        return loader.construct_yaml_float(node)
+    try:
+        return Decimal(text.lower().replace(".inf", "Infinity").replace(".nan", "NaN"))
+    except InvalidOperation:
+        return loader.construct_yaml_float(node)
+
+
+def _yaml_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode) -> dict[Any, Any]:
+    loader.flatten_mapping(node)
+    result: dict[Any, Any] = {}
+    for key_node, value_node in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        if key in result:
+            mark = key_node.start_mark
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r} at line {mark.line + 1}", mark
+            )
+        result[key] = loader.construct_object(value_node, deep=True)
+    return result
+
+
+_ExactYamlLoader.add_constructor("tag:yaml.org,2002:float", _yaml_float)
+_ExactYamlLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _yaml_mapping)
+
+
+def _json_pairs(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    result: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in result:
+            raise ValueError(f"duplicate key {key!r}")
+        result[key] = value
+    return result
+
+
+def _read_text(text: str, fmt: str, source: str) -> object:
+    try:
+        if fmt == "yaml":
+            return yaml.load(text, Loader=_ExactYamlLoader)  # noqa: S506 - a SafeLoader subclass
+        if fmt == "json":
+            return json.loads(
+                text, parse_float=Decimal, parse_constant=float, object_pairs_hook=_json_pairs
+            )
+        if fmt == "toml":
+            return tomllib.loads(text, parse_float=Decimal)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise SpecError(source, "", f"malformed YAML{where}: {problem}.") from None
+    except json.JSONDecodeError as exc:
+        raise SpecError(
+            source, "", f"malformed JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}."
+        ) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(source, "", f"malformed TOML: {exc}.") from None
+    except (ValueError, RecursionError) as exc:
+        raise SpecError(source, "", f"malformed {fmt.upper()}: {exc}.") from None
+    raise SpecError(source, "", f"unknown spec format {fmt!r}; use yaml, json or toml.")
+
+
+def parse_spec_text(text: str, fmt: str = "yaml", source: str = "<string>") -> Network:
+    """Build a network from spec text in format ``fmt`` (``yaml``, ``json`` or ``toml``)."""
+    return network_from_mapping(_read_text(text, fmt, source), source)
+
+
+def example_names() -> list[str]:
+    """Names of the built-in example networks."""
+    folder = resources.files("dynamics") / "examples"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def example_text(name: str) -> str:
+    """The spec text of built-in example ``name``."""
+    if name not in example_names():
+        raise SpecError(
+            f"{EXAMPLE_PREFIX}{name}",
+            "",
+            f"there is no built-in example {name!r}; available: {', '.join(example_names())}.",
+        )
+    return (resources.files("dynamics") / "examples" / f"{name}.yaml").read_text("utf-8")
+
+
+def load_network(spec: str | Path) -> Network:
+    """Load a network from a spec file path or ``example:NAME``.
+
+    Raises
+    ------
+    SpecError
+        For an unreadable file or an invalid spec, naming the file and the field.
+    """
+    text_spec = str(spec)
+    if text_spec.startswith(EXAMPLE_PREFIX):
+        name = text_spec[len(EXAMPLE_PREFIX) :]
+        return parse_spec_text(example_text(name), "yaml", text_spec)
+    path = Path(spec)
+    fmt = FORMATS.get(path.suffix.lower())
+    if fmt is None:
+        raise SpecError(
+            str(path),
+            "",
+            f"unknown file extension {path.suffix!r}; use .yaml, .yml, .json or .toml.",
+        )
+    try:
+        if path.stat().st_size > MAX_SPEC_BYTES:
+            raise SpecError(str(path), "", f"the file is larger than {MAX_SPEC_BYTES} bytes.")
+        text = path.read_text("utf-8")
+    except FileNotFoundError:
+        raise SpecError(str(path), "", "no such file.") from None
+    except IsADirectoryError:
+        raise SpecError(str(path), "", "is a directory, not a spec file.") from None
+    except UnicodeDecodeError:
+        raise SpecError(str(path), "", "the file is not UTF-8 text.") from None
+    except OSError as exc:
+        raise SpecError(str(path), "", f"cannot read the file ({exc.strerror}).") from None
+    return parse_spec_text(text, fmt, str(path))
+
+
+# -- from a mapping to a Network ------------------------------------------------------
+
+
+def _mapping(
+    value: object, where: str, keys: tuple[str, ...], required: tuple[str, ...]
+) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ModelError(
+            where, f"expected a mapping with keys {', '.join(keys)}, got {_kind(value)}."
+        )
+    for key in value:
+        if key not in keys:
+            raise ModelError(where, f"unknown key {key!r}; expected one of {', '.join(keys)}.")
+    for key in required:
+        if key not in value:
+            raise ModelError(where, f"the required key {key!r} is missing.")
+    return value
+
+
+def _kind(value: object) -> str:
+    if value is None:
+        return "nothing"
+    if isinstance(value, bool):
+        return f"the boolean {str(value).lower()}"
+    if isinstance(value, str):
+        return f"the string {value!r}" if len(value) < 40 else "a string"
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, Mapping):
+        return "a mapping"
+    return f"{type(value).__name__} {value!r}"
+
+
+def _list(value: object, where: str, what: str) -> list[Any]:
+    if not isinstance(value, list):
+        raise ModelError(where, f"expected a list of {what}, got {_kind(value)}.")
+    return value
+
+
+def _join(prefix: str, field: str) -> str:
+    if not field:
+        return prefix
+    return f"{prefix}{field}" if field.startswith("[") else f"{prefix}.{field}"
+
+
+def _rational(value: Fraction) -> sympy.Rational:
+    return sympy.Rational(value.numerator, value.denominator)
+
+
+def network_from_mapping(data: object, source: str = "<mapping>") -> Network:
+    """Validate a parsed spec (nested dicts and lists) and build the :class:`Network`.
+
+    Raises
+    ------
+    SpecError
+        Naming ``source`` and the offending field, for example
+        ``ring.yaml: agents[0].neighbors[1]: 'a9' is not an agent.``
+    """
+    try:
+        return _build(data)
+    except ModelError as exc:
+        raise SpecError(source, exc.field, exc.message) from None
+
+
+def _build(data: object) -> Network:
+    if data is None:
+        raise ModelError("", "the spec is empty.")
+    top = _mapping(data, "", _TOP_KEYS, ("name", "state", "horizon", "agents"))
+    state = check_state(top["state"])
+    horizon = _mapping(top["horizon"], "horizon", ("T", "tau"), ("T", "tau"))
+    params_raw = top.get("parameters") or {}
+    if not isinstance(params_raw, Mapping):
+        raise ModelError(
+            "parameters", f"expected a mapping from names to numbers, got {_kind(params_raw)}."
+        )
+    params = {str(k): to_exact(v, f"parameters.{k}") for k, v in params_raw.items()}
+    design = _mapping(top.get("design") or {}, "design", ("lambda",), ())
+    names_raw = _list(top["agents"], "agents", "agents")
+    agent_names = [a.get("name") if isinstance(a, Mapping) else None for a in names_raw]
+    first_use: dict[str, int] = {}
+    for k, agent_name in enumerate(agent_names):  # names first: neighbour checks rely on them
+        if agent_name is None:
+            continue
+        check_identifier(agent_name, f"agents[{k}].name", "agent name")
+        if agent_name in first_use:
+            raise ModelError(
+                f"agents[{k}].name",
+                f"agent name {agent_name!r} is already used by agents[{first_use[agent_name]}].",
+            )
+        first_use[str(agent_name)] = k
+    param_names = {k: _rational(v) for k, v in params.items()}
+    coupling = None
+    if top.get("coupling") is not None:
+        raw = _mapping(top["coupling"], "coupling", ("pair", "self"), ("pair",))
+        try:
+            coupling = PairwiseCoupling.from_text(
+                state, raw["pair"], raw.get("self"), parameters=params
+            )
+        except ModelError as exc:
+            raise exc.within("coupling") from None
+    agents = []
+    for k, raw_agent in enumerate(names_raw):
+        where = f"agents[{k}]"
+        try:
+            agents.append(
+                _build_agent(raw_agent, state, param_names, coupling, agent_names, design)
+            )
+        except ModelError as exc:
+            err = exc.within(where)
+            name = raw_agent.get("name") if isinstance(raw_agent, Mapping) else None
+            if isinstance(name, str) and name.isidentifier():
+                err = type(err)(err.field, f"{err.message.rstrip('.')} (agent {name!r}).")
+            raise err from None
+    return Network(
+        name=_str(top["name"], "name"),
+        state=state,
+        agents=tuple(agents),
+        T=to_exact(horizon["T"], "horizon.T"),
+        tau=to_exact(horizon["tau"], "horizon.tau"),
+        parameters=params,
+        lam=None if design.get("lambda") is None else to_exact(design["lambda"], "design.lambda"),
+        coupling=coupling,
+    )
+
+
+def _str(value: object, where: str) -> str:
+    if not isinstance(value, str):
+        raise ModelError(where, f"expected a name, got {_kind(value)}.")
+    return value
+
+
+def _build_agent(
+    raw: object,
+    state: tuple[str, ...],
+    params: Mapping[str, sympy.Expr],
+    coupling: PairwiseCoupling | None,
+    agent_names: list[object],
+    design: Mapping[str, Any],
+) -> Agent:
+    spec = _mapping(raw, "", _AGENT_KEYS, ("name", "x0", "v_max"))
+    name = _str(spec["name"], "name")
+    neighbors = spec.get("neighbors")
+    neighbors = [] if neighbors is None else _list(neighbors, "neighbors", "agent names")
+    known = {a for a in agent_names if isinstance(a, str)}
+    for m, j in enumerate(neighbors):
+        if not isinstance(j, str):
+            raise ModelError(f"neighbors[{m}]", f"expected an agent name, got {_kind(j)}.")
+        if j not in known:  # reported before f, whose symbols would otherwise fail first
+            raise ModelError(f"neighbors[{m}]", f"{j!r} is not an agent.")
+    x0 = _list(spec["x0"], "x0", "numbers")
+    if "f" in spec and spec["f"] is not None:
+        texts = _list(spec["f"], "f", "expression strings")
+        if len(texts) != len(state):
+            raise ModelError(
+                "f",
+                f"has {len(texts)} components but the state has {len(state)} ({', '.join(state)}).",
+            )
+        names: dict[str, sympy.Expr] = dict(params)
+        names.update(zip(state, own_symbols(state), strict=True))
+        valid_neighbors = [j for j in neighbors if j.isidentifier()]
+        for j in valid_neighbors:
+            names.update({str(s): s for s in neighbor_symbols(state, j)})
+        explain = _explainer(name, state, neighbors, agent_names)
+        exprs = [
+            parse_expression(t, names, field=f"f[{c}]", explain_unknown=explain)
+            for c, t in enumerate(texts)
+        ]
+        dynamics: ExplicitDynamics | PairwiseCoupling = ExplicitDynamics(exprs)
+    elif coupling is not None:
+        dynamics = coupling
+    else:
+        raise ModelError(
+            "f", "the agent has no f and the spec has no coupling template; give one of them."
+        )
+    lam = spec.get("lambda")
+    return Agent(
+        name=name,
+        state=state,
+        x0=tuple(x0),
+        v_max=spec["v_max"],
+        neighbors=tuple(neighbors),
+        dynamics=dynamics,
+        lam=None if lam is None else to_exact(lam, "lambda"),
+    )
+
+
+def _explainer(
+    name: str, state: tuple[str, ...], neighbors: list[str], agent_names: list[object]
+) -> Callable[[str], str | None]:
+    known = {a for a in agent_names if isinstance(a, str)}
+    pattern = re.compile(rf"^({'|'.join(map(re.escape, state))})_(\w+)$")
+
+    def explain(symbol_name: str) -> str | None:
+        match = pattern.match(symbol_name)
+        if not match:
+            return None
+        other = match.group(2)
+        if other == TEMPLATE_NEIGHBOR and other not in known:
+            return (
+                f"'{symbol_name}' is a template symbol; in an explicit f name the neighbour, "
+                f"as in {match.group(1)}_{neighbors[0] if neighbors else 'a2'}."
+            )
+        if other == name:
+            return f"'{symbol_name}' names the agent's own component; write '{match.group(1)}'."
+        if other in known:
+            listed = ", ".join(neighbors) if neighbors else "none"
+            return (
+                f"'{symbol_name}' is a component of agent {other!r}, which is not a neighbour "
+                f"(neighbors: {listed})."
+            )
+        return f"unknown symbol '{symbol_name}': {other!r} is not an agent."
+
+    return explain
+
+
+# -- from a Network back to a mapping -------------------------------------------------
+
+
+def network_to_mapping(network: Network) -> dict[str, Any]:
+    """The normalised spec of ``network``: plain dicts, lists, ints and strings.
+
+    Exact numbers are spelled as ``int`` or as strings (``"0.25"``, ``"1/3"``) so that
+    every format reads them back exactly; parameters are already substituted in every
+    expression and kept for reference.
+    """
+    out: dict[str, Any] = {"name": network.name, "state": list(network.state)}
+    out["horizon"] = {"T": format_exact(network.T), "tau": format_exact(network.tau)}
+    if network.parameters:
+        out["parameters"] = {k: format_exact(v) for k, v in network.parameters.items()}
+    if network.lam is not None:
+        out["design"] = {"lambda": format_exact(network.lam)}
+    if network.coupling is not None:
+        coupling: dict[str, Any] = {"pair": [expression_text(e) for e in network.coupling.pair]}
+        if any(e != 0 for e in network.coupling.self_term):
+            coupling["self"] = [expression_text(e) for e in network.coupling.self_term]
+        out["coupling"] = coupling
+    agents = []
+    for agent in network.agents:
+        entry: dict[str, Any] = {
+            "name": agent.name,
+            "x0": [format_exact(v) for v in agent.x0],
+            "v_max": format_exact(agent.v_max),
+            "neighbors": list(agent.neighbors),
+        }
+        if not (agent.uses_template and agent.dynamics == network.coupling):
+            entry["f"] = [expression_text(e) for e in agent.f]
+        if agent.lam is not None:
+            entry["lambda"] = format_exact(agent.lam)
+        agents.append(entry)
+    out["agents"] = agents
+    return out
+
+
+def _plain_decimals(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _plain_decimals(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_plain_decimals(v) for v in value]
+    if isinstance(value, str) and re.fullmatch(r"-?\d+\.\d+", value):
+        as_float = float(value)
+        if Fraction(repr(as_float)) == Fraction(value):
+            return as_float
+    return value
+
+
+def dump_spec(network: Network, fmt: str = "yaml") -> str:
+    """Spec text of ``network`` in ``fmt`` (``yaml`` or ``json``) that loads back equal."""
+    data = network_to_mapping(network)
+    if fmt == "yaml":
+        # The exact YAML reader takes a float literal as the decimal it spells, so a finite
+        # decimal whose shortest float spelling is the same decimal can be written unquoted.
+        plain = _plain_decimals(data)
+        return str(yaml.safe_dump(plain, sort_keys=False, default_flow_style=None, width=100))
+    if fmt == "json":
+        return json.dumps(data, indent=2) + "\n"
+    raise ValueError(f"cannot write spec format {fmt!r}; use yaml or json.")

@@ -1,0 +1,94 @@
+"""A terminal summary of a network: agents, neighbours, f_i and horizon."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+from rich.console import Group
+from rich.table import Table
+from rich.text import Text
+
+from dynamics import Network, expression_text
+
+__all__ = ["format_number", "network_summary"]
+
+
+def format_number(value: Fraction) -> str:
+    """A short human spelling of an exact number: ``0.25``, ``1/3 (0.3333)``."""
+    as_float = float(value)
+    if value.denominator == 1:
+        return str(value.numerator)
+    if Fraction(repr(as_float)) == value:
+        return repr(as_float)
+    return f"{value.numerator}/{value.denominator} (~{as_float:.6g})"
+
+
+def network_summary(network: Network, max_agents: int = 20) -> Group:
+    """Renderable summary of ``network``; at most ``max_agents`` agents are listed in full.
+
+    Parameters
+    ----------
+    network
+        The network to describe.
+    max_agents
+        Agents listed in the table; the rest are counted. Use 0 for all.
+    """
+    g = network.graph
+    degrees = [len(a.neighbors) for a in network.agents]
+    head = Table.grid(padding=(0, 2))
+    head.add_column(style="bold")
+    head.add_column()
+    head.add_row("network", network.name)
+    head.add_row(
+        "agents", f"{len(network)} (state dimension n = {network.n}: {', '.join(network.state)})"
+    )
+    head.add_row(
+        "edges",
+        f"{g.number_of_edges()} directed (j, i) = i reads j; "
+        f"in-degree {min(degrees)}..{max(degrees)}",
+    )
+    head.add_row("horizon", f"T = {format_number(network.T)}, tau = {format_number(network.tau)}")
+    if network.parameters:
+        head.add_row(
+            "parameters",
+            ", ".join(f"{k} = {format_number(v)}" for k, v in network.parameters.items()),
+        )
+    head.add_row(
+        "lambda",
+        "per agent (see table)"
+        if network.lam is None
+        else f"{format_number(network.lam)} unless an agent sets its own",
+    )
+    if network.coupling is not None:
+        c = network.coupling
+        head.add_row("coupling", "f_i = s(x_i) + sum_{j in N_i} p(x_i, x_j)")
+        head.add_row("  p", "[" + ", ".join(expression_text(e) for e in c.pair) + "]")
+        head.add_row("  s", "[" + ", ".join(expression_text(e) for e in c.self_term) + "]")
+    table = Table(show_lines=False, header_style="bold")
+    for col in ("agent", "x0", "v_max", "lambda", "neighbors", "f_i"):
+        table.add_column(col, overflow="fold")
+    shown = network.agents if max_agents <= 0 else network.agents[:max_agents]
+    for agent in shown:
+        lam = network.lambda_of(agent)
+        f = (
+            "template p, s"
+            if agent.uses_template and agent.dynamics == network.coupling
+            else "\n".join(expression_text(e) for e in agent.f)
+        )
+        table.add_row(
+            agent.name,
+            "(" + ", ".join(format_number(v) for v in agent.x0) + ")",
+            format_number(agent.v_max),
+            "-" if lam is None else format_number(lam),
+            ", ".join(agent.neighbors) or "(none)",
+            f,
+        )
+    parts: list[Table | Text] = [head, table]
+    if len(shown) < len(network):
+        parts.append(
+            Text(
+                f"... and {len(network) - len(shown)} more agents (use --all to list every agent)",
+                style="dim",
+            )
+        )
+    return Group(*parts)

@@ -1,0 +1,129 @@
+"""The certify command: verbs, exit codes, and one-line errors for bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from certify.cli import main
+from tests.dynamics.test_spec import BASE
+
+
+def run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    code = main(args)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_show_example(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(["show", "example:consensus"], capsys)
+    assert code == 0
+    assert not err
+    for text in ("consensus", "a1", "a6", "T = 0.5", "tau = 0.25", "x_a4"):
+        assert text in out
+
+
+def test_show_large_network_is_truncated(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(["show", "example:ring1000"], capsys)
+    assert code == 0
+    assert "980 more agents" in out
+
+
+def test_examples_and_demo(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(["examples"], capsys)
+    assert code == 0
+    assert "example:ring1000" in out
+    assert "example:platoon3d" in out
+    code, out, _ = run(["demo"], capsys)
+    assert code == 0
+    assert "consensus" in out
+
+
+def test_no_command_is_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, _ = run([], capsys)
+    assert code == 2
+
+
+@pytest.mark.parametrize(
+    "argv", [["bogus"], ["show"], ["show", "a", "b"], ["--nope"], ["show", "--all"]]
+)
+def test_usage_errors_exit_2_with_one_line(
+    argv: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, _, err = run(argv, capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith("error: ")
+
+
+@pytest.mark.parametrize(
+    ("content", "suffix", "fragment"),
+    [
+        ("name: [", ".yaml", "malformed YAML"),
+        ("{", ".json", "malformed JSON"),
+        ("a = ", ".toml", "malformed TOML"),
+        (json.dumps({**BASE, "horizon": {"T": 1, "tau": 2}}), ".json", "horizon.tau: must satisfy"),
+        (json.dumps({**BASE, "agents": []}), ".json", "agents: the network has no agents"),
+    ],
+)
+def test_bad_spec_exit_2_one_line(
+    tmp_path: Path,
+    content: str,
+    suffix: str,
+    fragment: str,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    path = tmp_path / f"spec{suffix}"
+    path.write_text(content)
+    code, out, err = run(["show", str(path)], capsys)
+    assert code == 2
+    assert not out
+    lines = err.strip().splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith(f"error: {path}: ")
+    assert fragment in lines[0]
+    assert "Traceback" not in err
+
+
+def test_debug_shows_traceback(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "s.yaml"
+    path.write_text("name: [")
+    code, _, err = run(["--debug", "show", str(path)], capsys)
+    assert code == 2
+    assert "Traceback" in err
+    assert "error: " in err
+
+
+def test_injection_through_cli_is_not_executed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    target = tmp_path / "pwned"
+    spec = json.loads(json.dumps(BASE))
+    spec["agents"][0]["f"][0] = f"__import__('os').system('touch {target}')"
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(spec))
+    code, _, err = run(["show", str(path)], capsys)
+    assert code == 2
+    assert "agents[0].f[0]" in err
+    assert not target.exists()
+
+
+def test_console_script_and_module_entry_points() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "certify", "show", "example:nope"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("error: example:nope: there is no built-in example")
+    proc = subprocess.run(
+        [sys.executable, "-m", "certify", "--help"], capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 0
+    assert "demo" in proc.stdout

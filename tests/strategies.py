@@ -1,0 +1,88 @@
+"""Shared hypothesis strategies: expression strings from the whitelist, and whole specs."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hypothesis import strategies as st
+
+from dynamics.expressions import FUNCTIONS
+
+NUMBERS = st.one_of(
+    st.integers(-20, 20).map(str),
+    st.fractions(min_value=-10, max_value=10, max_denominator=50).map(
+        lambda q: f"({q.numerator}/{q.denominator})"
+    ),
+    st.decimals(min_value=-10, max_value=10, places=3, allow_nan=False).map(lambda d: f"({d})"),
+)
+SAFE_FUNCTIONS = [f for f in FUNCTIONS if f not in ("log", "sqrt")]
+
+
+@st.composite
+def expression_text(draw: st.DrawFn, names: list[str], depth: int = 3) -> str:
+    """A random expression string over ``names`` from the whitelisted grammar."""
+    if depth <= 0 or draw(st.booleans()):
+        if names and draw(st.booleans()):
+            return draw(st.sampled_from(names))
+        return draw(NUMBERS)
+    kind = draw(st.sampled_from(["bin", "bin", "call", "neg", "pow"]))
+    if kind == "bin":
+        op = draw(st.sampled_from(["+", "-", "*"]))
+        return (
+            f"({draw(expression_text(names, depth - 1))} {op} "
+            f"{draw(expression_text(names, depth - 1))})"
+        )
+    if kind == "call":
+        fn = draw(st.sampled_from(SAFE_FUNCTIONS))
+        return f"{fn}({draw(expression_text(names, depth - 1))})"
+    if kind == "neg":
+        return f"-({draw(expression_text(names, depth - 1))})"
+    exponent = draw(st.integers(1, 3))
+    return f"({draw(expression_text(names, depth - 1))})**{exponent}"
+
+
+@st.composite
+def spec_mapping(draw: st.DrawFn) -> dict[str, Any]:
+    """A random valid spec as a mapping (explicit f, template, or both)."""
+    n = draw(st.integers(1, 3))
+    state = ["x", "y", "z"][:n]
+    count = draw(st.integers(1, 5))
+    names = [f"ag{k}" for k in range(count)]
+    T = draw(st.fractions(min_value="1/10", max_value=5, max_denominator=20))
+    tau = T * draw(st.fractions(min_value="1/10", max_value="9/10", max_denominator=10))
+    use_template = draw(st.booleans())
+    spec: dict[str, Any] = {
+        "name": draw(st.sampled_from(["net", "ring", "swarm_2"])),
+        "state": state,
+        "horizon": {"T": f"{T.numerator}/{T.denominator}", "tau": str(tau)},
+        "parameters": {"k": draw(NUMBERS).strip("()")},
+    }
+    if draw(st.booleans()):
+        spec["design"] = {"lambda": "1/2"}
+    if use_template:
+        own = [*state, "k"]
+        nbr = [f"{c}_j" for c in state]
+        spec["coupling"] = {"pair": [draw(expression_text(own + nbr, 2)) for _ in state]}
+        if draw(st.booleans()):
+            spec["coupling"]["self"] = [draw(expression_text(own, 2)) for _ in state]
+    agents = []
+    for k, name in enumerate(names):
+        others = [m for m in names if m != name]
+        neighbors = (
+            draw(st.lists(st.sampled_from(others), unique=True, max_size=3)) if others else []
+        )
+        agent: dict[str, Any] = {
+            "name": name,
+            "x0": [draw(NUMBERS).strip("()") for _ in state],
+            "v_max": str(draw(st.fractions(min_value="1/100", max_value=10, max_denominator=100))),
+            "neighbors": neighbors,
+        }
+        if not use_template or draw(st.booleans()):
+            symbols = [*state, "k"] + [f"{c}_{j}" for j in neighbors for c in state]
+            agent["f"] = [draw(expression_text(symbols, 3)) for _ in state]
+        if draw(st.booleans()):
+            agent["lambda"] = str(draw(st.fractions(min_value="1/10", max_value="9/10")))
+        agents.append(agent)
+        del k
+    spec["agents"] = agents
+    return spec
