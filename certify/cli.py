@@ -35,7 +35,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _console() -> Console:
-    return Console(highlight=False, soft_wrap=False)
+    # Piped output (logs, CI) gets a fixed width wide enough for the tables.
+    return Console(highlight=False, soft_wrap=False, width=None if sys.stdout.isatty() else 120)
 
 
 def _load(spec: str) -> Network:
@@ -75,6 +76,81 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
+    return value
+
+
+def _cmd_bounds(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from rich.progress import Progress
+
+    from certify.bounds import BoundSettings, bounds_to_json, compute_bounds
+
+    network = _load(args.spec)
+    if args.json is not None:
+        target = Path(args.json)
+        if target.parent and not target.parent.exists():
+            raise UsageError(f"--json {target}: the folder {target.parent} does not exist.")
+    settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes, steps=args.steps)
+    console = _console()
+    with Progress(
+        console=Console(stderr=True), transient=True, disable=not sys.stderr.isatty()
+    ) as bar:
+        task = bar.add_task("reach sets", total=None)
+
+        def progress(label: str, done: int, total: int) -> None:
+            bar.update(task, description=f"bound {label}", completed=done, total=total)
+
+        result = compute_bounds(network, settings, progress)
+    table = Table(header_style="bold", title=f"{network.name}: bounds at tol {args.tol:g}")
+    table.add_column("agent", no_wrap=True)
+    for q in ("M", "L_1", "L_2"):
+        table.add_column(f"{q}  lower .. upper (gap)", justify="right", no_wrap=True)
+    rows = result.agents if args.all or len(result.agents) <= 40 else result.agents[:40]
+    for a in rows:
+        cells = [a.name]
+        for b in (a.M, a.L1, a.L2):
+            cells.append(f"{b.lower:.4g} .. {b.upper:.4g} ({_gap_text(b.gap)})")
+        table.add_row(*cells)
+    console.print(table)
+    if len(rows) < len(result.agents):
+        console.print(f"... {len(result.agents) - len(rows)} more agents (--all lists them)")
+    gaps = [b.gap for a in result.agents for b in (a.M, a.L1, a.L2)]
+    console.print(
+        f"reach sets: {result.reach.steps} step(s); {int(result.stats['boxes'])} boxes; "
+        f"largest gap {_gap_text(max(gaps))}; {result.seconds:.2f} s"
+    )
+    if args.json is not None:
+        text = json.dumps(bounds_to_json(result), indent=1)
+        tmp = Path(f"{args.json}.tmp")
+        tmp.write_text(text + "\n", "utf-8")
+        tmp.replace(args.json)
+        console.print(f"wrote {args.json}")
+    return ExitCode.OK
+
+
+def _gap_text(gap: float) -> str:
+    return "inf" if gap == float("inf") else f"{100 * gap:.1f}%"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``certify`` command."""
     parser = _Parser(
@@ -93,6 +169,29 @@ def build_parser() -> argparse.ArgumentParser:
     show.set_defaults(run=_cmd_show)
     examples = sub.add_parser("examples", help="list the built-in example networks")
     examples.set_defaults(run=_cmd_examples)
+    bounds = sub.add_parser("bounds", help="reach sets and rigorous bounds M, L_1, L_2")
+    bounds.add_argument("spec", metavar="SPEC", help="spec file or example:NAME")
+    bounds.add_argument(
+        "--tol",
+        type=_positive_float,
+        default=0.01,
+        help="target relative gap upper/lower - 1 (default 0.01)",
+    )
+    bounds.add_argument("--json", metavar="FILE", help="also write the bounds as JSON")
+    bounds.add_argument(
+        "--max-boxes",
+        type=_positive_int,
+        default=20_000,
+        help="branch-and-bound budget per agent and bound (default 20000)",
+    )
+    bounds.add_argument(
+        "--steps",
+        type=_positive_int,
+        default=None,
+        help="steps of [0, T] for the reach sets (default: fewest that work)",
+    )
+    bounds.add_argument("--all", action="store_true", help="list every agent")
+    bounds.set_defaults(run=_cmd_bounds)
     demo = sub.add_parser("demo", help=f"run the built-in demo (example:{DEMO_EXAMPLE})")
     demo.set_defaults(run=_cmd_demo)
     return parser

@@ -11,7 +11,7 @@ coupling:
     - "k*(x_j - x)/(R2 - (x_j - x)**2 - (y_j - y)**2)"
     - "k*(y_j - y)/(R2 - (x_j - x)**2 - (y_j - y)**2)"
 agents:
-  - {name: f1, x0: [0.0, 0.0], v_max: 0.3, neighbors: [f4, f2]}
-  - {name: f2, x0: [1.0, 0.0], v_max: 0.3, neighbors: [f1]}
-  - {name: f3, x0: [1.0, 1.0], v_max: 0.3, neighbors: [f2]}
-  - {name: f4, x0: [0.0, 1.0], v_max: 0.3, neighbors: [f3, f1]}
+  - {name: f1, x0: [0.0, 0.0], v_max: 0.2, neighbors: [f4, f2]}
+  - {name: f2, x0: [1.0, 0.0], v_max: 0.2, neighbors: [f1]}
+  - {name: f3, x0: [1.0, 1.0], v_max: 0.2, neighbors: [f2]}
+  - {name: f4, x0: [0.0, 1.0], v_max: 0.2, neighbors: [f3, f1]}

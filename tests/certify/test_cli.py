@@ -127,3 +127,45 @@ def test_console_script_and_module_entry_points() -> None:
     )
     assert proc.returncode == 0
     assert "demo" in proc.stdout
+
+
+def test_bounds_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    target = tmp_path / "b.json"
+    code, out, _ = run(
+        [
+            "bounds",
+            "example:consensus",
+            "--tol",
+            "0.05",
+            "--max-boxes",
+            "2000",
+            "--json",
+            str(target),
+        ],
+        capsys,
+    )
+    assert code == 0
+    assert "a6" in out
+    data = json.loads(target.read_text())
+    assert data["format"] == "certify-bounds/1"
+    assert len(data["agents"]) == 6
+
+
+@pytest.mark.parametrize("argv", [["--tol", "0"], ["--tol", "x"], ["--max-boxes", "0"]])
+def test_bounds_bad_options(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(["bounds", "example:consensus", *argv], capsys)
+    assert code == 2
+    assert err.startswith("error: ")
+
+
+def test_bounds_not_certifiable_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        "name: s\nstate: [x]\nhorizon: {T: 1, tau: 0.5}\nagents:\n"
+        "  - {name: a, x0: [0], v_max: 1, neighbors: [b], f: ['1/(x_b - x)']}\n"
+        "  - {name: b, x0: [0.01], v_max: 1, f: ['0']}\n"
+    )
+    code, _, err = run(["bounds", str(path), "--max-boxes", "300", "--steps", "1"], capsys)
+    assert code == 1
+    assert err.startswith("error: Agent 'a'")
+    assert len(err.strip().splitlines()) == 1

@@ -1,0 +1,307 @@
+"""Rigorous bounds M(i), L_1(i), L_2(i) with attained lower values, and their reach sets.
+
+Each bound is reported as an interval [lower, upper]: ``upper`` from the branch and bound of
+:mod:`certify.branch_and_bound` (outward-rounded interval arithmetic over a recorded cover),
+``lower`` the rigorously enclosed value at an actual point of the set (the witness).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import ival
+import numpy as np
+
+from certify.branch_and_bound import BallDomain, SearchSettings, maximise
+from certify.errors import NotCertifiableError
+from certify.local_problem import LocalProblem, Quantity, group_agents, neighbor_blocks
+from certify.reach import ReachSets, construct_reach_sets
+from certify.sets import Ball
+from dynamics import Network
+
+__all__ = [
+    "AgentBounds",
+    "Bound",
+    "BoundSettings",
+    "BoundsResult",
+    "bounds_to_json",
+    "compute_bounds",
+]
+
+
+@dataclass(frozen=True)
+class BoundSettings:
+    """Settings of a bounds run.
+
+    Attributes
+    ----------
+    tol
+        Target relative gap: stop when upper / lower <= 1 + tol.
+    max_boxes
+        Branch-and-bound budget per agent and quantity.
+    steps
+        Steps of [0, T] for the reach sets; ``None`` chooses the fewest that work.
+    """
+
+    tol: float = 0.01
+    max_boxes: int = 20_000
+    steps: int | None = None
+
+
+@dataclass(frozen=True)
+class Bound:
+    """A rigorous upper bound with an attained lower value.
+
+    ``lower <= sup <= upper``; ``witness`` is a point of the set where the quantity is at
+    least ``lower``; ``tree`` is the bisection tree of the cover that proves ``upper``.
+    """
+
+    lower: float
+    upper: float
+    witness: tuple[float, ...]
+    boxes: int
+    tree: str
+    fault: str | None = None
+
+    @property
+    def gap(self) -> float:
+        """upper / lower - 1 (0 when both are 0, inf when only lower is 0)."""
+        if self.upper == self.lower:
+            return 0.0
+        if self.lower <= 0:
+            return math.inf
+        return self.upper / self.lower - 1.0
+
+
+@dataclass(frozen=True)
+class AgentBounds:
+    """The three bounds of one agent and the sets they are taken over."""
+
+    name: str
+    M: Bound
+    L1: Bound
+    L2: Bound
+    reach: Ball
+    inflated: Ball
+
+
+@dataclass(frozen=True)
+class BoundsResult:
+    """Everything a bounds run produced."""
+
+    network: Network
+    agents: tuple[AgentBounds, ...]
+    reach: ReachSets
+    settings: BoundSettings
+    seconds: float
+    stats: dict[str, float] = field(default_factory=dict)
+
+
+def _sqrt_up(x: np.ndarray) -> np.ndarray:
+    return np.asarray(ival.sqrt(ival.Interval(np.maximum(x, 0.0))).hi)
+
+
+def _sqrt_down(x: np.ndarray) -> np.ndarray:
+    return np.where(x > 0, np.asarray(ival.sqrt(ival.Interval(np.maximum(x, 0.0))).lo), 0.0)
+
+
+def _domain(
+    network: Network, group: LocalProblem, balls: list[Ball], own: list[Ball] | None
+) -> BallDomain:
+    n = network.n
+    a = len(group.agents)
+    blocks = group.degree + 1
+    c_lo = np.empty((a, blocks, n))
+    c_hi = np.empty((a, blocks, n))
+    r_lo = np.empty((a, blocks))
+    r_hi = np.empty((a, blocks))
+    for row, index in enumerate(group.agents):
+        for b, j in enumerate(neighbor_blocks(network, index)):
+            ball = own[index] if (own is not None and b == 0) else balls[j]
+            for d, value in enumerate(ball.center):
+                iv = ival.Interval(value)
+                c_lo[row, b, d], c_hi[row, b, d] = float(iv.lo), float(iv.hi)
+            r = ival.Interval(ball.radius)
+            r_lo[row, b], r_hi[row, b] = float(r.lo), float(r.hi)
+    return BallDomain(c_lo, c_hi, r_lo, r_hi)
+
+
+def _agent_names(network: Network, index: int, label: str) -> str:
+    """Spell a subexpression in the agent's own symbol names instead of canonical ones."""
+    agent = network.agents[index]
+    state = agent.state
+
+    def name(match: re.Match[str]) -> str:
+        if match.group(1) is not None:
+            return state[int(match.group(1))]
+        return f"{state[int(match.group(3))]}_{agent.neighbors[int(match.group(2))]}"
+
+    return re.sub(r"_o(\d+)|_n(\d+)_(\d+)", name, label)
+
+
+def _bound_all(
+    network: Network,
+    groups: list[LocalProblem],
+    quantity: Quantity,
+    balls: list[Ball],
+    own: list[Ball] | None,
+    settings: SearchSettings,
+    progress: Callable[[int], None] | None = None,
+) -> list[Bound]:
+    out: list[Bound | None] = [None] * len(network)
+    for group in groups:
+        if group.is_trivial(quantity):
+            for index in group.agents:
+                out[index] = Bound(0.0, 0.0, (), 0, "")
+            if progress:
+                progress(len(group.agents))
+            continue
+        result = maximise(group, quantity, _domain(network, group, balls, own), settings)
+        upper = _sqrt_up(result.phi_upper)
+        lower = _sqrt_down(result.phi_lower)
+        full, _, _ = group.programs(quantity)
+        for row, index in enumerate(group.agents):
+            f = result.fault[row]
+            out[index] = Bound(
+                float(lower[row]),
+                float(upper[row]),
+                tuple(float(v) for v in result.witness[row]),
+                int(result.boxes[row]),
+                result.tree[row],
+                _agent_names(network, index, full.labels[f]) if f >= 0 else None,
+            )
+        if progress:
+            progress(len(group.agents))
+    return [b for b in out if b is not None]
+
+
+def compute_bounds(
+    network: Network,
+    settings: BoundSettings | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> BoundsResult:
+    """Reach sets and rigorous bounds M(i), L_1(i), L_2(i) for every agent.
+
+    M(i) bounds |f_i| over R_i([0,T]) x prod_j R_j([0,T]) (dynamics:bound); L_1(i), L_2(i)
+    bound the spectral norms of D_{x_N} f_i and D_{x_i} f_i over
+    R_i^{c_i(tau)}([0,T-tau]) x prod_j R_j([0,T]) (dynamics:bound1), (dynamics:bound2).
+
+    Raises
+    ------
+    NotCertifiableError
+        When no reach-set enclosure exists or a bound is infinite; the message names the
+        agent and the subexpression and says what would help.
+    """
+    settings = settings or BoundSettings()
+    start = time.perf_counter()
+    groups = group_agents(network)
+    coarse = SearchSettings(tol=0.05, max_boxes=min(settings.max_boxes, 2000))
+    fine = SearchSettings(tol=settings.tol, max_boxes=settings.max_boxes)
+    centers = [a.x0 for a in network.agents]
+
+    def m_over(radii: list[Fraction]) -> tuple[np.ndarray, list[str | None]]:
+        balls = [Ball(c, r) for c, r in zip(centers, radii, strict=True)]
+        bounds = _bound_all(network, groups, Quantity.M, balls, None, coarse)
+        return np.array([b.upper for b in bounds]), [b.fault for b in bounds]
+
+    reach = construct_reach_sets(network, m_over, settings.steps)
+    t_reach = time.perf_counter() - start
+    total = len(network)
+    balls = [reach.over(i, network.T) for i in range(total)]
+
+    def tick(label: str) -> Callable[[int], None]:
+        done = [0]
+
+        def step(k: int) -> None:
+            done[0] += k
+            if progress:
+                progress(label, done[0], total)
+
+        return step
+
+    m_bounds = _bound_all(network, groups, Quantity.M, balls, None, fine, tick("M"))
+    # M(i) must also cover the verified rates of every step (constant:ci).
+    m_upper = [max(Fraction(b.upper), max(reach.rates[i])) for i, b in enumerate(m_bounds)]
+    m_bounds = [
+        Bound(b.lower, float(m), b.witness, b.boxes, b.tree, b.fault) if float(m) != b.upper else b
+        for b, m in zip(m_bounds, m_upper, strict=True)
+    ]
+    _check_finite(network, "M", m_bounds)
+    inflated = [reach.inflated(i, network.tau, Fraction(m_bounds[i].upper)) for i in range(total)]
+    l1 = _bound_all(network, groups, Quantity.L1, balls, inflated, fine, tick("L1"))
+    _check_finite(network, "L_1", l1)
+    l2 = _bound_all(network, groups, Quantity.L2, balls, inflated, fine, tick("L2"))
+    _check_finite(network, "L_2", l2)
+    agents = tuple(
+        AgentBounds(a.name, m_bounds[i], l1[i], l2[i], balls[i], inflated[i])
+        for i, a in enumerate(network.agents)
+    )
+    seconds = time.perf_counter() - start
+    stats = {
+        "reach_seconds": t_reach,
+        "boxes": float(sum(b.boxes for ag in agents for b in (ag.M, ag.L1, ag.L2))),
+        "steps": float(reach.steps),
+    }
+    return BoundsResult(network, agents, reach, settings, seconds, stats)
+
+
+def _check_finite(network: Network, label: str, bounds: list[Bound]) -> None:
+    for agent, b in zip(network.agents, bounds, strict=True):
+        if not math.isfinite(b.upper):
+            raise NotCertifiableError(
+                f"Agent {agent.name!r}: {label} is unbounded on its reach set because "
+                f"{b.fault or 'a subexpression'} is singular there; shorten the horizon T or "
+                "lower v_max so that the reach sets avoid the singularity."
+            )
+
+
+def _bound_json(b: Bound) -> dict[str, object]:
+    gap = b.gap
+    return {
+        "lower": b.lower,
+        "upper": b.upper,
+        "gap": gap if math.isfinite(gap) else None,
+        "witness": list(b.witness),
+        "boxes": b.boxes,
+        "tree": b.tree,
+    }
+
+
+def bounds_to_json(result: BoundsResult) -> dict[str, object]:
+    """The bounds run as JSON data: per agent the sets, each bound and its cover.
+
+    Floats are binary64 values spelled exactly by JSON numbers; exact set data are ints or
+    strings read by :class:`fractions.Fraction`. ``tree`` encodes the bisection tree of the
+    cover in preorder (``L`` leaf, ``P`` pruned, ``<d>.`` a split of variable d at the
+    midpoint of the box, left half first), starting from the bounding box of the balls.
+    """
+    reach = result.reach
+    return {
+        "format": "certify-bounds/1",
+        "network": result.network.name,
+        "tol": result.settings.tol,
+        "max_boxes": result.settings.max_boxes,
+        "reach": {
+            "construction": "growth-balls",
+            "steps": reach.steps,
+            "epsilon": str(reach.radii[0][0]),
+        },
+        "seconds": round(result.seconds, 3),
+        "agents": [
+            {
+                "name": a.name,
+                "reach": a.reach.to_json(),
+                "inflated": a.inflated.to_json(),
+                "step_rates": [str(m) for m in reach.rates[i]],
+                "M": _bound_json(a.M),
+                "L1": _bound_json(a.L1),
+                "L2": _bound_json(a.L2),
+            }
+            for i, a in enumerate(result.agents)
+        ],
+    }

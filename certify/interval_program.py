@@ -1,0 +1,251 @@
+"""Vectorised interval evaluation of SymPy expressions with outward rounding.
+
+A :class:`IntervalProgram` compiles a list of SymPy expressions into a straight-line
+program over the crival library (module ``ival``: IEEE 1788 intervals over NumPy arrays,
+correctly rounded elementary functions), shared subexpressions computed once. One call
+evaluates a whole batch of boxes.
+
+Domain problems are not errors of the call but properties of a box: a box on which a
+denominator contains zero, a logarithm or square root meets a non-positive or negative
+range, or any intermediate result is unbounded, is marked invalid and its outputs are
+``[-inf, inf]``. The branch and bound splits such boxes; when it cannot get rid of them the
+bound is infinite and :attr:`IntervalProgram.labels` names the subexpression at fault.
+
+Derivatives of ``abs`` are ``sign``, enclosed by its generalised gradient: ``[-1, 1]`` on
+an interval containing zero. ``DiracDelta`` (a second derivative of ``abs``) makes a box
+that meets its kink invalid, so only the natural extension is used there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+
+import ival
+import numpy as np
+import sympy
+
+__all__ = ["IntervalBatch", "IntervalProgram", "interval_constant"]
+
+FloatArray = np.ndarray
+
+
+@dataclass(frozen=True)
+class IntervalBatch:
+    """Outputs of a program on a batch of boxes.
+
+    Attributes
+    ----------
+    lo, hi
+        Arrays of shape (B, K): output k on box b lies in [lo[b, k], hi[b, k]].
+    invalid
+        Boolean array of shape (B,): the expressions are not defined (or not bounded) on
+        the whole box; its outputs are [-inf, inf].
+    fault
+        Integer array of shape (B,): index into :attr:`IntervalProgram.labels` of the first
+        subexpression that failed on an invalid box, -1 on valid ones.
+    """
+
+    lo: FloatArray
+    hi: FloatArray
+    invalid: np.ndarray
+    fault: np.ndarray
+
+
+def interval_constant(value: sympy.Expr) -> ival.Interval:
+    """A rigorous enclosure of a constant SymPy number."""
+    if isinstance(value, sympy.Rational):
+        return ival.Interval(Fraction(int(value.p), int(value.q)))
+    if value == sympy.pi:
+        return ival.atan(ival.Interval(1.0)) * 4
+    if value == sympy.E:
+        return ival.exp(ival.Interval(1.0))
+    if isinstance(value, sympy.Float):
+        # A Float is only ever produced by the user's Python code; its value is exact binary.
+        return ival.Interval(Fraction(str(value)))
+    raise TypeError(f"Cannot enclose the constant {value}.")
+
+
+_UNARY: dict[type, Callable[[ival.Interval], ival.Interval]] = {
+    sympy.sin: ival.sin,
+    sympy.cos: ival.cos,
+    sympy.tan: ival.tan,
+    sympy.exp: ival.exp,
+    sympy.tanh: ival.tanh,
+    sympy.atan: ival.atan,
+    sympy.sinh: ival.sinh,
+    sympy.cosh: ival.cosh,
+    sympy.Abs: abs,
+}
+
+
+class IntervalProgram:
+    """Compiled interval evaluation of ``exprs`` in the variables ``symbols``.
+
+    Parameters
+    ----------
+    exprs
+        The expressions (outputs), in SymPy.
+    symbols
+        The variables; column m of a batch is symbol m.
+
+    Examples
+    --------
+    >>> import numpy as np, sympy
+    >>> x = sympy.Symbol("x", real=True)
+    >>> prog = IntervalProgram([x**2 - x], [x])
+    >>> out = prog.evaluate(np.array([[0.0]]), np.array([[1.0]]))
+    >>> float(out.lo[0, 0]), float(out.hi[0, 0])
+    (-1.0, 1.0)
+    """
+
+    def __init__(self, exprs: Sequence[sympy.Expr], symbols: Sequence[sympy.Symbol]) -> None:
+        self.symbols = tuple(symbols)
+        self._slot: dict[sympy.Basic, int] = {}
+        self._ops: list[tuple[str, object, tuple[int, ...]]] = []
+        #: Text of every subexpression, for messages on invalid boxes.
+        self.labels: list[str] = []
+        for k, s in enumerate(self.symbols):
+            self._slot[s] = self._emit("var", k, (), str(s))
+        self.outputs = tuple(self._compile(e) for e in exprs)
+        self._unbounded_label = len(self.labels)
+        self.labels.append("an unbounded intermediate result (a pole of tan, or overflow)")
+
+    def _emit(self, op: str, data: object, args: tuple[int, ...], label: str) -> int:
+        self._ops.append((op, data, args))
+        self.labels.append(label if len(label) <= 80 else label[:77] + "...")
+        return len(self._ops) - 1
+
+    def _compile(self, expr: sympy.Basic) -> int:
+        if expr in self._slot:
+            return self._slot[expr]
+        slot = self._compile_new(expr)
+        self._slot[expr] = slot
+        return slot
+
+    def _compile_new(self, expr: sympy.Basic) -> int:
+        label = str(expr)
+        if expr.is_Symbol:
+            raise ValueError(f"The symbol {expr} is not a variable of this program.")
+        if expr.is_Rational or expr.is_Float or expr in (sympy.pi, sympy.E):
+            return self._emit("const", interval_constant(expr), (), label)
+        return self._compile_composite(expr, label)
+
+    def _compile_composite(self, expr: sympy.Basic, label: str) -> int:
+        if isinstance(expr, sympy.Add):
+            args = tuple(self._compile(a) for a in expr.args)
+            return self._emit("add", None, args, label)
+        if isinstance(expr, sympy.Mul):
+            num: list[int] = []
+            den: list[int] = []
+            for a in expr.args:
+                if isinstance(a, sympy.Pow) and a.exp.is_Integer and a.exp < 0:
+                    den.append(self._compile(sympy.Pow(a.base, -a.exp)))
+                else:
+                    num.append(self._compile(a))
+            if not num:
+                num.append(self._compile(sympy.Integer(1)))
+            slot = self._emit("mul", None, tuple(num), label) if len(num) > 1 else num[0]
+            if den:
+                d = self._emit("mul", None, tuple(den), label) if len(den) > 1 else den[0]
+                slot = self._emit("div", None, (slot, d), f"the denominator {self.labels[d]}")
+            return slot
+        if isinstance(expr, sympy.Pow):
+            base, e = expr.args
+            b = self._compile(base)
+            if e.is_Integer:
+                k = int(e)
+                if k >= 0:
+                    return self._emit("pown", k, (b,), label)
+                one = self._compile(sympy.Integer(1))
+                p = self._emit("pown", -k, (b,), label) if k != -1 else b
+                return self._emit("div", None, (one, p), label)
+            if e == sympy.Rational(1, 2):
+                return self._emit("sqrt", None, (b,), label)
+            if e.is_Rational:
+                return self._emit("powq", Fraction(int(e.p), int(e.q)), (b,), label)
+            raise ValueError(f"Unsupported power {expr}: exponents must be rational constants.")
+        func = type(expr)
+        if func in _UNARY:
+            return self._emit("unary", _UNARY[func], (self._compile(expr.args[0]),), label)
+        if func is sympy.log:
+            return self._emit("log", None, (self._compile(expr.args[0]),), label)
+        if func is sympy.sign:
+            return self._emit("sign", None, (self._compile(expr.args[0]),), label)
+        if func is sympy.DiracDelta and len(expr.args) == 1:
+            return self._emit("delta", None, (self._compile(expr.args[0]),), label)
+        raise ValueError(f"Cannot build an interval enclosure of {label!r}.")
+
+    def evaluate(self, lo: FloatArray, hi: FloatArray) -> IntervalBatch:
+        """Enclose every output on each box [lo[b], hi[b]] (arrays of shape (B, m))."""
+        lo = np.asarray(lo, dtype=float)
+        hi = np.asarray(hi, dtype=float)
+        batch = lo.shape[0]
+        values: list[ival.Interval] = []
+        invalid = np.zeros(batch, dtype=bool)
+        fault = np.full(batch, -1, dtype=np.int64)
+
+        def mark(bad: np.ndarray, index: int) -> None:
+            new = bad & ~invalid
+            fault[new] = index
+            invalid[...] = invalid | bad
+
+        for index, (op, data, args) in enumerate(self._ops):
+            if op == "var":
+                k = int(data)  # type: ignore[call-overload]
+                value = ival.Interval(lo[:, k].copy(), hi[:, k].copy())
+            elif op == "const":
+                value = data
+            elif op == "add":
+                value = values[args[0]]
+                for a in args[1:]:
+                    value = value + values[a]
+            elif op == "mul":
+                value = values[args[0]]
+                for a in args[1:]:
+                    value = value * values[a]
+            elif op == "div":
+                den = values[args[1]]
+                mark(np.broadcast_to((den.lo <= 0) & (den.hi >= 0), (batch,)), index)
+                value = values[args[0]] / den
+            elif op == "pown":
+                value = ival.pown(values[args[0]], int(data))  # type: ignore[call-overload]
+            elif op == "sqrt":
+                arg = values[args[0]]
+                mark(np.broadcast_to(arg.lo < 0, (batch,)), index)
+                value = ival.sqrt(arg)
+            elif op == "powq":
+                arg = values[args[0]]
+                q = data if isinstance(data, Fraction) else Fraction(str(data))
+                mark(np.broadcast_to(arg.lo <= 0 if q < 0 else arg.lo < 0, (batch,)), index)
+                value = ival.pow(arg, ival.Interval(q))
+            elif op == "log":
+                arg = values[args[0]]
+                mark(np.broadcast_to(arg.lo <= 0, (batch,)), index)
+                value = ival.log(arg)
+            elif op == "sign":
+                arg = values[args[0]]
+                s_lo = np.where(arg.lo < 0, -1.0, np.where(arg.lo > 0, 1.0, 0.0))
+                s_hi = np.where(arg.hi > 0, 1.0, np.where(arg.hi < 0, -1.0, 0.0))
+                value = ival.Interval(np.asarray(s_lo, float), np.asarray(s_hi, float))
+            elif op == "delta":
+                arg = values[args[0]]
+                mark(np.broadcast_to((arg.lo <= 0) & (arg.hi >= 0), (batch,)), index)
+                zero = np.zeros(np.broadcast(arg.lo, arg.hi).shape)
+                value = ival.Interval(zero, zero.copy())
+            else:  # unary
+                fn: Callable[[ival.Interval], ival.Interval] = data  # type: ignore[assignment]
+                value = fn(values[args[0]])
+            values.append(value)
+        out_lo = np.empty((batch, len(self.outputs)))
+        out_hi = np.empty((batch, len(self.outputs)))
+        for k, slot in enumerate(self.outputs):
+            v = values[slot]
+            out_lo[:, k] = np.broadcast_to(np.asarray(v.lo, float), (batch,))
+            out_hi[:, k] = np.broadcast_to(np.asarray(v.hi, float), (batch,))
+        unbounded = np.asarray(~(np.isfinite(out_lo) & np.isfinite(out_hi)).all(axis=1))
+        mark(unbounded, self._unbounded_label)
+        out_lo[invalid] = -np.inf
+        out_hi[invalid] = np.inf
+        return IntervalBatch(out_lo, out_hi, invalid, fault)

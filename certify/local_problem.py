@@ -1,0 +1,140 @@
+"""The local optimisation problems behind M(i), L_1(i) and L_2(i), in canonical variables.
+
+Every bound of agent i is a supremum over (x_i, x_{j_1}, ..., x_{j_{N_i}}), stacked into
+(N_i + 1) n canonical variables (own components first, then each neighbour's in order).
+Agents whose f_i is the same function of these variables (all template agents of one
+degree, or explicit agents written alike) share one :class:`LocalProblem`, so their bounds
+are computed in the same vectorised evaluations.
+
+The maximised quantity phi is smooth where possible and its square root is the bound:
+
+- M: phi = |f_i|^2 (dynamics:bound);
+- L_1: phi = lambda_max(A A^T) with A = D_{x_N} f_i (dynamics:bound1);
+- L_2: phi = lambda_max(A A^T) with A = D_{x_i} f_i (dynamics:bound2).
+
+For L the entries of G = A A^T (an n x n matrix) are the compiled outputs; sup of
+lambda_max(G) is the square of the supremum of the spectral norm of A.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from enum import Enum
+
+import sympy
+
+from certify.interval_program import IntervalProgram
+from dynamics import Agent, Network, PairwiseCoupling
+from dynamics.symbols import neighbor_symbols
+
+__all__ = ["LocalProblem", "Quantity", "canonical_symbols", "group_agents"]
+
+
+class Quantity(Enum):
+    """The three per-agent bounds of the paper's setting."""
+
+    M = "M"
+    L1 = "L1"
+    L2 = "L2"
+
+
+def canonical_symbols(n: int, degree: int) -> tuple[sympy.Symbol, ...]:
+    """Canonical variables: own components ``_o0..``, then neighbour k's ``_n{k}_0..``."""
+    own = [sympy.Symbol(f"_o{c}", real=True) for c in range(n)]
+    nbr = [sympy.Symbol(f"_n{k}_{c}", real=True) for k in range(degree) for c in range(n)]
+    return tuple(own + nbr)
+
+
+def _canonical_f(agent: Agent, network: Network) -> sympy.ImmutableMatrix:
+    n, degree = agent.n, len(agent.neighbors)
+    canon = canonical_symbols(n, degree)
+    if isinstance(agent.dynamics, PairwiseCoupling):
+        coupling = agent.dynamics
+        own = coupling.self_term.xreplace(dict(zip(agent.own_symbols, canon[:n], strict=True)))
+        total = sympy.Matrix(own)
+        template = neighbor_symbols(agent.state, "j")
+        for k in range(degree):
+            mapping = dict(zip(agent.own_symbols, canon[:n], strict=True))
+            mapping.update(zip(template, canon[n + k * n : n + (k + 1) * n], strict=True))
+            total += coupling.pair.xreplace(mapping)
+        return sympy.ImmutableMatrix(total)
+    return agent.f.xreplace(dict(zip(agent.symbols, canon, strict=True)))
+
+
+@dataclass
+class LocalProblem:
+    """One canonical f shared by a group of agents, with its compiled interval programs.
+
+    Attributes
+    ----------
+    f
+        f_i in canonical variables.
+    agents
+        Indices (in the network) of the agents with this f.
+    """
+
+    f: sympy.ImmutableMatrix
+    n: int
+    degree: int
+    agents: list[int] = field(default_factory=list)
+    _programs: dict[Quantity, tuple[IntervalProgram, IntervalProgram, int]] = field(
+        default_factory=dict, repr=False
+    )
+
+    @property
+    def symbols(self) -> tuple[sympy.Symbol, ...]:
+        """Canonical variables."""
+        return canonical_symbols(self.n, self.degree)
+
+    def entries(self, quantity: Quantity) -> list[sympy.Expr]:
+        """The expressions whose ranges determine phi for ``quantity``."""
+        syms = self.symbols
+        if quantity is Quantity.M:
+            return [sum((e**2 for e in self.f), sympy.Integer(0))]
+        block = syms[: self.n] if quantity is Quantity.L2 else syms[self.n :]
+        A = self.f.jacobian(list(block))
+        G = A * A.T
+        return [G[a, b] for a in range(self.n) for b in range(a, self.n)]
+
+    def programs(self, quantity: Quantity) -> tuple[IntervalProgram, IntervalProgram, int]:
+        """(values-and-gradients program, values-only program, number of entries)."""
+        if quantity not in self._programs:
+            entries = self.entries(quantity)
+            syms = self.symbols
+            grads = [sympy.diff(e, s) for e in entries for s in syms]
+            full = IntervalProgram([*entries, *grads], syms)
+            values = IntervalProgram(entries, syms)
+            self._programs[quantity] = (full, values, len(entries))
+        return self._programs[quantity]
+
+    def is_trivial(self, quantity: Quantity) -> bool:
+        """Whether phi is identically zero (for example L_1 without neighbours)."""
+        if quantity is Quantity.L1 and self.degree == 0:
+            return True
+        return all(e == 0 for e in self.entries(quantity))
+
+
+def group_agents(network: Network) -> list[LocalProblem]:
+    """Group the agents of ``network`` by their canonical f_i (template agents by degree)."""
+    groups: dict[object, LocalProblem] = {}
+    for index, agent in enumerate(network.agents):
+        if isinstance(agent.dynamics, PairwiseCoupling):
+            key: object = ("template", id(agent.dynamics), len(agent.neighbors))
+            if key not in groups:
+                groups[key] = LocalProblem(
+                    _canonical_f(agent, network), agent.n, len(agent.neighbors)
+                )
+        else:
+            f = _canonical_f(agent, network)
+            key = ("explicit", f)
+            if key not in groups:
+                groups[key] = LocalProblem(f, agent.n, len(agent.neighbors))
+        groups[key].agents.append(index)
+    return list(groups.values())
+
+
+def neighbor_blocks(network: Network, index: int) -> Sequence[int]:
+    """Agent indices of the variable blocks of agent ``index``: itself, then neighbours."""
+    agent = network.agents[index]
+    return [index, *(network.index(j) for j in agent.neighbors)]

@@ -1,0 +1,177 @@
+"""Over-approximated reach sets: balls growing at each agent's speed bound (THEORY.md).
+
+R_i([0, t]) = int B(X_i0; r_i(t)) with r_i(0) = eps and r_i growing at rate rho_i = M_i + v_max(i)
+on each of S equal steps of [0, T]. On step k the rates must be a post-fixed point: the
+rigorous bound of |f_i| over the balls the step ends with must not exceed M_{i,k}. Then
+while every agent is inside its ball, |dx_i/dt| <= rho_i, so no agent can be the first to
+leave (first-exit-time argument): the sets contain every trajectory under every admissible
+input. More steps reach longer horizons, each with its own enclosure.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+
+from certify.errors import NotCertifiableError
+from certify.sets import Ball
+from dynamics import Network
+
+__all__ = ["EPSILON", "ReachSets", "construct_reach_sets"]
+
+#: The initial radius eps > 0 of every reach set (exact: 2^-20).
+EPSILON = Fraction(1, 2**20)
+
+#: bound(radii) -> per-agent rigorous upper bounds of |f_i| over balls of the given radii.
+RadiusBound = Callable[[list[Fraction]], tuple[np.ndarray, list[str | None]]]
+
+
+@dataclass(frozen=True)
+class ReachSets:
+    """Growth balls of all agents over S steps of [0, T].
+
+    Attributes
+    ----------
+    centers
+        X_i0 per agent.
+    radii
+        radii[i][k] = r_i(t_k), k = 0..S, t_k = k T / S; r_i(0) = eps.
+    rates
+        rates[i][k] = M_{i,k}, the verified speed bound of f_i on step k.
+    v_max
+        v_max(i) per agent.
+    T
+        The horizon.
+    """
+
+    centers: tuple[tuple[Fraction, ...], ...]
+    radii: tuple[tuple[Fraction, ...], ...]
+    rates: tuple[tuple[Fraction, ...], ...]
+    v_max: tuple[Fraction, ...]
+    T: Fraction
+
+    @property
+    def steps(self) -> int:
+        """Number S of steps of [0, T]."""
+        return len(self.radii[0]) - 1
+
+    def radius_at(self, i: int, t: Fraction) -> Fraction:
+        """r_i(t), exactly (piecewise linear in t)."""
+        h = self.T / self.steps
+        k = min(int(t / h), self.steps - 1)
+        return self.radii[i][k] + (self.rates[i][k] + self.v_max[i]) * (t - k * h)
+
+    def over(self, i: int, t: Fraction) -> Ball:
+        """R_i([0, t]) in closed form (the balls are nested, so the last one)."""
+        return Ball(self.centers[i], self.radius_at(i, t))
+
+    def inflated(self, i: int, tau: Fraction, m: Fraction) -> Ball:
+        """R_i^{c_i(tau)}([0, T - tau]) with c_i(tau) = (M(i) + v_max(i)) tau (constant:ci)."""
+        return Ball(self.centers[i], self.radius_at(i, self.T - tau) + (m + self.v_max[i]) * tau)
+
+
+def _up(x: float) -> Fraction:
+    """The binary64 number just above ``x``, exactly."""
+    return Fraction(math.nextafter(x, math.inf))
+
+
+def _step(
+    radii: list[Fraction], v: list[Fraction], h: Fraction, bound: RadiusBound, network: Network
+) -> list[Fraction]:
+    """A verified post-fixed point M of one step starting from ``radii``."""
+
+    def ends(m: list[Fraction]) -> list[Fraction]:
+        return [r + (mi + vi) * h for r, mi, vi in zip(radii, m, v, strict=True)]
+
+    start, _ = bound(list(radii))
+    m = [_up(float(x) * 1.1 + 1e-6) for x in start]
+    verified: list[Fraction] | None = None
+    worst: tuple[int, float] = (0, 0.0)
+    for _ in range(40):
+        values, faults = bound(ends(m))
+        if not np.isfinite(values).all():
+            i = int(np.argmax(~np.isfinite(values)))
+            raise NotCertifiableError(
+                f"Agent {network.agents[i].name!r}: |f| is unbounded on its reach set "
+                f"({faults[i] or 'a singular subexpression'}); shorten the horizon T or "
+                "lower v_max so the reach sets stay where f is defined."
+            )
+        ok = all(Fraction(float(b)) <= mi for b, mi in zip(values, m, strict=True))
+        if ok:
+            verified = m
+            tighter = [_up(float(b) * (1 + 1e-6)) for b in values]
+            if all(t >= mi * Fraction(999, 1000) for t, mi in zip(tighter, m, strict=True)):
+                break
+            m = tighter
+            continue
+        if verified is not None:
+            break
+        growth = [float(b) / float(mi) for b, mi in zip(values, m, strict=True)]
+        i = int(np.argmax(growth))
+        worst = (i, growth[i])
+        m = [_up(max(float(mi), float(b)) * 1.2) for b, mi in zip(values, m, strict=True)]
+        if max(float(x) for x in m) > 1e12:
+            break
+    if verified is None:
+        name = network.agents[worst[0]].name
+        raise NotCertifiableError(
+            f"Agent {name!r}: no reach-set enclosure exists on a step of length {float(h):g}."
+        )
+    return verified
+
+
+def construct_reach_sets(
+    network: Network, bound: RadiusBound, steps: int | None = None
+) -> ReachSets:
+    """Growth-ball reach sets with verified post-fixed points, subdividing [0, T] as needed.
+
+    Parameters
+    ----------
+    network
+        The network.
+    bound
+        Rigorous per-agent upper bounds of |f_i| over balls of given radii around X_0.
+    steps
+        Number of steps; ``None`` tries 1, 2, 4, ... 64 and keeps the first that works.
+
+    Raises
+    ------
+    NotCertifiableError
+        When no enclosure exists, naming the agent and what to change.
+    """
+    v = [a.v_max for a in network.agents]
+    tries = [steps] if steps else [1, 2, 4, 8, 16, 32, 64]
+    last: NotCertifiableError | None = None
+    for s in tries:
+        h = network.T / s
+        radii = [[EPSILON] for _ in network.agents]
+        rates: list[list[Fraction]] = [[] for _ in network.agents]
+        try:
+            for _ in range(s):
+                current = [r[-1] for r in radii]
+                m = _step(current, v, h, bound, network)
+                for i, mi in enumerate(m):
+                    rates[i].append(mi)
+                    radii[i].append(current[i] + (mi + v[i]) * h)
+        except NotCertifiableError as exc:
+            last = exc
+            continue
+        return ReachSets(
+            centers=tuple(a.x0 for a in network.agents),
+            radii=tuple(tuple(r) for r in radii),
+            rates=tuple(tuple(r) for r in rates),
+            v_max=tuple(v),
+            T=network.T,
+        )
+    if last is None:  # pragma: no cover - tries is never empty
+        raise NotCertifiableError("No reach-set enclosure was attempted.")
+    if "unbounded" in str(last):
+        raise last
+    raise NotCertifiableError(
+        f"{str(last).rstrip('.')} even with {tries[-1]} steps: the coupling grows faster than "
+        "the reach sets can contain; shorten the horizon T, lower v_max or weaken the coupling."
+    )
