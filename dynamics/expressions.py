@@ -268,9 +268,26 @@ def parse_expression(
         raise ExpressionError(field, "the expression is too deeply nested to parse.") from None
     parser = _Parser(text.strip(), names, field, explain_unknown)
     try:
-        return parser.build(tree, 0)
+        return _stable(parser.build(tree, 0), field)
     except RecursionError:
         raise ExpressionError(field, "the expression is too deeply nested to parse.") from None
+
+
+def _stable(expr: sympy.Expr, field: str) -> sympy.Expr:
+    """The form of ``expr`` that printing and parsing again leave unchanged.
+
+    SymPy's automatic simplification is not idempotent through text (``-(a)*b`` may come back
+    with the sign distributed), so a model keeps the fixed point of print-then-parse; then a
+    spec written from a model loads back to an equal model.
+    """
+    for _ in range(4):
+        text = expression_text(expr)
+        names = {str(s): s for s in expr.free_symbols}
+        again = _Parser(text, names, field, None).build(ast.parse(text, mode="eval"), 0)
+        if again == expr:
+            return expr
+        expr = again
+    return expr
 
 
 class _SpecPrinter(StrPrinter):  # type: ignore[misc]
