@@ -204,12 +204,19 @@ def compute_bounds(
     fine = SearchSettings(tol=settings.tol, max_boxes=settings.max_boxes)
     centers = [a.x0 for a in network.agents]
 
-    def m_over(radii: list[Fraction]) -> tuple[np.ndarray, list[str | None]]:
+    def m_over(
+        radii: list[Fraction], search: SearchSettings
+    ) -> tuple[np.ndarray, list[str | None]]:
         balls = [Ball(c, r) for c, r in zip(centers, radii, strict=True)]
-        bounds = _bound_all(network, groups, Quantity.M, balls, None, coarse)
+        bounds = _bound_all(network, groups, Quantity.M, balls, None, search)
         return np.array([b.upper for b in bounds]), [b.fault for b in bounds]
 
-    reach = construct_reach_sets(network, m_over, settings.steps)
+    reach = construct_reach_sets(
+        network,
+        lambda radii: m_over(radii, coarse),
+        settings.steps,
+        refine=lambda radii: m_over(radii, fine),
+    )
     t_reach = time.perf_counter() - start
     total = len(network)
     balls = [reach.over(i, network.T) for i in range(total)]

@@ -35,10 +35,13 @@ class SearchSettings:
         Stop refining once upper/lower <= 1 + tol for the square-rooted bound.
     max_boxes
         Budget: boxes evaluated per agent.
+    chunk
+        Most boxes split per round (bounds the memory of one vectorised evaluation).
     """
 
     tol: float = 0.01
     max_boxes: int = 20_000
+    chunk: int = 32_768
 
 
 @dataclass(frozen=True)
@@ -134,14 +137,23 @@ def _entry_enclosures(
     hi: np.ndarray,
     owner: np.ndarray,
     domain: BallDomain,
-) -> tuple[ival.Interval, np.ndarray, np.ndarray]:
-    """Entry enclosures over box meet balls, shape (B, E); invalid mask; fault index.
+) -> tuple[ival.Interval, np.ndarray, np.ndarray, np.ndarray]:
+    """Entry enclosures over box meet balls, shape (B, E); invalid mask; fault; smear.
+
+    The smear of variable v, sum over entries of |de/dv(X)| wid(X_v), estimates how much
+    of the enclosure's width that variable causes; boxes are split where it is largest.
 
     Each entry e is enclosed by the natural extension met with the mean-value form
-    e(c) + sum_b min(box term_b, ball term_b): the linear term of block b ranges over the
-    box, and also over the ball B(C_b; R_b) it must lie in, where it is at most
-    grad_b . (C_b - c_b) + R_b |grad_b|. On boxes straddling a sphere the ball term removes
-    the corners outside the set, so the overestimation stays second order there too.
+    e(x) in e(c) + G . (x - c) with G the interval gradient over the box. Splitting
+    G = g + D with g its midpoint (a point) and |D_v| <= delta_v,
+
+        e(x) <= e(c) + sum_b max_{x_b in box_b and ball_b} g_b . (x_b - c_b) + sum_v delta_v |x_v - c_v|,
+
+    and the maximum of the fixed linear function over box_b meet ball_b is at most the smaller
+    of its maxima over the box (sum |g_v| rad_v) and over the ball (g_b . (C_b - c_b) +
+    R_b |g_b|). The last sum is second order in the box width, and near a maximiser on a
+    sphere the ball term is too, so boxes straddling the boundary of the set are enclosed
+    with second-order accuracy (likewise for the lower end).
     """
     full, values, n_entries = problem.programs(quantity)
     m = lo.shape[1]
@@ -157,85 +169,102 @@ def _entry_enclosures(
     e_lo = nat.lo[:, :n_entries].copy()
     e_hi = nat.hi[:, :n_entries].copy()
     ok = ~(nat.invalid | at_c.invalid)
-    for e in range(n_entries):
-        up = ival.Interval(at_c.hi[:, e])
-        down = ival.Interval(at_c.lo[:, e])
-        for b in range(blocks):
-            box_term = ival.Interval(np.zeros(lo.shape[0]))
-            shift = ival.Interval(np.zeros(lo.shape[0]))
-            mag2 = ival.Interval(np.zeros(lo.shape[0]))
-            for v in range(b * n, (b + 1) * n):
-                k = n_entries + e * m + v
-                g = ival.Interval(nat.lo[:, k], nat.hi[:, k])
-                box_term = box_term + g * ival.Interval(dx.lo[:, v], dx.hi[:, v])
-                shift = shift + g * ival.Interval(offset.lo[:, v], offset.hi[:, v])
-                mag = np.maximum(np.abs(nat.lo[:, k]), np.abs(nat.hi[:, k]))
-                mag2 = mag2 + ival.sqr(ival.Interval(mag))
-            reach = ival.sqrt(mag2) * ival.Interval(radius_hi[:, b])
-            reach_hi = ival.Interval(np.asarray(reach.hi))
-            ball_up = (ival.Interval(np.asarray(shift.hi)) + reach_hi).hi
-            ball_down = (ival.Interval(np.asarray(shift.lo)) - reach_hi).lo
-            up = up + ival.Interval(np.minimum(box_term.hi, ball_up))
-            down = down + ival.Interval(np.maximum(box_term.lo, ball_down))
-        e_lo[:, e] = np.where(ok, np.maximum(e_lo[:, e], down.lo), e_lo[:, e])
-        e_hi[:, e] = np.where(ok, np.minimum(e_hi[:, e], up.hi), e_hi[:, e])
-    return ival.Interval(e_lo, e_hi), nat.invalid, nat.fault
+    dx_mag = np.maximum(np.abs(dx.lo), np.abs(dx.hi))
+    batch = lo.shape[0]
+    smear = np.zeros((batch, m))
+    with np.errstate(invalid="ignore"):
+        for e in range(n_entries):
+            grad_lo = nat.lo[:, n_entries + e * m : n_entries + (e + 1) * m]
+            grad_hi = nat.hi[:, n_entries + e * m : n_entries + (e + 1) * m]
+            g_mid = np.where(ok[:, None], 0.5 * (grad_lo + grad_hi), 0.0)
+            smear += np.where(
+                ok[:, None], np.maximum(np.abs(grad_lo), np.abs(grad_hi)) * dx_mag, 0.0
+            )
+            g_iv = _iv(g_mid)
+            spread = np.maximum((_iv(grad_hi) - g_iv).hi, (g_iv - _iv(grad_lo)).hi)
+            spread = np.where(ok[:, None], spread, 0.0)
+            rest = _iv(spread) * _iv(dx_mag)
+            remainder = ival.Interval(np.zeros(batch))
+            for v in range(m):
+                remainder = remainder + ival.Interval(rest.lo[:, v], rest.hi[:, v])
+            rem = ival.Interval(np.asarray(remainder.hi))
+            up = ival.Interval(at_c.hi[:, e]) + rem
+            down = ival.Interval(at_c.lo[:, e]) - rem
+            lin_box = g_iv * dx
+            lin_off = g_iv * offset
+            sq = g_iv * g_iv
+            for b in range(blocks):
+                box_term = ival.Interval(np.zeros(batch))
+                shift = ival.Interval(np.zeros(batch))
+                norm2 = ival.Interval(np.zeros(batch))
+                for v in range(b * n, (b + 1) * n):
+                    box_term = box_term + ival.Interval(lin_box.lo[:, v], lin_box.hi[:, v])
+                    shift = shift + ival.Interval(lin_off.lo[:, v], lin_off.hi[:, v])
+                    norm2 = norm2 + ival.Interval(sq.lo[:, v], sq.hi[:, v])
+                reach = ival.sqrt(norm2) * ival.Interval(radius_hi[:, b])
+                reach_hi = ival.Interval(np.asarray(reach.hi))
+                ball_up = (ival.Interval(np.asarray(shift.hi)) + reach_hi).hi
+                ball_down = (ival.Interval(np.asarray(shift.lo)) - reach_hi).lo
+                up = up + ival.Interval(np.minimum(box_term.hi, ball_up))
+                down = down + ival.Interval(np.maximum(box_term.lo, ball_down))
+            e_lo[:, e] = np.where(ok, np.maximum(e_lo[:, e], down.lo), e_lo[:, e])
+            e_hi[:, e] = np.where(ok, np.minimum(e_hi[:, e], up.hi), e_hi[:, e])
+    width = hi - lo
+    smear = np.where(ok[:, None] & np.isfinite(smear), smear, width)
+    smear = np.where((smear.max(axis=1) > 0)[:, None], smear, width)
+    return ival.Interval(e_lo, e_hi), nat.invalid, nat.fault, smear
 
 
 def _lambda_max_upper(n: int, entries: ival.Interval) -> np.ndarray:
-    """Upper bound of lambda_max(G) over every symmetric G in the interval matrix."""
+    """Upper bound of lambda_max(G) over every symmetric G in the interval matrix.
 
-    def g(a: int, b: int) -> ival.Interval:
+    lambda_max(G) <= lambda_max(H) with H_aa = sup G_aa and H_ab = sup |G_ab| (for a unit u,
+    u^T G u <= |u|^T H |u|), and lambda_max(H) is nondecreasing in every entry of H. For
+    n = 2 this is exact: the closed form at the corner (sup a, sup |b|, sup c). For n >= 3,
+    lambda_max(H) is bounded by a shift s verified by Sylvester's criterion on s I - H (n = 3)
+    or by Gershgorin's theorem.
+    """
+
+    def index(a: int, b: int) -> int:
         a, b = min(a, b), max(a, b)
-        k = a * n - a * (a - 1) // 2 + (b - a)
-        return ival.Interval(entries.lo[:, k], entries.hi[:, k])
+        return a * n - a * (a - 1) // 2 + (b - a)
 
+    hi = np.asarray(entries.hi)
+    mag = np.maximum(np.abs(np.asarray(entries.lo)), np.abs(hi))
     if n == 1:
-        return np.asarray(g(0, 0).hi)
+        return np.asarray(hi[:, 0])
     if n == 2:
-        a, b, c = g(0, 0), g(0, 1), g(1, 1)
+        a, b, c = _iv(hi[:, 0]), _iv(mag[:, 1]), _iv(hi[:, 2])
         half = ival.Interval(0.5)
         lam = (a + c) * half + ival.sqrt(ival.sqr((a - c) * half) + ival.sqr(b))
         return np.asarray(lam.hi)
-    # Gershgorin over the interval matrix: rigorous for every n, tight when G is diagonal.
-    bound = np.full(entries.lo.shape[0], -np.inf)
+    H = np.empty((hi.shape[0], n, n))
     for a in range(n):
-        row = g(a, a)
         for b in range(n):
-            if b != a:
-                mag = np.maximum(np.abs(g(a, b).lo), np.abs(g(a, b).hi))
-                row = row + ival.Interval(mag, mag)
-        bound = np.maximum(bound, row.hi)
+            H[:, a, b] = hi[:, index(a, a)] if a == b else mag[:, index(a, b)]
+    row = ival.Interval(H[:, :, 0])
+    for b in range(1, n):
+        row = row + ival.Interval(H[:, :, b])
+    gersh = np.asarray(row.hi).max(axis=1)
     if n == 3:
-        bound = np.minimum(bound, _weyl_upper(entries, g))
-    return bound
+        return np.minimum(gersh, _sylvester_upper(H))
+    return gersh
 
 
-def _weyl_upper(entries: ival.Interval, get: Callable[[int, int], ival.Interval]) -> np.ndarray:
-    """lambda_max <= lambda_max(mid G) + ||rad G||_F, lambda_max(mid G) verified by Sylvester."""
-    n = 3
-    batch = entries.lo.shape[0]
-    mid = np.empty((batch, n, n))
-    rad2 = ival.Interval(np.zeros(batch))
-    for a in range(n):
-        for b in range(n):
-            e = get(a, b)
-            mid[:, a, b] = 0.5 * (e.lo + e.hi)
-            above = (_iv(e.hi) - _iv(mid[:, a, b])).hi
-            below = (_iv(mid[:, a, b]) - _iv(e.lo)).hi
-            rr = ival.Interval(np.maximum(above, below))
-            rad2 = rad2 + rr * rr
-    finite = np.asarray(np.isfinite(mid).all(axis=(1, 2)))
-    safe = np.where(finite[:, None, None], mid, 0.0)
+def _sylvester_upper(H: np.ndarray) -> np.ndarray:
+    """A verified upper bound of lambda_max of each 3 x 3 symmetric matrix H[k]."""
+    finite = np.isfinite(H).all(axis=(1, 2))
+    safe = np.where(finite[:, None, None], H, 0.0)
     est = np.linalg.eigvalsh(safe)[:, -1]
     shift = est + 1e-12 * np.abs(est) + 1e-300
-    for _ in range(3):
+    ok = np.zeros(H.shape[0], dtype=bool)
+    for _ in range(4):
         s = [
             [
-                _iv(shift * (a == b) - mid[:, a, b]) if a != b else _iv(shift) - _iv(mid[:, a, a])
-                for b in range(n)
+                (_iv(shift) - _iv(safe[:, a, a])) if a == b else (-_iv(safe[:, a, b]))
+                for b in range(3)
             ]
-            for a in range(n)
+            for a in range(3)
         ]
         d1 = s[0][0]
         d2 = s[0][0] * s[1][1] - s[0][1] * s[1][0]
@@ -248,8 +277,7 @@ def _weyl_upper(entries: ival.Interval, get: Callable[[int, int], ival.Interval]
         if ok.all():
             break
         shift = np.where(ok, shift, shift + 1e-9 * np.abs(shift) + 1e-200)
-    upper = (_iv(shift) + ival.sqrt(rad2)).hi
-    return np.where(ok & finite, upper, np.inf)
+    return np.where(ok & finite, shift, np.inf)
 
 
 def _phi_upper(problem: LocalProblem, quantity: Quantity, entries: ival.Interval) -> np.ndarray:
@@ -298,111 +326,191 @@ def maximise(
 ) -> SearchResult:
     """Rigorous enclosure of sup phi over each agent's product of balls.
 
+    Best-first branch and bound: every round splits, at the midpoint of its widest side, the
+    boxes whose upper bounds exceed their agent's target (best lower bound times
+    (1 + tol)^2) by the most, at most ``settings.chunk`` of them, and evaluates the halves.
+    The best candidates are polished with CasADi once the search has narrowed them down.
+
     Returns, per agent of the group, ``phi_lower <= sup phi <= phi_upper`` with a witness
     point attaining ``phi_lower``, the number of boxes evaluated, and the bisection tree in
-    preorder: ``L`` a leaf, ``P`` a pruned box, ``<d>.`` a split of dimension d at the
+    preorder: ``L`` a leaf, ``P`` a pruned box, ``<d>.`` a split of variable d at the
     midpoint (left half first).
     """
     n_agents = domain.center_lo.shape[0]
     lo0, hi0 = initial_boxes(domain)
-    lo0.shape[1]
     ratio = (1.0 + settings.tol) ** 2
     phi_lower = np.full(n_agents, -np.inf)
     witness = 0.5 * (lo0 + hi0)
     leaf_upper = np.full(n_agents, -np.inf)
     boxes = np.zeros(n_agents, dtype=np.int64)
     fault = np.full(n_agents, -1, dtype=np.int64)
-    # The tree, as node records: children or a leaf mark, built as boxes are processed.
-    split_dim: list[int] = []
-    children: list[tuple[int, int]] = []
-    kind: list[str] = []
+    tree = _Tree(n_agents)
 
-    def new_nodes(count: int) -> np.ndarray:
-        start = len(kind)
-        kind.extend(["?"] * count)
-        split_dim.extend([-1] * count)
-        children.extend([(-1, -1)] * count)
-        return np.arange(start, start + count)
-
-    lo, hi = lo0, hi0
-    owner = np.arange(n_agents)
-    node = new_nodes(n_agents)
-    roots = node.copy()
-    while lo.shape[0]:
+    def evaluate(
+        lo: np.ndarray, hi: np.ndarray, owner: np.ndarray, node: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Prune, enclose and sample a batch; returns the surviving boxes with uppers."""
         np.add.at(boxes, owner, 1)
         missed = _misses(lo, hi, owner, domain)
-        for nd in node[missed]:
-            kind[nd] = "P"
+        tree.mark(node[missed], _PRUNED)
         keep = ~missed
         lo, hi, owner, node = lo[keep], hi[keep], owner[keep], node[keep]
         if not lo.shape[0]:
-            break
-        entries, invalid, box_fault = _entry_enclosures(problem, quantity, lo, hi, owner, domain)
-        upper = _phi_upper(problem, quantity, entries)
-        upper = np.where(invalid, np.inf, upper)
-        # Candidate points: the centres, moved into the balls, verified to lie in the set.
+            return lo, hi, owner, node, np.empty(0), np.empty((0, lo.shape[1]))
+        entries, invalid, box_fault, smear = _entry_enclosures(
+            problem, quantity, lo, hi, owner, domain
+        )
+        upper = np.where(invalid, np.inf, _phi_upper(problem, quantity, entries))
+        bad = invalid & (fault[owner] < 0)
+        fault[owner[bad]] = box_fault[bad]
         cand = _project(0.5 * (lo + hi), owner, domain)
+        offer(cand, owner)
+        return lo, hi, owner, node, upper, smear
+
+    def offer(cand: np.ndarray, owner: np.ndarray) -> None:
         inside = _inside(cand, owner, domain)
-        values = np.full(lo.shape[0], -np.inf)
-        if inside.any():
-            values[inside] = _phi_lower_at(problem, quantity, cand[inside])
+        if not inside.any():
+            return
+        cand, owner = cand[inside], owner[inside]
+        values = _phi_lower_at(problem, quantity, cand)
         order = np.argsort(values)
         best_of = np.full(n_agents, -1)
-        best_of[owner[order]] = order  # the last write per agent is its best candidate
+        best_of[owner[order]] = order
         has = best_of >= 0
-        improved = has & (values[np.maximum(best_of, 0)] > phi_lower)
-        idx = best_of[improved]
-        phi_lower[improved] = values[idx]
-        witness[improved] = cand[idx]
-        # Which boxes are done: upper within tolerance of the agent's best lower bound.
+        idx = best_of[has]
+        better = values[idx] > phi_lower[has]
+        agents = np.flatnonzero(has)[better]
+        phi_lower[agents] = values[idx[better]]
+        witness[agents] = cand[idx[better]]
+
+    lo, hi, owner, node, upper, smear = evaluate(lo0, hi0, np.arange(n_agents), tree.roots)
+    polished = False
+    rounds = 0
+    while lo.shape[0]:
+        rounds += 1
         target = np.where(phi_lower > 0, phi_lower * ratio, phi_lower)[owner]
-        done = (upper <= target) | (upper <= 0)
-        over = boxes[owner] >= settings.max_boxes
-        stop = done | over
-        for nd in node[stop]:
-            kind[nd] = "L"
-        np.maximum.at(leaf_upper, owner[stop], upper[stop])
-        bad = stop & invalid
-        if bad.any():
-            fault[owner[bad]] = np.where(fault[owner[bad]] < 0, box_fault[bad], fault[owner[bad]])
-        split = ~stop
-        if not split.any():
+        done = (upper <= target) | (upper <= 0) | (boxes[owner] >= settings.max_boxes)
+        if done.any():
+            tree.mark(node[done], _LEAF)
+            np.maximum.at(leaf_upper, owner[done], upper[done])
+            keep = ~done
+            lo, hi, owner, node, upper, target, smear = (
+                lo[keep],
+                hi[keep],
+                owner[keep],
+                node[keep],
+                upper[keep],
+                target[keep],
+                smear[keep],
+            )
+        if not lo.shape[0]:
             break
-        slo, shi, sown, snode = lo[split], hi[split], owner[split], node[split]
-        width = shi - slo
-        dim = np.argmax(width, axis=1)
+        if not polished and (rounds >= 4 or lo.shape[0] > settings.chunk):
+            polished = True
+            _polish_witnesses(problem, quantity, domain, witness, offer)
+            continue
+        # Best first: the boxes farthest above their target, at most `chunk` per round.
+        excess = np.where(np.isfinite(upper), upper - target, np.inf)
+        if lo.shape[0] > settings.chunk:
+            pick = np.argpartition(-excess, settings.chunk)[: settings.chunk]
+            chosen = np.zeros(lo.shape[0], dtype=bool)
+            chosen[pick] = True
+        else:
+            chosen = np.ones(lo.shape[0], dtype=bool)
+        slo, shi, sown, snode = lo[chosen], hi[chosen], owner[chosen], node[chosen]
+        dim = np.argmax(smear[chosen], axis=1)
+        rest = ~chosen
+        lo, hi, owner, node, upper = lo[rest], hi[rest], owner[rest], node[rest], upper[rest]
+        smear = smear[rest]
         rows = np.arange(slo.shape[0])
         mid = 0.5 * (slo[rows, dim] + shi[rows, dim])
         left_hi = shi.copy()
         left_hi[rows, dim] = mid
         right_lo = slo.copy()
         right_lo[rows, dim] = mid
-        left_nodes = new_nodes(len(rows))
-        right_nodes = new_nodes(len(rows))
-        for k, nd in enumerate(snode):
-            kind[nd] = "S"
-            split_dim[nd] = int(dim[k])
-            children[nd] = (int(left_nodes[k]), int(right_nodes[k]))
-        lo = np.concatenate([slo, right_lo])
-        hi = np.concatenate([left_hi, shi])
-        owner = np.concatenate([sown, sown])
-        node = np.concatenate([left_nodes, right_nodes])
-    trees = [_encode(int(r), kind, split_dim, children) for r in roots]
-    return SearchResult(phi_lower, leaf_upper, witness, boxes, trees, fault.tolist())
+        first = tree.split(snode, dim)
+        c_lo = np.concatenate([slo, right_lo])
+        c_hi = np.concatenate([left_hi, shi])
+        c_own = np.concatenate([sown, sown])
+        c_node = np.concatenate([first, first + 1])
+        c_lo, c_hi, c_own, c_node, c_up, c_smear = evaluate(c_lo, c_hi, c_own, c_node)
+        lo = np.concatenate([lo, c_lo])
+        hi = np.concatenate([hi, c_hi])
+        owner = np.concatenate([owner, c_own])
+        node = np.concatenate([node, c_node])
+        upper = np.concatenate([upper, c_up])
+        smear = np.concatenate([smear, c_smear])
+    return SearchResult(phi_lower, leaf_upper, witness, boxes, tree.encode(), fault.tolist())
 
 
-def _encode(
-    root: int, kind: list[str], split_dim: list[int], children: list[tuple[int, int]]
-) -> str:
-    out: list[str] = []
-    stack = [root]
-    while stack:
-        nd = stack.pop()
-        if kind[nd] == "S":
-            out.append(f"{split_dim[nd]}.")
-            left, right = children[nd]
-            stack.append(right)
-            stack.append(left)
-        else:
-            out.append(kind[nd])
-    return "".join(out)
+def _polish_witnesses(
+    problem: LocalProblem,
+    quantity: Quantity,
+    domain: BallDomain,
+    witness: np.ndarray,
+    offer: Callable[[np.ndarray, np.ndarray], None],
+) -> None:
+    from certify.polish import polish
+
+    centers = 0.5 * (domain.center_lo + domain.center_hi)
+    points = polish(problem, quantity, centers, domain.radius_lo, witness)
+    owner = np.arange(points.shape[0])
+    offer(_project(points, owner, domain), owner)
+
+
+_UNKNOWN, _LEAF, _PRUNED, _SPLIT = 0, 1, 2, 3
+
+
+class _Tree:
+    """The bisection trees of all agents of a group, as flat arrays of nodes."""
+
+    def __init__(self, roots: int) -> None:
+        self.kind = np.zeros(max(1024, 4 * roots), dtype=np.int8)
+        self.dim = np.zeros_like(self.kind, dtype=np.int16)
+        self.child = np.zeros_like(self.kind, dtype=np.int64)
+        self.size = roots
+        self.roots = np.arange(roots)
+
+    def _grow(self, extra: int) -> None:
+        need = self.size + extra
+        if need <= self.kind.shape[0]:
+            return
+        cap = max(need, 2 * self.kind.shape[0])
+        for name in ("kind", "dim", "child"):
+            old = getattr(self, name)
+            new = np.zeros(cap, dtype=old.dtype)
+            new[: old.shape[0]] = old
+            setattr(self, name, new)
+
+    def mark(self, nodes: np.ndarray, kind: int) -> None:
+        self.kind[nodes] = kind
+
+    def split(self, nodes: np.ndarray, dims: np.ndarray) -> np.ndarray:
+        """Record splits; returns each node's left child (the right one is left + 1)."""
+        self._grow(2 * nodes.shape[0])
+        first = self.size + 2 * np.arange(nodes.shape[0])
+        self.size += 2 * nodes.shape[0]
+        self.kind[nodes] = _SPLIT
+        self.dim[nodes] = dims
+        self.child[nodes] = first
+        return first
+
+    def encode(self) -> list[str]:
+        kind = self.kind.tolist()
+        dim = self.dim.tolist()
+        child = self.child.tolist()
+        marks = {_LEAF: "L", _PRUNED: "P", _UNKNOWN: "L"}
+        out = []
+        for root in self.roots.tolist():
+            parts: list[str] = []
+            stack = [root]
+            while stack:
+                nd = stack.pop()
+                if kind[nd] == _SPLIT:
+                    parts.append(f"{dim[nd]}.")
+                    stack.append(child[nd] + 1)
+                    stack.append(child[nd])
+                else:
+                    parts.append(marks[kind[nd]])
+            out.append("".join(parts))
+        return out

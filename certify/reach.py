@@ -80,9 +80,18 @@ def _up(x: float) -> Fraction:
 
 
 def _step(
-    radii: list[Fraction], v: list[Fraction], h: Fraction, bound: RadiusBound, network: Network
+    radii: list[Fraction],
+    v: list[Fraction],
+    h: Fraction,
+    bound: RadiusBound,
+    network: Network,
+    refine: RadiusBound | None = None,
 ) -> list[Fraction]:
-    """A verified post-fixed point M of one step starting from ``radii``."""
+    """A verified post-fixed point M of one step starting from ``radii``.
+
+    ``bound`` (a cheap, looser bound) finds a post-fixed point; ``refine`` (the tight bound)
+    then lowers it while the lower value stays verified.
+    """
 
     def ends(m: list[Fraction]) -> list[Fraction]:
         return [r + (mi + vi) * h for r, mi, vi in zip(radii, m, v, strict=True)]
@@ -116,6 +125,20 @@ def _step(
         m = [_up(max(float(mi), float(b)) * 1.2) for b, mi in zip(values, m, strict=True)]
         if max(float(x) for x in m) > 1e12:
             break
+    if verified is not None and refine is not None:
+        for _ in range(3):
+            values, _ = refine(ends(verified))
+            lowered = [
+                min(_up(float(b) * (1 + 1e-9)), mi) for b, mi in zip(values, verified, strict=True)
+            ]
+            if all(
+                t >= mi * Fraction(9999, 10000) for t, mi in zip(lowered, verified, strict=True)
+            ):
+                break
+            check, _ = refine(ends(lowered))
+            if not all(Fraction(float(b)) <= mi for b, mi in zip(check, lowered, strict=True)):
+                break
+            verified = lowered
     if verified is None:
         name = network.agents[worst[0]].name
         raise NotCertifiableError(
@@ -125,7 +148,10 @@ def _step(
 
 
 def construct_reach_sets(
-    network: Network, bound: RadiusBound, steps: int | None = None
+    network: Network,
+    bound: RadiusBound,
+    steps: int | None = None,
+    refine: RadiusBound | None = None,
 ) -> ReachSets:
     """Growth-ball reach sets with verified post-fixed points, subdividing [0, T] as needed.
 
@@ -135,6 +161,8 @@ def construct_reach_sets(
         The network.
     bound
         Rigorous per-agent upper bounds of |f_i| over balls of given radii around X_0.
+    refine
+        A tighter (costlier) such bound, used to lower each verified post-fixed point.
     steps
         Number of steps; ``None`` tries 1, 2, 4, ... 64 and keeps the first that works.
 
@@ -153,7 +181,7 @@ def construct_reach_sets(
         try:
             for _ in range(s):
                 current = [r[-1] for r in radii]
-                m = _step(current, v, h, bound, network)
+                m = _step(current, v, h, bound, network, refine)
                 for i, mi in enumerate(m):
                     rates[i].append(mi)
                     radii[i].append(current[i] + (mi + v[i]) * h)
