@@ -202,6 +202,9 @@ def compute_bounds(
     groups = group_agents(network)
     coarse = SearchSettings(tol=0.05, max_boxes=min(settings.max_boxes, 2000))
     fine = SearchSettings(tol=settings.tol, max_boxes=settings.max_boxes)
+    # The verified step rates enter M(i) (constant:ci); refine them a little tighter than tol
+    # so that M(i)'s reported gap stays within tol.
+    refine = SearchSettings(tol=settings.tol / 2, max_boxes=settings.max_boxes)
     centers = [a.x0 for a in network.agents]
 
     def m_over(
@@ -215,7 +218,7 @@ def compute_bounds(
         network,
         lambda radii: m_over(radii, coarse),
         settings.steps,
-        refine=lambda radii: m_over(radii, fine),
+        refine=lambda radii: m_over(radii, refine),
     )
     t_reach = time.perf_counter() - start
     total = len(network)

@@ -147,7 +147,7 @@ def _entry_enclosures(
     e(x) in e(c) + G . (x - c) with G the interval gradient over the box. Splitting
     G = g + D with g its midpoint (a point) and |D_v| <= delta_v,
 
-        e(x) <= e(c) + sum_b max_{x_b in box_b and ball_b} g_b . (x_b - c_b) + sum_v delta_v |x_v - c_v|,
+        e(x) <= e(c) + sum_b max_{x_b in box_b, ball_b} g_b.(x_b - c_b) + sum_v delta_v |x_v - c_v|,
 
     and the maximum of the fixed linear function over box_b meet ball_b is at most the smaller
     of its maxima over the box (sum |g_v| rad_v) and over the ball (g_b . (C_b - c_b) +
@@ -245,9 +245,9 @@ def _lambda_max_upper(n: int, entries: ival.Interval) -> np.ndarray:
     row = ival.Interval(H[:, :, 0])
     for b in range(1, n):
         row = row + ival.Interval(H[:, :, b])
-    gersh = np.asarray(row.hi).max(axis=1)
+    gersh: np.ndarray = np.asarray(row.hi).max(axis=1)
     if n == 3:
-        return np.minimum(gersh, _sylvester_upper(H))
+        return np.asarray(np.minimum(gersh, _sylvester_upper(H)))
     return gersh
 
 

@@ -70,8 +70,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     network = _load(spec)
     console.print(network_summary(network))
     console.print(
-        f"\nLoaded and validated {len(network)} agents. Try 'certify show {spec}' or "
-        "'certify examples'."
+        f"\nLoaded and validated {len(network)} agents. Next: 'certify bounds {spec}' computes "
+        "its reach sets and rigorous bounds M, L_1, L_2; 'certify examples' lists the others."
     )
     return ExitCode.OK
 

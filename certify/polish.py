@@ -8,6 +8,8 @@ so its local maximisers are the agents' own.
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi
 import numpy as np
 
@@ -70,7 +72,7 @@ def polish(
     if has_u:
         x0 = np.concatenate([x0, np.full(n * agents, 1 / np.sqrt(n))])
     nlp = {"x": variables, "f": -casadi.sum2(values), "g": g}
-    options = {
+    options: dict[str, Any] = {
         "ipopt.print_level": 0,
         "print_time": False,
         "ipopt.max_iter": max_iter,
