@@ -130,7 +130,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--sizes", type=int, nargs="*", default=[100, 1000, 10000])
     parser.add_argument("--tol", type=float, default=0.01)
-    parser.add_argument("--max-boxes", type=int, default=2000)
+    parser.add_argument("--max-boxes", type=int, default=20_000)
     parser.add_argument("--skip-examples", action="store_true")
     args = parser.parse_args()
     settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes)

@@ -220,9 +220,9 @@ def _lambda_max_upper(n: int, entries: ival.Interval) -> np.ndarray:
 
     lambda_max(G) <= lambda_max(H) with H_aa = sup G_aa and H_ab = sup |G_ab| (for a unit u,
     u^T G u <= |u|^T H |u|), and lambda_max(H) is nondecreasing in every entry of H. For
-    n = 2 this is exact: the closed form at the corner (sup a, sup |b|, sup c). For n >= 3,
-    lambda_max(H) is bounded by a shift s verified by Sylvester's criterion on s I - H (n = 3)
-    or by Gershgorin's theorem.
+    n = 2 this is exact: the closed form at the corner (sup a, sup |b|, sup c). For n >= 3 it
+    is the smallest of three rigorous bounds: Gershgorin on H, a verified lambda_max(H), and
+    Weyl's lambda_max(mid G) + ||rad G||_F, which converges to the supremum as boxes shrink.
     """
 
     def index(a: int, b: int) -> int:
@@ -246,38 +246,64 @@ def _lambda_max_upper(n: int, entries: ival.Interval) -> np.ndarray:
     for b in range(1, n):
         row = row + ival.Interval(H[:, :, b])
     gersh: np.ndarray = np.asarray(row.hi).max(axis=1)
-    if n == 3:
-        return np.asarray(np.minimum(gersh, _sylvester_upper(H)))
-    return gersh
+    best = np.minimum(gersh, _verified_lambda_max(H))
+    return np.asarray(np.minimum(best, _weyl_upper(entries, n)))
 
 
-def _sylvester_upper(H: np.ndarray) -> np.ndarray:
-    """A verified upper bound of lambda_max of each 3 x 3 symmetric matrix H[k]."""
-    finite = np.isfinite(H).all(axis=(1, 2))
-    safe = np.where(finite[:, None, None], H, 0.0)
+def _verified_lambda_max(S: np.ndarray) -> np.ndarray:
+    """A verified upper bound of lambda_max of each symmetric point matrix S[k] (any n).
+
+    A float estimate is raised slightly to s, and s I - S is shown positive definite by an
+    LDL^T elimination in interval arithmetic whose every pivot is positive.
+    """
+    batch, n, _ = S.shape
+    finite = np.isfinite(S).all(axis=(1, 2))
+    safe = np.where(finite[:, None, None], S, 0.0)
     est = np.linalg.eigvalsh(safe)[:, -1]
-    shift = est + 1e-12 * np.abs(est) + 1e-300
-    ok = np.zeros(H.shape[0], dtype=bool)
+    scale = np.abs(safe).max(axis=(1, 2)) + 1e-300
+    shift = est + 1e-12 * scale
+    ok = np.zeros(batch, dtype=bool)
     for _ in range(4):
-        s = [
-            [
-                (_iv(shift) - _iv(safe[:, a, a])) if a == b else (-_iv(safe[:, a, b]))
-                for b in range(3)
-            ]
-            for a in range(3)
+        a = [
+            [(_iv(shift) - _iv(safe[:, r, c])) if r == c else -_iv(safe[:, r, c]) for c in range(n)]
+            for r in range(n)
         ]
-        d1 = s[0][0]
-        d2 = s[0][0] * s[1][1] - s[0][1] * s[1][0]
-        d3 = (
-            s[0][0] * (s[1][1] * s[2][2] - s[1][2] * s[2][1])
-            - s[0][1] * (s[1][0] * s[2][2] - s[1][2] * s[2][0])
-            + s[0][2] * (s[1][0] * s[2][1] - s[1][1] * s[2][0])
-        )
-        ok = (d1.lo > 0) & (d2.lo > 0) & (d3.lo > 0)
+        ok = np.ones(batch, dtype=bool)
+        for k in range(n):
+            pivot = a[k][k]
+            ok &= np.asarray(pivot.lo) > 0
+            safe_pivot = ival.Interval(
+                np.where(np.asarray(pivot.lo) > 0, pivot.lo, 1.0),
+                np.where(np.asarray(pivot.lo) > 0, pivot.hi, 1.0),
+            )
+            for r in range(k + 1, n):
+                factor = a[r][k] / safe_pivot
+                for c in range(k + 1, n):
+                    a[r][c] = a[r][c] - factor * a[k][c]
         if ok.all():
             break
-        shift = np.where(ok, shift, shift + 1e-9 * np.abs(shift) + 1e-200)
+        shift = np.where(ok, shift, shift + 1e-9 * scale)
     return np.where(ok & finite, shift, np.inf)
+
+
+def _weyl_upper(entries: ival.Interval, n: int) -> np.ndarray:
+    """lambda_max over the interval matrix <= lambda_max(mid G) + ||rad G||_F (Weyl).
+
+    Converges to the true supremum as the entry widths shrink, for every n.
+    """
+    batch = entries.lo.shape[0]
+    mid = np.empty((batch, n, n))
+    rad2 = ival.Interval(np.zeros(batch))
+    k = 0
+    for a in range(n):
+        for b in range(a, n):
+            lo_ab, hi_ab = np.asarray(entries.lo[:, k]), np.asarray(entries.hi[:, k])
+            m = 0.5 * (lo_ab + hi_ab)
+            mid[:, a, b] = mid[:, b, a] = m
+            r = ival.Interval(np.maximum((_iv(hi_ab) - _iv(m)).hi, (_iv(m) - _iv(lo_ab)).hi))
+            rad2 = rad2 + (r * r if a == b else r * r * ival.Interval(2.0))
+            k += 1
+    return np.asarray((_iv(_verified_lambda_max(mid)) + ival.sqrt(rad2)).hi)
 
 
 def _phi_upper(problem: LocalProblem, quantity: Quantity, entries: ival.Interval) -> np.ndarray:

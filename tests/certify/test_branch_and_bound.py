@@ -123,3 +123,26 @@ def test_tree_is_a_full_binary_tree() -> None:
         assert open_slots > 0
         open_slots += 1 if isinstance(t, int) else -1
     assert open_slots == 0
+
+
+@settings(max_examples=40)
+@given(st.integers(1, 4), st.integers(0, 2**31), st.floats(1e-8, 1.0))
+def test_lambda_max_bound_is_sound_and_converges(n: int, seed: int, width: float) -> None:
+    import ival
+
+    from certify.branch_and_bound import _lambda_max_upper
+
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(n, n))
+    S = A + A.T
+    index = [(a, b) for a in range(n) for b in range(a, n)]
+    lo = np.array([[S[a, b] - width for a, b in index]])
+    hi = np.array([[S[a, b] + width for a, b in index]])
+    bound = _lambda_max_upper(n, ival.Interval(lo, hi))[0]
+    for _ in range(50):
+        G = np.zeros((n, n))
+        for k, (a, b) in enumerate(index):
+            G[a, b] = G[b, a] = rng.uniform(lo[0, k], hi[0, k])
+        assert np.linalg.eigvalsh(G)[-1] <= bound
+    # Convergence: the overestimation is at most proportional to the width.
+    assert bound - np.linalg.eigvalsh(S)[-1] <= 2 * n * width + 1e-9 * (1 + abs(bound))
