@@ -13,11 +13,12 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from fractions import Fraction
+from typing import Any
 
 import ival
 import numpy as np
 
-from certify.branch_and_bound import BallDomain, SearchSettings, maximise
+from certify.branch_and_bound import BallDomain, SearchSettings, attained, maximise
 from certify.errors import NotCertifiableError
 from certify.local_problem import LocalProblem, Quantity, group_agents, neighbor_blocks
 from certify.reach import ReachSets, construct_reach_sets
@@ -58,7 +59,9 @@ class Bound:
     """A rigorous upper bound with an attained lower value.
 
     ``lower <= sup <= upper``; ``witness`` is a point of the set where the quantity is at
-    least ``lower``; ``tree`` is the bisection tree of the cover that proves ``upper``.
+    least ``lower``; ``tree`` is the bisection tree of the cover that proves ``upper``, built
+    over the product of the balls around X_0 of the agent and its neighbours (in order) with
+    the given ``radii`` (a superset of the set the bound is claimed over).
     """
 
     lower: float
@@ -67,6 +70,7 @@ class Bound:
     boxes: int
     tree: str
     fault: str | None = None
+    radii: tuple[Fraction, ...] = ()
 
     @property
     def gap(self) -> float:
@@ -154,10 +158,18 @@ def _bound_all(
     progress: Callable[[int], None] | None = None,
 ) -> list[Bound]:
     out: list[Bound | None] = [None] * len(network)
+
+    def radii_of(index: int) -> tuple[Fraction, ...]:
+        blocks = neighbor_blocks(network, index)
+        return tuple(
+            (own[index] if own is not None and b == 0 else balls[j]).radius
+            for b, j in enumerate(blocks)
+        )
+
     for group in groups:
         if group.is_trivial(quantity):
             for index in group.agents:
-                out[index] = Bound(0.0, 0.0, (), 0, "")
+                out[index] = Bound(0.0, 0.0, (), 0, "", None, radii_of(index))
             if progress:
                 progress(len(group.agents))
             continue
@@ -174,6 +186,7 @@ def _bound_all(
                 int(result.boxes[row]),
                 result.tree[row],
                 _agent_names(network, index, full.labels[f]) if f >= 0 else None,
+                radii_of(index),
             )
         if progress:
             progress(len(group.agents))
@@ -200,29 +213,13 @@ def compute_bounds(
     settings = settings or BoundSettings()
     start = time.perf_counter()
     groups = group_agents(network)
-    coarse = SearchSettings(tol=0.05, max_boxes=min(settings.max_boxes, 2000))
+    coarse = SearchSettings(tol=0.05, max_boxes=min(settings.max_boxes, 1000))
     fine = SearchSettings(tol=settings.tol, max_boxes=settings.max_boxes)
-    # The verified step rates enter M(i) (constant:ci); refine them a little tighter than tol
-    # so that M(i)'s reported gap stays within tol.
-    refine = SearchSettings(tol=settings.tol / 2, max_boxes=settings.max_boxes)
+    # M's cover is built over balls slightly larger than the final sets and its lower end is
+    # re-attained inside them: a little tighter search keeps M's reported gap within tol.
+    refine = SearchSettings(tol=0.6 * settings.tol, max_boxes=settings.max_boxes)
     centers = [a.x0 for a in network.agents]
-
-    def m_over(
-        radii: list[Fraction], search: SearchSettings
-    ) -> tuple[np.ndarray, list[str | None]]:
-        balls = [Ball(c, r) for c, r in zip(centers, radii, strict=True)]
-        bounds = _bound_all(network, groups, Quantity.M, balls, None, search)
-        return np.array([b.upper for b in bounds]), [b.fault for b in bounds]
-
-    reach = construct_reach_sets(
-        network,
-        lambda radii: m_over(radii, coarse),
-        settings.steps,
-        refine=lambda radii: m_over(radii, refine),
-    )
-    t_reach = time.perf_counter() - start
     total = len(network)
-    balls = [reach.over(i, network.T) for i in range(total)]
 
     def tick(label: str) -> Callable[[int], None]:
         done = [0]
@@ -234,13 +231,26 @@ def compute_bounds(
 
         return step
 
-    m_bounds = _bound_all(network, groups, Quantity.M, balls, None, fine, tick("M"))
-    # M(i) must also cover the verified rates of every step (constant:ci).
-    m_upper = [max(Fraction(b.upper), max(reach.rates[i])) for i, b in enumerate(m_bounds)]
-    m_bounds = [
-        Bound(b.lower, float(m), b.witness, b.boxes, b.tree, b.fault) if float(m) != b.upper else b
-        for b, m in zip(m_bounds, m_upper, strict=True)
-    ]
+    def m_over(
+        radii: list[Fraction], search: SearchSettings, label: str | None = None
+    ) -> tuple[np.ndarray, list[str | None], list[Any]]:
+        balls = [Ball(c, r) for c, r in zip(centers, radii, strict=True)]
+        bounds = _bound_all(
+            network, groups, Quantity.M, balls, None, search, tick(label) if label else None
+        )
+        return np.array([b.upper for b in bounds]), [b.fault for b in bounds], list(bounds)
+
+    reach = construct_reach_sets(
+        network,
+        lambda radii: m_over(radii, coarse),
+        settings.steps,
+        refine=lambda radii: m_over(radii, refine, "M"),
+        close=settings.tol / 4,
+    )
+    t_reach = time.perf_counter() - start
+    balls = [reach.over(i, network.T) for i in range(total)]
+
+    m_bounds = _m_bounds(network, groups, reach, balls)
     _check_finite(network, "M", m_bounds)
     inflated = [reach.inflated(i, network.tau, Fraction(m_bounds[i].upper)) for i in range(total)]
     l1 = _bound_all(network, groups, Quantity.L1, balls, inflated, fine, tick("L1"))
@@ -260,6 +270,41 @@ def compute_bounds(
     return BoundsResult(network, agents, reach, settings, seconds, stats)
 
 
+def _m_bounds(
+    network: Network, groups: list[LocalProblem], reach: ReachSets, balls: list[Ball]
+) -> list[Bound]:
+    """M(i) = the largest verified step rate (constant:ci), proven by the last step's cover.
+
+    The last step's cover bounds |f_i| over balls containing R_i([0,T]) and the neighbours'
+    R_j([0,T]) (dynamics:bound); the lower end is re-attained inside the final sets.
+    """
+    out: list[Bound | None] = [None] * len(network)
+    for group in groups:
+        rows = group.agents
+        proofs = [reach.proofs[i][-1] for i in rows]
+        upper = [float(max(reach.rates[i])) for i in rows]
+        if group.is_trivial(Quantity.M) or any(p is None for p in proofs):
+            for i, u in zip(rows, upper, strict=True):
+                out[i] = Bound(0.0, u, (), 0, "", None, ())
+            continue
+        domain = _domain(network, group, balls, None)
+        points = np.array([p.witness for p in proofs], dtype=float)
+        values, moved = attained(group, Quantity.M, domain, points)
+        lower = _sqrt_down(np.maximum(values, 0.0))
+        for row, i in enumerate(rows):
+            p = proofs[row]
+            out[i] = Bound(
+                float(min(lower[row], upper[row])),
+                upper[row],
+                tuple(float(v) for v in moved[row]),
+                p.boxes,
+                p.tree,
+                p.fault,
+                p.radii,
+            )
+    return [b for b in out if b is not None]
+
+
 def _check_finite(network: Network, label: str, bounds: list[Bound]) -> None:
     for agent, b in zip(network.agents, bounds, strict=True):
         if not math.isfinite(b.upper):
@@ -277,6 +322,7 @@ def _bound_json(b: Bound) -> dict[str, object]:
         "upper": b.upper,
         "gap": gap if math.isfinite(gap) else None,
         "witness": list(b.witness),
+        "domain_radii": [str(r) for r in b.radii],
         "boxes": b.boxes,
         "tree": b.tree,
     }
@@ -308,6 +354,7 @@ def bounds_to_json(result: BoundsResult) -> dict[str, object]:
                 "reach": a.reach.to_json(),
                 "inflated": a.inflated.to_json(),
                 "step_rates": [str(m) for m in reach.rates[i]],
+                "step_proof_radii": [str(r) for r in reach.proof_radii[i]],
                 "M": _bound_json(a.M),
                 "L1": _bound_json(a.L1),
                 "L2": _bound_json(a.L2),

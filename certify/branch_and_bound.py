@@ -20,9 +20,10 @@ from dataclasses import dataclass
 import ival
 import numpy as np
 
+from certify.interval_program import IntervalBatch
 from certify.local_problem import LocalProblem, Quantity
 
-__all__ = ["BallDomain", "SearchResult", "SearchSettings", "maximise"]
+__all__ = ["BallDomain", "SearchResult", "SearchSettings", "attained", "maximise"]
 
 
 @dataclass(frozen=True)
@@ -166,12 +167,11 @@ def _entry_enclosures(
     centre = _iv(domain.center_lo[owner].reshape(-1, m), domain.center_hi[owner].reshape(-1, m))
     offset = centre - _iv(c)  # C_b - c_b, per variable
     radius_hi = domain.radius_hi[owner]
-    e_lo = nat.lo[:, :n_entries].copy()
+    e_lo = nat.lo[:, :n_entries].copy()  # box program: entries, gradients, (Hessian)
     e_hi = nat.hi[:, :n_entries].copy()
     ok = ~(nat.invalid | at_c.invalid)
     dx_mag = np.maximum(np.abs(dx.lo), np.abs(dx.hi))
-    batch = lo.shape[0]
-    smear = np.zeros((batch, m))
+    smear = np.zeros(lo.shape)
     with np.errstate(invalid="ignore"):
         for e in range(n_entries):
             grad_lo = nat.lo[:, n_entries + e * m : n_entries + (e + 1) * m]
@@ -183,36 +183,112 @@ def _entry_enclosures(
             g_iv = _iv(g_mid)
             spread = np.maximum((_iv(grad_hi) - g_iv).hi, (g_iv - _iv(grad_lo)).hi)
             spread = np.where(ok[:, None], spread, 0.0)
-            rest = _iv(spread) * _iv(dx_mag)
-            remainder = ival.Interval(np.zeros(batch))
-            for v in range(m):
-                remainder = remainder + ival.Interval(rest.lo[:, v], rest.hi[:, v])
-            rem = ival.Interval(np.asarray(remainder.hi))
-            up = ival.Interval(at_c.hi[:, e]) + rem
-            down = ival.Interval(at_c.lo[:, e]) - rem
-            lin_box = g_iv * dx
-            lin_off = g_iv * offset
-            sq = g_iv * g_iv
-            for b in range(blocks):
-                box_term = ival.Interval(np.zeros(batch))
-                shift = ival.Interval(np.zeros(batch))
-                norm2 = ival.Interval(np.zeros(batch))
-                for v in range(b * n, (b + 1) * n):
-                    box_term = box_term + ival.Interval(lin_box.lo[:, v], lin_box.hi[:, v])
-                    shift = shift + ival.Interval(lin_off.lo[:, v], lin_off.hi[:, v])
-                    norm2 = norm2 + ival.Interval(sq.lo[:, v], sq.hi[:, v])
-                reach = ival.sqrt(norm2) * ival.Interval(radius_hi[:, b])
-                reach_hi = ival.Interval(np.asarray(reach.hi))
-                ball_up = (ival.Interval(np.asarray(shift.hi)) + reach_hi).hi
-                ball_down = (ival.Interval(np.asarray(shift.lo)) - reach_hi).lo
-                up = up + ival.Interval(np.minimum(box_term.hi, ball_up))
-                down = down + ival.Interval(np.maximum(box_term.lo, ball_down))
-            e_lo[:, e] = np.where(ok, np.maximum(e_lo[:, e], down.lo), e_lo[:, e])
-            e_hi[:, e] = np.where(ok, np.minimum(e_hi[:, e], up.hi), e_hi[:, e])
+            rem = sum_up(np.asarray((_iv(spread) * _iv(dx_mag)).hi), axis=1)
+            up_terms = [at_c.hi[:, e], rem]
+            down_terms = [at_c.lo[:, e], -rem]
+            box_up, box_down, ball_up, ball_down = _linear_terms(
+                g_iv, dx, offset, radius_hi, blocks, n
+            )
+            up = sum_up(np.stack([*up_terms, *np.minimum(box_up, ball_up).T], axis=1), axis=1)
+            down = sum_down(
+                np.stack([*down_terms, *np.maximum(box_down, ball_down).T], axis=1), axis=1
+            )
+            e_lo[:, e] = np.where(ok, np.maximum(e_lo[:, e], down), e_lo[:, e])
+            e_hi[:, e] = np.where(ok, np.minimum(e_hi[:, e], up), e_hi[:, e])
+    if quantity is Quantity.M:
+        taylor = _taylor_upper(nat, at_c, n_entries, dx, offset, radius_hi, blocks, n)
+        e_hi[:, 0] = np.where(ok, np.minimum(e_hi[:, 0], taylor), e_hi[:, 0])
     width = hi - lo
     smear = np.where(ok[:, None] & np.isfinite(smear), smear, width)
     smear = np.where((smear.max(axis=1) > 0)[:, None], smear, width)
     return ival.Interval(e_lo, e_hi), nat.invalid, nat.fault, smear
+
+
+_UNIT = 2.0**-53
+
+
+def sum_up(x: np.ndarray, axis: int) -> np.ndarray:
+    """An upper bound of the exact sum of ``x`` along ``axis`` (floating point, rigorous).
+
+    The recursive sum in binary64 errs by at most gamma_k sum |x| with gamma_k < 2 k u for
+    k terms (Higham, Accuracy and Stability of Numerical Algorithms, Theorem 4.4); the bound
+    adds twice that, and the smallest subnormal for underflow, then steps up once more.
+    """
+    k = x.shape[axis]
+    with np.errstate(invalid="ignore", over="ignore"):
+        s = np.sum(x, axis=axis)
+        err = (4.0 * (k + 1) * _UNIT) * np.sum(np.abs(x), axis=axis) + 5e-324
+        out = np.nextafter(s + err, np.inf)
+    return np.where(np.isnan(out), np.inf, out)
+
+
+def sum_down(x: np.ndarray, axis: int) -> np.ndarray:
+    """A lower bound of the exact sum of ``x`` along ``axis`` (see :func:`sum_up`)."""
+    return -sum_up(-x, axis)
+
+
+def _linear_terms(
+    g: ival.Interval,
+    dx: ival.Interval,
+    offset: ival.Interval,
+    radius_hi: np.ndarray,
+    blocks: int,
+    n: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per block: bounds of g.(x_b - c_b) over the box and over the ball, shape (B, blocks).
+
+    Over the box: the interval sum of g_v dx_v. Over the ball B(C_b; R_b):
+    g_b.(C_b - c_b) +- R_b |g_b|.
+    """
+    batch = dx.lo.shape[0]
+    lin_box = g * dx
+    lin_off = g * offset
+    sq = g * g
+    shape = (batch, blocks, n)
+    box_up = sum_up(np.asarray(lin_box.hi).reshape(shape), axis=2)
+    box_down = sum_down(np.asarray(lin_box.lo).reshape(shape), axis=2)
+    shift_up = sum_up(np.asarray(lin_off.hi).reshape(shape), axis=2)
+    shift_down = sum_down(np.asarray(lin_off.lo).reshape(shape), axis=2)
+    norm2 = sum_up(np.asarray(sq.hi).reshape(shape), axis=2)
+    reach = np.asarray((ival.sqrt(_iv(norm2)) * _iv(radius_hi)).hi)
+    ball_up = np.asarray((_iv(shift_up) + _iv(reach)).hi)
+    ball_down = np.asarray((_iv(shift_down) - _iv(reach)).lo)
+    return box_up, box_down, ball_up, ball_down
+
+
+def _taylor_upper(
+    nat: IntervalBatch,
+    at_c: IntervalBatch,
+    n_entries: int,
+    dx: ival.Interval,
+    offset: ival.Interval,
+    radius_hi: np.ndarray,
+    blocks: int,
+    n: int,
+) -> np.ndarray:
+    """Second-order Taylor upper bound of phi = |f|^2 over box meet balls (M only).
+
+    phi(x) <= phi(c) + max_{box, balls} grad phi(c).(x - c) + 1/2 max (x-c)^T H(X) (x-c),
+    the linear term per block as in the mean-value form (box or ball, whichever is smaller),
+    the quadratic one with dx_u^2 in [0, r_u^2] and dx_u dx_v in [-r_u r_v, r_u r_v]. Boxes
+    where the Hessian is not defined get +inf (the other forms then decide).
+    """
+    m = dx.lo.shape[1]
+    start = n_entries + n_entries * m
+    h_lo, h_hi = nat.lo[:, start:], nat.hi[:, start:]
+    r = np.maximum(np.abs(np.asarray(dx.lo)), np.abs(np.asarray(dx.hi)))
+    g = ival.Interval(at_c.lo[:, 1 : 1 + m], at_c.hi[:, 1 : 1 + m])
+    box_up, _, ball_up, _ = _linear_terms(g, dx, offset, radius_hi, blocks, n)
+    pairs_u, pairs_v = np.triu_indices(m)
+    rr = np.asarray((_iv(r[:, pairs_u]) * _iv(r[:, pairs_v])).hi)
+    diagonal = pairs_u == pairs_v
+    h_mag = np.maximum(np.abs(h_lo), np.abs(h_hi))
+    coeff = np.where(diagonal[None, :], 0.5 * np.maximum(h_hi, 0.0), h_mag)  # 0.5 x is exact
+    quad = np.asarray((_iv(coeff) * _iv(rr)).hi)
+    total = sum_up(
+        np.concatenate([at_c.hi[:, :1], np.minimum(box_up, ball_up), quad], axis=1), axis=1
+    )
+    return np.where(nat.invalid | at_c.invalid, np.inf, total)
 
 
 def _lambda_max_upper(n: int, entries: ival.Interval) -> np.ndarray:
@@ -467,6 +543,23 @@ def maximise(
         upper = np.concatenate([upper, c_up])
         smear = np.concatenate([smear, c_smear])
     return SearchResult(phi_lower, leaf_upper, witness, boxes, tree.encode(), fault.tolist())
+
+
+def attained(
+    problem: LocalProblem, quantity: Quantity, domain: BallDomain, points: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rigorous lower bounds of phi at ``points`` moved into each agent's balls.
+
+    Returns (values, points); a value is -inf where the moved point could not be shown to
+    lie in the set.
+    """
+    owner = np.arange(points.shape[0])
+    moved = _project(points, owner, domain)
+    inside = _inside(moved, owner, domain)
+    values = np.full(points.shape[0], -np.inf)
+    if inside.any():
+        values[inside] = _phi_lower_at(problem, quantity, moved[inside])
+    return values, moved
 
 
 def _polish_witnesses(

@@ -98,14 +98,26 @@ class LocalProblem:
         return [G[a, b] for a in range(self.n) for b in range(a, self.n)]
 
     def programs(self, quantity: Quantity) -> tuple[IntervalProgram, IntervalProgram, int]:
-        """(values-and-gradients program, values-only program, number of entries)."""
+        """(box program, point program, number of entries E), compiled once.
+
+        The box program gives the E entries, their gradients (E x m, entry-major) and, for M,
+        the upper triangle of the Hessian of phi (for the second-order Taylor form). The
+        point program gives the entries and, for M, the gradient of phi. Shared
+        subexpressions are computed once per evaluation.
+        """
         if quantity not in self._programs:
             entries = self.entries(quantity)
             syms = self.symbols
             grads = [sympy.diff(e, s) for e in entries for s in syms]
-            full = IntervalProgram([*entries, *grads], syms)
-            values = IntervalProgram(entries, syms)
-            self._programs[quantity] = (full, values, len(entries))
+            extra_box: list[sympy.Expr] = []
+            extra_point: list[sympy.Expr] = []
+            if quantity is Quantity.M:
+                m = len(syms)
+                extra_box = [sympy.diff(grads[u], syms[v]) for u in range(m) for v in range(u, m)]
+                extra_point = grads
+            box = IntervalProgram([*entries, *grads, *extra_box], syms)
+            point = IntervalProgram([*entries, *extra_point], syms)
+            self._programs[quantity] = (box, point, len(entries))
         return self._programs[quantity]
 
     def is_trivial(self, quantity: Quantity) -> bool:

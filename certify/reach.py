@@ -14,6 +14,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import Any
 
 import numpy as np
 
@@ -26,8 +27,10 @@ __all__ = ["EPSILON", "ReachSets", "construct_reach_sets"]
 #: The initial radius eps > 0 of every reach set (exact: 2^-20).
 EPSILON = Fraction(1, 2**20)
 
-#: bound(radii) -> per-agent rigorous upper bounds of |f_i| over balls of the given radii.
-RadiusBound = Callable[[list[Fraction]], tuple[np.ndarray, list[str | None]]]
+#: bound(radii) -> per-agent rigorous upper bounds of |f_i| over balls of the given radii,
+#: the subexpression at fault where a bound is infinite, and per agent an opaque proof
+#: object (the cover behind the bound) or None.
+RadiusBound = Callable[[list[Fraction]], tuple[np.ndarray, list[str | None], list[Any]]]
 
 
 @dataclass(frozen=True)
@@ -46,6 +49,12 @@ class ReachSets:
         v_max(i) per agent.
     T
         The horizon.
+    proof_radii
+        proof_radii[i][k] >= radii[i][k + 1]: M_{j,k} bounds |f_j| over the product of the
+        balls B(X_l0; proof_radii[l][k]) of j and its neighbours l, which contain every set of
+        step k, so M_{j,k} is a post-fixed point (a bound over larger sets is one too).
+    proofs
+        proofs[i][k]: the proof object behind rates[i][k] (the cover), or None.
     """
 
     centers: tuple[tuple[Fraction, ...], ...]
@@ -53,6 +62,8 @@ class ReachSets:
     rates: tuple[tuple[Fraction, ...], ...]
     v_max: tuple[Fraction, ...]
     T: Fraction
+    proof_radii: tuple[tuple[Fraction, ...], ...] = ()
+    proofs: tuple[tuple[Any, ...], ...] = ()
 
     @property
     def steps(self) -> int:
@@ -86,22 +97,26 @@ def _step(
     bound: RadiusBound,
     network: Network,
     refine: RadiusBound | None = None,
-) -> list[Fraction]:
+    close: float = 0.0,
+) -> tuple[list[Fraction], list[Fraction], list[Any]]:
     """A verified post-fixed point M of one step starting from ``radii``.
 
-    ``bound`` (a cheap, looser bound) finds a post-fixed point; ``refine`` (the tight bound)
-    then lowers it while the lower value stays verified.
+    ``bound`` (a cheap, looser bound) finds a post-fixed point M_c: the bound over the balls
+    of radii ``ends(M_c)`` is at most M_c. ``refine`` (the tight bound) then bounds |f| over
+    those same balls by B <= M_c; B is a post-fixed point as well, because the sets built
+    from B lie inside the balls B was proven over. Refining once more, over ``ends(B)``,
+    brings the proof domain close to the final sets. Returns (M, proof radii, proofs).
     """
 
     def ends(m: list[Fraction]) -> list[Fraction]:
         return [r + (mi + vi) * h for r, mi, vi in zip(radii, m, v, strict=True)]
 
-    start, _ = bound(list(radii))
+    start, _, _ = bound(list(radii))
     m = [_up(float(x) * 1.1 + 1e-6) for x in start]
     verified: list[Fraction] | None = None
     worst: tuple[int, float] = (0, 0.0)
     for _ in range(40):
-        values, faults = bound(ends(m))
+        values, faults, _ = bound(ends(m))
         if not np.isfinite(values).all():
             i = int(np.argmax(~np.isfinite(values)))
             raise NotCertifiableError(
@@ -125,26 +140,29 @@ def _step(
         m = [_up(max(float(mi), float(b)) * 1.2) for b, mi in zip(values, m, strict=True)]
         if max(float(x) for x in m) > 1e12:
             break
-    if verified is not None and refine is not None:
-        for _ in range(3):
-            values, _ = refine(ends(verified))
-            lowered = [
-                min(_up(float(b) * (1 + 1e-9)), mi) for b, mi in zip(values, verified, strict=True)
-            ]
-            if all(
-                t >= mi * Fraction(9999, 10000) for t, mi in zip(lowered, verified, strict=True)
-            ):
-                break
-            check, _ = refine(ends(lowered))
-            if not all(Fraction(float(b)) <= mi for b, mi in zip(check, lowered, strict=True)):
-                break
-            verified = lowered
     if verified is None:
         name = network.agents[worst[0]].name
         raise NotCertifiableError(
             f"Agent {name!r}: no reach-set enclosure exists on a step of length {float(h):g}."
         )
-    return verified
+    proof_radii = ends(verified)
+    proofs: list[Any] = [None] * len(verified)
+    if refine is not None:
+        # Once more when the first cover's domain is much larger than the final sets (its
+        # lower end is re-attained inside them, so a loose domain would widen M's gap).
+        for _ in range(2):
+            radii_now = ends(verified)
+            values, _, found = refine(radii_now)
+            lowered = [
+                min(Fraction(float(b)), mi) if math.isfinite(float(b)) else mi
+                for b, mi in zip(values, verified, strict=True)
+            ]
+            ratios = [float(lo / mi) for lo, mi in zip(lowered, verified, strict=True) if mi > 0]
+            shrink = min(ratios, default=1.0)
+            verified, proof_radii, proofs = lowered, radii_now, found
+            if shrink >= 1 - close:
+                break
+    return verified, proof_radii, proofs
 
 
 def construct_reach_sets(
@@ -152,6 +170,7 @@ def construct_reach_sets(
     bound: RadiusBound,
     steps: int | None = None,
     refine: RadiusBound | None = None,
+    close: float = 0.0,
 ) -> ReachSets:
     """Growth-ball reach sets with verified post-fixed points, subdividing [0, T] as needed.
 
@@ -163,6 +182,9 @@ def construct_reach_sets(
         Rigorous per-agent upper bounds of |f_i| over balls of given radii around X_0.
     refine
         A tighter (costlier) such bound, used to lower each verified post-fixed point.
+    close
+        Refine a second time only when the first refinement lowers some rate by more than
+        this fraction.
     steps
         Number of steps; ``None`` tries 1, 2, 4, ... 64 and keeps the first that works.
 
@@ -178,13 +200,17 @@ def construct_reach_sets(
         h = network.T / s
         radii = [[EPSILON] for _ in network.agents]
         rates: list[list[Fraction]] = [[] for _ in network.agents]
+        proof_radii: list[list[Fraction]] = [[] for _ in network.agents]
+        proofs: list[list[Any]] = [[] for _ in network.agents]
         try:
             for _ in range(s):
                 current = [r[-1] for r in radii]
-                m = _step(current, v, h, bound, network, refine)
+                m, pr, pf = _step(current, v, h, bound, network, refine, close)
                 for i, mi in enumerate(m):
                     rates[i].append(mi)
                     radii[i].append(current[i] + (mi + v[i]) * h)
+                    proof_radii[i].append(pr[i])
+                    proofs[i].append(pf[i])
         except NotCertifiableError as exc:
             last = exc
             continue
@@ -194,6 +220,8 @@ def construct_reach_sets(
             rates=tuple(tuple(r) for r in rates),
             v_max=tuple(v),
             T=network.T,
+            proof_radii=tuple(tuple(r) for r in proof_radii),
+            proofs=tuple(tuple(p) for p in proofs),
         )
     if last is None:  # pragma: no cover - tries is never empty
         raise NotCertifiableError("No reach-set enclosure was attempted.")
