@@ -122,11 +122,12 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
         result = compute_bounds(network, settings, progress)
     table = Table(header_style="bold", title=f"{network.name}: bounds at tol {args.tol:g}")
     table.add_column("agent", no_wrap=True)
+    table.add_column("reach radius", justify="right", no_wrap=True)
     for q in ("M", "L_1", "L_2"):
         table.add_column(f"{q}  lower .. upper (gap)", justify="right", no_wrap=True)
     rows = result.agents if args.all or len(result.agents) <= 40 else result.agents[:40]
     for a in rows:
-        cells = [a.name]
+        cells = [a.name, f"{float(a.reach.radius):.4g}"]
         for b in (a.M, a.L1, a.L2):
             cells.append(f"{b.lower:.4g} .. {b.upper:.4g} ({_gap_text(b.gap)})")
         table.add_row(*cells)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from fractions import Fraction
 
@@ -85,7 +86,35 @@ def test_m_never_below_sampled_values(consensus: tuple[Network, BoundsResult]) -
 
 def test_reach_sets_contain_trajectories(consensus: tuple[Network, BoundsResult]) -> None:
     """Simulate with random piecewise-constant inputs of full magnitude; stay inside R_i(t)."""
-    net, result = consensus
+    _simulate_inside(*consensus)
+
+
+def test_subdivided_reach_sets_contain_trajectories() -> None:
+    from dynamics import parse_spec_text
+
+    text = load_network_text("consensus").replace(
+        "horizon: {T: 0.5, tau: 0.25}", "horizon: {T: 1, tau: 0.25}"
+    )
+    net = parse_spec_text(text)
+    result = compute_bounds(net, BoundSettings(tol=0.05, max_boxes=1000, steps=3))
+    assert result.reach.steps == 3
+    for i in range(len(net)):
+        radii = result.reach.radii[i]
+        assert all(a < b for a, b in itertools.pairwise(radii))
+        # Each step's rate was proven over balls containing the step's sets.
+        for k, proof in enumerate(result.reach.proof_radii[i]):
+            assert proof >= radii[k + 1]
+        assert result.agents[i].M.upper >= float(max(result.reach.rates[i]))
+    _simulate_inside(net, result)
+
+
+def load_network_text(name: str) -> str:
+    from dynamics import example_text
+
+    return example_text(name)
+
+
+def _simulate_inside(net: Network, result: BoundsResult) -> None:
     rng = np.random.default_rng(7)
     fs = [sympy.lambdify([agent.symbols], list(agent.f), "numpy") for agent in net.agents]
     blocks = [[i, *(net.index(j) for j in a.neighbors)] for i, a in enumerate(net.agents)]
