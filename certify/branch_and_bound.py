@@ -212,12 +212,12 @@ def sum_up(x: np.ndarray, axis: int) -> np.ndarray:
 
     The recursive sum in binary64 errs by at most gamma_k sum |x| with gamma_k < 2 k u for
     k terms (Higham, Accuracy and Stability of Numerical Algorithms, Theorem 4.4); the bound
-    adds twice that, and the smallest subnormal for underflow, then steps up once more.
+    adds twice that, and k + 1 smallest subnormals for underflow, then steps up once more.
     """
     k = x.shape[axis]
     with np.errstate(invalid="ignore", over="ignore"):
         s = np.sum(x, axis=axis)
-        err = (4.0 * (k + 1) * _UNIT) * np.sum(np.abs(x), axis=axis) + 5e-324
+        err = (4.0 * (k + 1) * _UNIT) * np.sum(np.abs(x), axis=axis) + (k + 1) * 5e-324
         out = np.nextafter(s + err, np.inf)
     return np.where(np.isnan(out), np.inf, out)
 

@@ -146,3 +146,16 @@ def test_lambda_max_bound_is_sound_and_converges(n: int, seed: int, width: float
         assert np.linalg.eigvalsh(G)[-1] <= bound
     # Convergence: the overestimation is at most proportional to the width.
     assert bound - np.linalg.eigvalsh(S)[-1] <= 2 * n * width + 1e-9 * (1 + abs(bound))
+
+
+@given(st.lists(st.floats(-1e300, 1e300) | st.floats(-1e-300, 1e-300), min_size=1, max_size=30))
+def test_rigorous_sums_bracket_the_exact_sum(values: list[float]) -> None:
+    from fractions import Fraction
+
+    from certify.branch_and_bound import sum_down, sum_up
+
+    x = np.array([values])
+    exact = sum(Fraction(v) for v in values)
+    up, down = float(sum_up(x, axis=1)[0]), float(sum_down(x, axis=1)[0])
+    assert up == np.inf or exact <= Fraction(up)
+    assert down == -np.inf or Fraction(down) <= exact
