@@ -174,7 +174,11 @@ def _bound_all(
                 progress(len(group.agents))
             continue
         result = maximise(group, quantity, _domain(network, group, balls, own), settings)
-        upper = _sqrt_up(result.phi_upper)
+        # The stated bound keeps a relative margin of 2^-30 over the cover's own bound, so an
+        # independent re-evaluation in other arithmetic (the checker's arb) confirms it.
+        upper = np.asarray(
+            (ival.Interval(_sqrt_up(result.phi_upper)) * ival.Interval(1 + 2.0**-30)).hi
+        )
         lower = _sqrt_down(result.phi_lower)
         full, _, _ = group.programs(quantity)
         for row, index in enumerate(group.agents):

@@ -11,7 +11,8 @@ import argparse
 import sys
 import traceback
 from collections.abc import Callable, Sequence
-from typing import NoReturn
+from fractions import Fraction
+from typing import TYPE_CHECKING, NoReturn
 
 from rich.console import Console
 from rich.table import Table
@@ -20,6 +21,9 @@ import dynamics
 from certify.errors import ExitCode, NotCertifiableError, UsageError
 from dynamics import Network, SpecError, example_names, load_network
 from reports import network_summary
+
+if TYPE_CHECKING:  # the producer is imported only by the commands that run it
+    from certify.bounds import BoundSettings
 
 __all__ = ["DEMO_EXAMPLE", "build_parser", "main", "main_exit"]
 
@@ -148,6 +152,133 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
+def _cmd_run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from certify.bounds import BoundSettings
+    from certify.design import OBJECTIVES
+
+    formats = [f.strip() for f in args.format.split(",") if f.strip()]
+    for f in formats:
+        if f not in ("json",):
+            raise UsageError(f"--format: unknown format {f!r}; available: json.")
+    if args.objective not in OBJECTIVES:
+        raise UsageError(f"--objective: use one of {', '.join(OBJECTIVES)}.")
+    network = _load(args.spec)
+    out = Path(args.output)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"-o {out}: exists and is not a folder.")
+    settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes, steps=args.steps)
+    command = "certify " + " ".join(sys.argv[1:]) if sys.argv[1:] else ""
+    return _certify_and_report(network, settings, args, out, command)
+
+
+def _certify_and_report(
+    network: Network, settings: BoundSettings, args: argparse.Namespace, out: object, command: str
+) -> int:
+    from pathlib import Path
+
+    from rich.progress import Progress
+
+    from certify.certificate import certificate_json
+    from certify.pipeline import certify_network
+
+    console = _console()
+    with Progress(
+        console=Console(stderr=True), transient=True, disable=not sys.stderr.isatty()
+    ) as bar:
+        task = bar.add_task("reach sets", total=None)
+
+        def progress(label: str, done: int, total: int) -> None:
+            bar.update(task, description=f"bound {label}", completed=done, total=total)
+
+        run = certify_network(
+            network,
+            settings,
+            args.objective,
+            args.rho,
+            args.design,
+            command,
+            progress,
+        )
+    target = Path(str(out))
+    target.mkdir(parents=True, exist_ok=True)
+    path = target / "certificate.json"
+    tmp = target / "certificate.json.tmp"
+    tmp.write_text(certificate_json(run.certificate), "utf-8")
+    tmp.replace(path)
+    _print_run(console, run, path)
+    return ExitCode.OK if run.check.ok else ExitCode.NOT_CERTIFIED
+
+
+def _print_run(console: Console, run: object, path: object) -> None:
+    from certify.pipeline import Certification
+
+    assert isinstance(run, Certification)  # noqa: S101 - internal
+    cert = run.certificate
+    net = run.network
+    verdict = cert["verdict"]
+    style = "bold green" if verdict == "certified" else "bold red"
+    console.print(
+        f"[{style}]{verdict.upper()}[/{style}]  {net.name}: {len(net)} agents, "
+        f"T = {float(net.T):g}, tau = {float(net.tau):g}"
+    )
+    console.print(
+        f"dt = T/{run.point.ell} = {float(run.point.dt):.6g}   objective: "
+        f"{cert['objective']}   product states ~ 10^{cert['product_log10_states']:.1f}"
+    )
+    table = Table(header_style="bold")
+    for col in ("agent", "M", "L_1", "L_2", "lambda", "d_max", "r", "min slack"):
+        table.add_column(col, justify="right" if col != "agent" else "left", no_wrap=True)
+    rows = cert["agents"][:20]
+    for a in rows:
+        slacks = [c["slack"] for c in a["conditions"].values() if c["slack"] is not None]
+        table.add_row(
+            a["name"],
+            f"{a['M']['upper']:.4g}",
+            f"{a['L1']['upper']:.4g}",
+            f"{a['L2']['upper']:.4g}",
+            f"{float(Fraction(a['lambda'])):.3g}",
+            f"{a['d_max']:.5g}",
+            f"{float(Fraction(a['r'])):.4g}",
+            f"{min(slacks):.3g}" if slacks else "-",
+        )
+    console.print(table)
+    if len(cert["agents"]) > len(rows):
+        console.print(f"... {len(cert['agents']) - len(rows)} more agents in {path}")
+    default = cert.get("default_design")
+    if default:
+        console.print(
+            f"paper's default (mu = 1, common d_max = {default['d_max']:.5g}): product states "
+            f"~ 10^{default['product_log10_states']:.1f}, 10^{default['log10_ratio']:.1f} times "
+            "more than the optimum"
+        )
+    for f in cert["failed"]:
+        console.print(f"[red]failed[/red] {f['agent']} {f['condition']} (slack {f['slack']})")
+    console.print(f"wrote {path}")
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from certify.check import CertificateError, check_certificate, load_certificate
+
+    try:
+        cert = load_certificate(args.certificate)
+        report = check_certificate(cert)
+    except CertificateError as exc:
+        raise UsageError(str(exc)) from None
+    console = _console()
+    for failure in report.failures:
+        console.print(str(failure))
+    if report.ok:
+        console.print(
+            f"VALID: {args.certificate} ({len(cert['agents'])} agents, "
+            f"{report.boxes} boxes re-verified)"
+        )
+        return ExitCode.OK
+    console.print(f"INVALID: {args.certificate}: {len(report.failures)} failed check(s)")
+    return ExitCode.NOT_CERTIFIED
+
+
 def _gap_text(gap: float) -> str:
     return "inf" if gap == float("inf") else f"{100 * gap:.1f}%"
 
@@ -193,6 +324,41 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bounds.add_argument("--all", action="store_true", help="list every agent")
     bounds.set_defaults(run=_cmd_bounds)
+    run = sub.add_parser("run", help="bounds, the coarsest design, and the certificate")
+    run.add_argument("spec", metavar="SPEC", help="spec file or example:NAME")
+    run.add_argument(
+        "-o",
+        "--output",
+        default="certify-out",
+        metavar="DIR",
+        help="folder for certificate.json (default certify-out)",
+    )
+    run.add_argument("--format", default="json", help="comma list of outputs (json)")
+    run.add_argument("--objective", default="product", help="product (default), cells or minmax")
+    run.add_argument(
+        "--rho",
+        type=_positive_float,
+        default=None,
+        help="optimise lambda for a reach ball of at least RHO cells",
+    )
+    run.add_argument(
+        "--design",
+        metavar="FILE",
+        default=None,
+        help="verify this design (dt or ell, d_max, lambda, mu) instead of optimising",
+    )
+    run.add_argument("--tol", type=_positive_float, default=0.01, help="bounds' target gap")
+    run.add_argument(
+        "--max-boxes",
+        type=_positive_int,
+        default=20_000,
+        help="branch-and-bound budget per agent and bound",
+    )
+    run.add_argument("--steps", type=_positive_int, default=None, help="reach-set steps")
+    run.set_defaults(run=_cmd_run)
+    check = sub.add_parser("check", help="independently re-verify a certificate")
+    check.add_argument("certificate", metavar="CERT.json")
+    check.set_defaults(run=_cmd_check)
     demo = sub.add_parser("demo", help=f"run the built-in demo (example:{DEMO_EXAMPLE})")
     demo.set_defaults(run=_cmd_demo)
     return parser

@@ -22,6 +22,7 @@ from dynamics.spec import (
     network_from_mapping,
     network_to_mapping,
     parse_spec_text,
+    read_mapping,
 )
 from dynamics.symbols import neighbor_symbols, own_symbols
 
@@ -49,5 +50,6 @@ __all__ = [
     "pairwise_ring",
     "parse_expression",
     "parse_spec_text",
+    "read_mapping",
     "to_exact",
 ]

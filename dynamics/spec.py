@@ -55,6 +55,7 @@ __all__ = [
     "network_from_mapping",
     "network_to_mapping",
     "parse_spec_text",
+    "read_mapping",
 ]
 
 #: Prefix naming a built-in example instead of a file: ``example:ring4``.
@@ -136,6 +137,29 @@ def _read_text(text: str, fmt: str, source: str) -> object:
     except (ValueError, RecursionError) as exc:
         raise SpecError(source, "", f"malformed {fmt.upper()}: {exc}.") from None
     raise SpecError(source, "", f"unknown spec format {fmt!r}; use yaml, json or toml.")
+
+
+def read_mapping(path: str | Path) -> object:
+    """Read a YAML, JSON or TOML file with the spec files' exact reading of numbers."""
+    path = Path(path)
+    fmt = FORMATS.get(path.suffix.lower())
+    if fmt is None:
+        raise SpecError(
+            str(path),
+            "",
+            f"unknown file extension {path.suffix!r}; use .yaml, .yml, .json or .toml.",
+        )
+    try:
+        text = path.read_text("utf-8")
+    except FileNotFoundError:
+        raise SpecError(str(path), "", "no such file.") from None
+    except IsADirectoryError:
+        raise SpecError(str(path), "", "is a directory, not a file.") from None
+    except UnicodeDecodeError:
+        raise SpecError(str(path), "", "the file is not UTF-8 text.") from None
+    except OSError as exc:
+        raise SpecError(str(path), "", f"cannot read the file ({exc.strerror}).") from None
+    return _read_text(text, fmt, str(path))
 
 
 def parse_spec_text(text: str, fmt: str = "yaml", source: str = "<string>") -> Network:

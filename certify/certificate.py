@@ -1,0 +1,221 @@
+"""The certificate: a JSON document that an independent checker re-verifies.
+
+Numbers are spelled so that they are exact: a JSON number is the binary64 value it spells
+(the bounds' upper ends, d_max), a string is read with :class:`fractions.Fraction` (dt,
+lambda, mu, radii). The document is deterministic: the same spec gives byte-identical JSON
+apart from the ``created`` timestamp.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import platform
+from datetime import UTC, datetime
+from fractions import Fraction
+from importlib.metadata import PackageNotFoundError, version
+from typing import Any
+
+from certify.bounds import Bound, BoundsResult
+from certify.conditions import AgentData, DesignCheck, DesignPoint
+from certify.design import DesignResult
+from dynamics import Network, format_exact, network_to_mapping
+
+__all__ = [
+    "FORMAT",
+    "build_certificate",
+    "canonical_json",
+    "certificate_json",
+    "product_log10_states",
+    "spec_sha256",
+]
+
+#: The certificate format's versioned name.
+FORMAT = "certify-certificate/1"
+
+_PACKAGES = (
+    "certify",
+    "sympy",
+    "numpy",
+    "cvxpy",
+    "clarabel",
+    "casadi",
+    "python-flint",
+    "crival",
+    "networkx",
+)
+
+
+def canonical_json(data: object) -> str:
+    """Canonical JSON text (sorted keys, no spaces) used for hashing."""
+    return json.dumps(data, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
+
+
+def spec_sha256(spec: object) -> str:
+    """SHA-256 of the canonical JSON of the normalised spec."""
+    return hashlib.sha256(canonical_json(spec).encode("ascii")).hexdigest()
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for name in _PACKAGES:
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = "unknown"
+    return out
+
+
+def _exact(q: Fraction) -> int | str:
+    return format_exact(q)
+
+
+def _float(x: float) -> float | None:
+    return x if math.isfinite(x) else None
+
+
+def _cover(b: Bound) -> dict[str, Any]:
+    return {"domain_radii": [_exact(r) for r in b.radii], "tree": b.tree}
+
+
+def _bound(b: Bound) -> dict[str, Any]:
+    return {
+        "lower": b.lower,
+        "upper": b.upper,
+        "gap": _float(b.gap),
+        "witness": list(b.witness),
+        "boxes": b.boxes,
+        "cover": _cover(b),
+    }
+
+
+def product_log10_states(network: Network, radii: list[Fraction], d: list[Fraction]) -> float:
+    """log10 of the product of per-agent cell counts: vol(R_i) / (d_i / sqrt(n))^n each."""
+    n = network.n
+    ball = math.pi ** (n / 2) / math.gamma(n / 2 + 1)
+    total = 0.0
+    for r, di in zip(radii, d, strict=True):
+        cells = max(1.0, ball * float(r) ** n / (float(di) / math.sqrt(n)) ** n)
+        total += math.log10(cells)
+    return total
+
+
+def _conditions(check: DesignCheck, index: int) -> dict[str, Any]:
+    out = {}
+    for c in check.conditions[3 * index : 3 * index + 3]:
+        slack = c.slack
+        out[c.name] = {
+            "bound": float(c.bound.lower()) if c.bound.is_finite() else None,
+            "slack": float(slack.lower()) if slack.is_finite() else None,
+            "holds": c.holds,
+        }
+    return out
+
+
+def build_certificate(
+    network: Network,
+    bounds: BoundsResult,
+    data: list[AgentData],
+    point: DesignPoint,
+    check: DesignCheck,
+    objective: str,
+    design: DesignResult | None = None,
+    command: str = "",
+) -> dict[str, Any]:
+    """The certificate for ``point``; ``verdict`` is "certified" exactly when ``check.ok``."""
+    spec = network_to_mapping(network)
+    reach = bounds.reach
+    T, tau = network.T, network.tau
+    agents = []
+    for i, (agent, ab, a) in enumerate(zip(network.agents, bounds.agents, data, strict=True)):
+        mb = math.sqrt(sum(float(data[j].M + data[j].v_max) ** 2 for j in a.neighbors))
+        mub = math.sqrt(sum(float(point.mu[(j, i)]) ** 2 for j in a.neighbors))
+        steps = [
+            {
+                "radius_start": _exact(reach.radii[i][k]),
+                "rate": _exact(reach.rates[i][k]),
+                "proof_radius": _exact(reach.proof_radii[i][k]),
+                "cover": _cover(reach.proofs[i][k]) if reach.proofs[i][k] is not None else None,
+            }
+            for k in range(reach.steps)
+        ]
+        agents.append(
+            {
+                "name": agent.name,
+                "x0": [_exact(v) for v in agent.x0],
+                "v_max": _exact(agent.v_max),
+                "lambda": _exact(point.lam[i]),
+                "neighbors": list(agent.neighbors),
+                "d_max": float(point.d_max[i]),
+                "r": _exact(point.lam[i] * agent.v_max * point.dt),
+                "reach": {"R": ab.reach.to_json(), "inflated": ab.inflated.to_json()},
+                "reach_steps": steps,
+                "M": _bound(ab.M),
+                "L1": _bound(ab.L1),
+                "L2": _bound(ab.L2),
+                "M_bold": mb,
+                "mu_bold": mub,
+                "conditions": _conditions(check, i),
+            }
+        )
+    mu = [
+        {"from": network.agents[j].name, "to": network.agents[i].name, "value": _exact(value)}
+        for (j, i), value in sorted(point.mu.items(), key=lambda kv: (kv[0][1], kv[0][0]))
+    ]
+    radii = [ab.reach.radius for ab in bounds.agents]
+    states = product_log10_states(network, radii, list(point.d_max))
+    cert: dict[str, Any] = {
+        "format": FORMAT,
+        "created": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "verdict": "certified" if check.ok else "rejected",
+        "tool": _versions(),
+        "command": command,
+        "spec_sha256": spec_sha256(spec),
+        "T": _exact(T),
+        "tau": _exact(tau),
+        "dt": _exact(point.dt),
+        "ell": point.ell,
+        "objective": objective,
+        "reach_construction": {
+            "kind": "growth-balls",
+            "epsilon": _exact(reach.radii[0][0]),
+            "steps": reach.steps,
+        },
+        "bounds_settings": {"tol": bounds.settings.tol, "max_boxes": bounds.settings.max_boxes},
+        "cycle_certificate": "potentials p_i = d_max(i): p_j <= mu(j,i) p_i on every edge",
+        "product_log10_states": states,
+        "agents": agents,
+        "mu": mu,
+        "failed": [
+            {
+                "agent": c.agent,
+                "condition": c.name,
+                "slack": float(c.slack.upper()) if c.slack.is_finite() else None,
+            }
+            for c in check.failed()
+        ]
+        + ([] if check.edges_ok else [{"agent": "", "condition": "edges", "slack": None}])
+        + ([] if check.dt_ok else [{"agent": "", "condition": "dt < tau", "slack": None}]),
+    }
+    if design is not None:
+        cert["design_search"] = {
+            "by_ell": {str(k): v for k, v in design.by_ell.items()},
+            "solves": design.solves,
+        }
+        if design.default is not None:
+            d0 = design.default.d_max[0]
+            default_states = product_log10_states(network, radii, list(design.default.d_max))
+            cert["default_design"] = {
+                "ell": design.default.ell,
+                "d_max": float(d0),
+                "product_log10_states": default_states,
+                "log10_ratio": default_states - states,
+            }
+    cert["spec"] = spec
+    return cert
+
+
+def certificate_json(cert: dict[str, Any]) -> str:
+    """The certificate as JSON text (stable key order, one trailing newline)."""
+    return json.dumps(cert, indent=1) + "\n"

@@ -1,0 +1,175 @@
+"""Exact verification of the theorem's conditions for a design (producer side).
+
+Every strict inequality of Theorem discretizations:for:planning is decided in exact rational
+arithmetic: a condition with square roots, x sqrt(A) + y sqrt(B) < C with x, y >= 0, is
+squared (twice) with sign checks, never evaluated in floating point. The reported bound
+and slack of each condition are python-flint arb balls, of which the certificate keeps the
+rigorous lower end of the slack.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import flint
+
+__all__ = [
+    "AgentData",
+    "ConditionCheck",
+    "DesignCheck",
+    "DesignPoint",
+    "sum_sqrt_less",
+    "verify_design",
+]
+
+
+@dataclass(frozen=True)
+class AgentData:
+    """What the conditions need of agent i, exactly: v_max, lambda, M, L_1, L_2, neighbours."""
+
+    name: str
+    v_max: Fraction
+    lam: Fraction
+    M: Fraction
+    L1: Fraction
+    L2: Fraction
+    neighbors: tuple[int, ...]
+    radius: Fraction
+
+
+@dataclass(frozen=True)
+class DesignPoint:
+    """A candidate design, exact: dt = T / ell, lambda(i), d_max(i), mu(j, i) per edge."""
+
+    ell: int
+    dt: Fraction
+    lam: tuple[Fraction, ...]
+    d_max: tuple[Fraction, ...]
+    mu: dict[tuple[int, int], Fraction] = field(default_factory=dict)
+
+    @classmethod
+    def from_diameters(
+        cls,
+        ell: int,
+        T: Fraction,
+        d: Sequence[Fraction],
+        lam: Sequence[Fraction],
+        data: Sequence[AgentData],
+    ) -> DesignPoint:
+        """mu(j, i) = d_max(j) / d_max(i) exactly (the smallest allowed; cycle products 1)."""
+        mu = {(j, i): d[j] / d[i] for i, a in enumerate(data) for j in a.neighbors}
+        return cls(ell, T / ell, tuple(lam), tuple(d), mu)
+
+    @classmethod
+    def uniform(
+        cls,
+        ell: int,
+        T: Fraction,
+        d: Fraction,
+        lam: Sequence[Fraction],
+        data: Sequence[AgentData],
+    ) -> DesignPoint:
+        """The paper's default: one common d_max and mu = 1 on every edge."""
+        mu = {(j, i): Fraction(1) for i, a in enumerate(data) for j in a.neighbors}
+        return cls(ell, T / ell, tuple(lam), tuple(d for _ in data), mu)
+
+
+@dataclass(frozen=True)
+class ConditionCheck:
+    """One inequality for one agent: whether it holds exactly, its bound and slack (arb)."""
+
+    agent: str
+    name: str
+    holds: bool
+    value: flint.arb
+    bound: flint.arb
+
+    @property
+    def slack(self) -> flint.arb:
+        """bound - value, as an arb ball."""
+        return self.bound - self.value
+
+
+@dataclass(frozen=True)
+class DesignCheck:
+    """All conditions of a design; ``ok`` when every one holds."""
+
+    conditions: list[ConditionCheck]
+    edges_ok: bool
+    dt_ok: bool
+
+    @property
+    def ok(self) -> bool:
+        """Whether the design satisfies every condition of the theorem."""
+        return self.dt_ok and self.edges_ok and all(c.holds for c in self.conditions)
+
+    def failed(self) -> list[ConditionCheck]:
+        """The conditions that do not hold."""
+        return [c for c in self.conditions if not c.holds]
+
+
+def sum_sqrt_less(x: Fraction, A: Fraction, y: Fraction, B: Fraction, C: Fraction) -> bool:
+    """Exactly decide x sqrt(A) + y sqrt(B) < C for x, y, A, B >= 0."""
+    if C <= 0:
+        return False
+    u, w = x * x * A, y * y * B
+    rest = C * C - u - w
+    if rest <= 0:
+        return False
+    return 4 * u * w < rest * rest
+
+
+def _arb(q: Fraction) -> flint.arb:
+    return flint.arb(q.numerator) / q.denominator
+
+
+def verify_design(
+    point: DesignPoint, data: Sequence[AgentData], tau: Fraction | None = None
+) -> DesignCheck:
+    """Check (deltat:interval), (dmax:interval) B1 and B2, and (diameters:restrictions).
+
+    Cycle products (diameters:restrictions:consistency) follow from the edge conditions:
+    d_max itself is a positive potential with d_max(j) <= mu(j, i) d_max(i) on every edge,
+    so every cycle's product of mu is at least 1.
+    """
+    dt = point.dt
+    checks: list[ConditionCheck] = []
+    edges_ok = all(
+        point.d_max[j] <= mu * point.d_max[i] for (j, i), mu in point.mu.items()
+    ) and all((j, i) in point.mu for i, a in enumerate(data) for j in a.neighbors)
+    for i, a in enumerate(data):
+        lam, v, l1, l2 = point.lam[i], a.v_max, a.L1, a.L2
+        d = point.d_max[i]
+        mb2 = sum(((data[j].M + data[j].v_max) ** 2 for j in a.neighbors), Fraction(0))
+        mub2 = sum((point.mu.get((j, i), Fraction(0)) ** 2 for j in a.neighbors), Fraction(0))
+        mb, mub = _arb(mb2).sqrt(), _arb(mub2).sqrt()
+        # (deltat:interval): dt (L1 Mb + L2 lam v) < (1 - lam) v
+        holds = 0 < lam < 1 and sum_sqrt_less(
+            l1 * dt, mb2, Fraction(0), Fraction(0), (1 - lam) * v - l2 * lam * v * dt
+        )
+        den = _arb(l1) * mb + _arb(l2 * lam * v)
+        bound = _arb((1 - lam) * v) / den if den > 0 else flint.arb("inf")
+        checks.append(ConditionCheck(a.name, "dt_interval", holds and dt > 0, _arb(dt), bound))
+        # (dmax:interval) B1: d (1 + L2 dt) + L1 dt mub d < 2 (1 - lam) v dt
+        holds = sum_sqrt_less(
+            l1 * dt * d, mub2, Fraction(0), Fraction(0), 2 * (1 - lam) * v * dt - d * (1 + l2 * dt)
+        )
+        b1 = _arb(2 * (1 - lam) * v * dt) / (1 + (_arb(l1) * mub + _arb(l2)) * _arb(dt))
+        checks.append(ConditionCheck(a.name, "d_max_B1", holds and d > 0, _arb(d), b1))
+        # (dmax:interval) B2: d + L1 dt mub d + 2 L1 Mb dt^2 < 2 (1 - lam) v dt - 2 L2 lam v dt^2
+        holds = sum_sqrt_less(
+            l1 * dt * d,
+            mub2,
+            2 * l1 * dt * dt,
+            mb2,
+            2 * (1 - lam) * v * dt - 2 * l2 * lam * v * dt * dt - d,
+        )
+        num = _arb(2 * (1 - lam) * v * dt) - 2 * (_arb(l1) * mb + _arb(l2 * lam * v)) * _arb(
+            dt * dt
+        )
+        b2 = num / (1 + _arb(l1 * dt) * mub)
+        checks.append(ConditionCheck(a.name, "d_max_B2", holds and d > 0, _arb(d), b2))
+    dt_ok = dt > 0 and (tau is None or dt < tau)
+    return DesignCheck(checks, edges_ok, dt_ok)

@@ -1,0 +1,384 @@
+"""The coarsest admissible discretization: dt, d_max(i), mu(j, i) and lambda(i).
+
+For a fixed dt (and fixed lambda) the conditions of Theorem discretizations:for:planning,
+with mu(j, i) = d_max(j) / d_max(i), are the second-order-cone constraints of THEORY.md
+("Choosing the coarsest discretization"): for every agent i
+
+    d_i (1 + L_2 dt) + L_1 dt ||d_N(i)||  <  2 (1 - lambda) v_max dt                 (B1)
+    d_i + L_1 dt ||d_N(i)||  <  2 (1 - lambda) v_max dt - 2 (L_1 M_bold + L_2 lambda v_max) dt^2
+                                                                                   (B2)
+
+They are built once as a cvxpy problem over vectors (one sparse selection per neighbour
+slot, no per-agent constraint objects) whose dt-dependent coefficients are Parameters, so
+the search over dt = T / ell re-solves the same compiled problem. The solver's floats are
+only a proposal: :func:`round_design` turns them into exact rationals with margin, and
+:mod:`certify.conditions` verifies every strict inequality exactly.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import cvxpy as cp
+import numpy as np
+import scipy.sparse as sparse
+
+from certify.conditions import AgentData, DesignPoint, verify_design
+from certify.errors import NotCertifiableError
+from dynamics import Network
+
+__all__ = [
+    "OBJECTIVES",
+    "DesignResult",
+    "DesignSearch",
+    "agent_data",
+    "default_design",
+    "design_network",
+]
+
+#: Objective names (a public contract of ``certify run --objective``).
+OBJECTIVES = ("product", "cells", "minmax")
+
+#: Relative margin kept from every strict bound when solving (the exact check decides).
+MARGIN = 1e-6
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """An optimised, exactly verified design with the search record.
+
+    Attributes
+    ----------
+    point
+        The design: ell, dt, lambda(i), d_max(i), mu(j, i), all exact.
+    objective
+        The objective name.
+    value
+        The objective's value at the rounded design (float, for reporting).
+    by_ell
+        Objective value (None when infeasible) for every ell tried.
+    solves, seconds
+        Number of convex solves and total design time.
+    default
+        The paper's default choice (mu = 1, one common d_max) at the same ell, if feasible.
+    """
+
+    point: DesignPoint
+    objective: str
+    value: float
+    by_ell: dict[int, float | None]
+    solves: int
+    seconds: float
+    solve_seconds: list[float] = field(default_factory=list)
+    default: DesignPoint | None = None
+
+
+def agent_data(
+    network: Network,
+    M: Sequence[Fraction],
+    L1: Sequence[Fraction],
+    L2: Sequence[Fraction],
+    reach_radius: Sequence[Fraction],
+) -> list[AgentData]:
+    """The exact per-agent data the conditions need, from the bounds' upper ends."""
+    out = []
+    for i, agent in enumerate(network.agents):
+        lam = network.lambda_of(agent)
+        out.append(
+            AgentData(
+                name=agent.name,
+                v_max=agent.v_max,
+                lam=Fraction(1, 2) if lam is None else lam,
+                M=M[i],
+                L1=L1[i],
+                L2=L2[i],
+                neighbors=tuple(network.index(j) for j in agent.neighbors),
+                radius=reach_radius[i],
+            )
+        )
+    return out
+
+
+def _m_bold(data: list[AgentData]) -> np.ndarray:
+    return np.array(
+        [math.sqrt(sum(float(data[j].M + data[j].v_max) ** 2 for j in a.neighbors)) for a in data]
+    )
+
+
+def dt_limits(data: list[AgentData]) -> np.ndarray:
+    """dt_max(i) = (1 - lambda) v_max / (L_1 M_bold + L_2 lambda v_max) (deltat:interval)."""
+    mb = _m_bold(data)
+    out = []
+    for a, m in zip(data, mb, strict=True):
+        den = float(a.L1) * m + float(a.L2) * float(a.lam) * float(a.v_max)
+        out.append(math.inf if den == 0 else float((1 - a.lam) * a.v_max) / den)
+    return np.array(out)
+
+
+class DesignSearch:
+    """The parametrised convex program over d (and lambda), built once per network."""
+
+    def __init__(self, data: list[AgentData], objective: str, rho: float | None, n: int) -> None:
+        if objective not in OBJECTIVES:
+            raise ValueError(
+                f"Unknown objective {objective!r}; use one of {', '.join(OBJECTIVES)}."
+            )
+        self.data = data
+        self.objective = objective
+        self.rho = rho
+        count = len(data)
+        degree = max((len(a.neighbors) for a in data), default=0)
+        self.d = cp.Variable(count, pos=True)
+        self.t = cp.Variable(count, nonneg=True)
+        self.p1 = cp.Parameter(count, nonneg=True)  # 1 + L_2 dt
+        self.q = cp.Parameter(count, nonneg=True)  # L_1 dt
+        v = np.array([float(a.v_max) for a in data])
+        l1 = np.array([float(a.L1) for a in data])
+        l2 = np.array([float(a.L2) for a in data])
+        mb = _m_bold(data)
+        self.v, self.l1, self.l2, self.mb = v, l1, l2, mb
+        constraints = []
+        if degree:
+            rows = []
+            for k in range(degree):
+                idx = [(i, a.neighbors[k]) for i, a in enumerate(data) if len(a.neighbors) > k]
+                select = sparse.csr_matrix(
+                    (np.ones(len(idx)), ([i for i, _ in idx], [j for _, j in idx])),
+                    shape=(count, count),
+                )
+                rows.append(select @ self.d)
+            constraints.append(cp.SOC(self.t, cp.vstack(rows), axis=0))
+        if rho is None:
+            self.lam = np.array([float(a.lam) for a in data])
+            self.r1 = cp.Parameter(count)  # 2 (1 - lambda) v dt
+            self.r2 = cp.Parameter(count)  # r1 - 2 (L1 Mb + L2 lambda v) dt^2
+            constraints += [
+                cp.multiply(self.p1, self.d) + cp.multiply(self.q, self.t) <= self.r1,
+                self.d + cp.multiply(self.q, self.t) <= self.r2,
+            ]
+            self.lam_var = None
+        else:
+            # lambda enters linearly: r1 = 2 v dt - 2 v dt lambda, r2 = r1 - 2 L1 Mb dt^2
+            # - 2 L2 v dt^2 lambda; the planning capability r_i >= rho d_i is lambda v dt >= rho d.
+            self.lam_var = cp.Variable(count)
+            self.vdt = cp.Parameter(count, nonneg=True)  # v dt
+            self.c2 = cp.Parameter(count, nonneg=True)  # 2 L1 Mb dt^2
+            self.c3 = cp.Parameter(count, nonneg=True)  # 2 L2 v dt^2
+            keep = 1 - MARGIN
+            r1 = keep * (2 * self.vdt - 2 * cp.multiply(self.vdt, self.lam_var))
+            r2 = r1 - self.c2 - cp.multiply(self.c3, self.lam_var)
+            constraints += [
+                cp.multiply(self.p1, self.d) + cp.multiply(self.q, self.t) <= r1,
+                self.d + cp.multiply(self.q, self.t) <= r2,
+                cp.multiply(self.vdt, self.lam_var) >= rho * self.d,
+                self.lam_var >= 1e-6,
+                self.lam_var <= 1 - 1e-6,
+            ]
+        if objective == "product":
+            goal = cp.Maximize(cp.sum(cp.log(self.d)))
+        elif objective == "minmax":
+            goal = cp.Maximize(cp.min(self.d))
+        else:
+            vol = np.array([float(a.radius) ** n for a in data])
+            vol = vol / max(float(vol.max()), 1e-300)
+            goal = cp.Minimize(cp.sum(cp.multiply(vol, cp.power(self.d, -n))))
+        self.problem = cp.Problem(goal, constraints)
+
+    def set_dt(self, dt: float) -> None:
+        """Set the dt-dependent coefficients."""
+        self.p1.value = 1 + self.l2 * dt
+        self.q.value = self.l1 * dt
+        if self.lam_var is None:
+            keep = 1 - MARGIN
+            r1 = 2 * (1 - self.lam) * self.v * dt
+            self.r1.value = keep * r1
+            self.r2.value = keep * (
+                r1 - 2 * (self.l1 * self.mb + self.l2 * self.lam * self.v) * dt**2
+            )
+        else:
+            self.vdt.value = self.v * dt
+            self.c2.value = 2 * self.l1 * self.mb * dt**2
+            self.c3.value = 2 * self.l2 * self.v * dt**2
+
+    def solve(self, dt: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Optimal (d, lambda) at ``dt``, or None when infeasible or the solver is unsure."""
+        self.set_dt(dt)
+        if self.lam_var is None and (np.asarray(self.r2.value) <= 0).any():
+            return None
+        try:
+            self.problem.solve(solver=cp.CLARABEL)
+        except cp.SolverError:
+            return None
+        if self.problem.status != cp.OPTIMAL or self.d.value is None:
+            return None  # infeasible, unbounded, or OPTIMAL_INACCURATE: never a certificate
+        lam = self.lam if self.lam_var is None else np.asarray(self.lam_var.value)
+        return np.asarray(self.d.value), lam
+
+
+def _objective_value(objective: str, d: Sequence[Fraction], data: list[AgentData], n: int) -> float:
+    values = np.array([float(x) for x in d])
+    if objective == "product":
+        return float(np.sum(np.log(values)))
+    if objective == "minmax":
+        return float(values.min())
+    vol = np.array([float(a.radius) ** n for a in data])
+    return float(np.sum(vol / (values / math.sqrt(n)) ** n))
+
+
+def round_design(
+    data: list[AgentData], ell: int, T: Fraction, d: np.ndarray, lam: np.ndarray, fixed_lam: bool
+) -> DesignPoint | None:
+    """Exact design from solver floats: d rounded down with margin, lambda exact, then verified.
+
+    The conditions are homogeneous in d with positive coefficients, so shrinking every d
+    keeps them; the margin is shrunk further (up to 8 times) until the exact check passes.
+    """
+    lams = (
+        [a.lam for a in data]
+        if fixed_lam
+        else [Fraction(float(x)).limit_denominator(10**12) for x in lam]
+    )
+    for attempt in range(8):
+        factor = 1 - 1e-6 * (10**attempt)
+        if factor <= 0:
+            break
+        ds = [Fraction(math.nextafter(max(float(x) * factor, 0.0), 0.0)) for x in d]
+        if any(x <= 0 for x in ds):
+            return None
+        point = DesignPoint.from_diameters(ell, T, ds, lams, data)
+        if verify_design(point, data).ok:
+            return point
+    return None
+
+
+def default_design(data: list[AgentData], ell: int, T: Fraction) -> DesignPoint | None:
+    """The paper's default at this ell: mu = 1 on every edge and one common d_max.
+
+    The largest common d satisfying every agent's B1 and B2 with mu_bold(i) = sqrt(N_i),
+    found by bisection on exact checks.
+    """
+    dt = float(T / ell)
+    caps = []
+    for a in data:
+        mub = math.sqrt(len(a.neighbors))
+        mb = math.sqrt(sum(float(data[j].M + data[j].v_max) ** 2 for j in a.neighbors))
+        l1, l2, v, lam = float(a.L1), float(a.L2), float(a.v_max), float(a.lam)
+        b1 = 2 * (1 - lam) * v * dt / (1 + (l1 * mub + l2) * dt)
+        b2 = (2 * (1 - lam) * v * dt - 2 * (l1 * mb + l2 * lam * v) * dt**2) / (1 + l1 * mub * dt)
+        caps.append(min(b1, b2))
+    common = min(caps)
+    if common <= 0:
+        return None
+    for attempt in range(8):
+        value = Fraction(math.nextafter(common * (1 - 1e-6 * 10**attempt), 0.0))
+        point = DesignPoint.uniform(ell, T, value, [a.lam for a in data], data)
+        if verify_design(point, data).ok:
+            return point
+    return None
+
+
+def design_network(
+    network: Network,
+    data: list[AgentData],
+    objective: str = "product",
+    rho: float | None = None,
+    max_ell: int | None = None,
+) -> DesignResult:
+    """Search dt = T / ell for the best design under ``objective``; verify it exactly.
+
+    Raises
+    ------
+    NotCertifiableError
+        When no ell admits a design; the message names the agent and the condition.
+    """
+    start = time.perf_counter()
+    T, tau = network.T, network.tau
+    limits = dt_limits(data)
+    dt_cap = min(float(tau), float(limits.min()))
+    ell_min = math.floor(T / tau) + 1
+    if math.isfinite(float(limits.min())):
+        ell_min = max(ell_min, math.floor(float(T) / float(limits.min())) + 1)
+    search = DesignSearch(data, objective, rho, network.n)
+    by_ell: dict[int, float | None] = {}
+    times: list[float] = []
+    best: tuple[float, DesignPoint] | None = None
+
+    def score(value: float) -> float:
+        return -value if objective == "cells" else value
+
+    def try_ell(ell: int) -> None:
+        nonlocal best
+        if ell in by_ell:
+            return
+        dt = float(T / ell)
+        if not dt < dt_cap:
+            by_ell[ell] = None
+            return
+        t0 = time.perf_counter()
+        sol = search.solve(dt)
+        times.append(time.perf_counter() - t0)
+        if sol is None:
+            by_ell[ell] = None
+            return
+        point = round_design(data, ell, T, sol[0], sol[1], rho is None)
+        if point is None:
+            by_ell[ell] = None
+            return
+        value = _objective_value(objective, point.d_max, data, network.n)
+        by_ell[ell] = value
+        if best is None or score(value) > score(best[0]):
+            best = (value, point)
+
+    top = max_ell or max(4 * ell_min, ell_min + 40)
+    candidates = sorted(
+        set(list(range(ell_min, ell_min + 12)) + [round(x) for x in np.geomspace(ell_min, top, 16)])
+    )
+    for ell in candidates:
+        try_ell(ell)
+    # Refine around the best ell found so far (the objective is not always unimodal).
+    for _ in range(3):
+        if best is None:
+            break
+        centre = best[1].ell
+        for ell in range(max(ell_min, centre - 6), centre + 7):
+            try_ell(ell)
+    if best is None:
+        raise NotCertifiableError(explain_infeasible(network, data, limits))
+    value, point = best
+    default = default_design(data, point.ell, T)
+    return DesignResult(
+        point=point,
+        objective=objective,
+        value=value,
+        by_ell=dict(sorted(by_ell.items())),
+        solves=len(times),
+        seconds=time.perf_counter() - start,
+        solve_seconds=times,
+        default=default,
+    )
+
+
+def explain_infeasible(network: Network, data: list[AgentData], limits: np.ndarray) -> str:
+    """Which agent and condition rule out every dt, with the numbers and what would help."""
+    tau = float(network.tau)
+    i = int(np.argmin(limits))
+    a = data[i]
+    mb = _m_bold(data)[i]
+    if limits[i] <= float(network.T) / (math.floor(network.T / network.tau) + 1) or limits[i] < tau:
+        return (
+            f"Agent {a.name!r}: the dt interval (deltat:interval) needs dt < "
+            f"(1 - lambda) v_max / (L_1 M_bold + L_2 lambda v_max) = {limits[i]:.4g} "
+            f"(L_1 = {float(a.L1):.4g}, M_bold = {mb:.4g}, L_2 = {float(a.L2):.4g}, "
+            f"v_max = {float(a.v_max):.4g}, lambda = {float(a.lam):.4g}), and no dt = T/ell "
+            f"with T = {float(network.T):g} satisfies it together with dt < tau and the d_max "
+            "bounds; raise v_max, lower lambda, weaken the coupling, or shorten T."
+        )
+    return (
+        f"No dt = T/ell < tau = {tau:g} admits cell diameters satisfying (dmax:interval) for "
+        f"every agent (the tightest is {a.name!r} with dt_max = {limits[i]:.4g}); lower lambda, "
+        "raise v_max or weaken the coupling."
+    )
