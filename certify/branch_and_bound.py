@@ -113,7 +113,8 @@ def _project(points: np.ndarray, owner: np.ndarray, d: BallDomain) -> np.ndarray
     r = d.radius_lo[owner] * (1 - 1e-9)
     v = p - c
     norm = np.sqrt((v * v).sum(axis=-1))
-    scale = np.where(norm > r, r / np.maximum(norm, 1e-300), 1.0)
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        scale = np.where(norm > r, r / np.maximum(norm, 1e-300), 1.0)
     p = c + v * scale[..., None]
     return np.asarray(p.reshape(points.shape))
 
@@ -430,7 +431,8 @@ def maximise(
 
     Best-first branch and bound: every round splits, at the midpoint of its widest side, the
     boxes whose upper bounds exceed their agent's target (best lower bound times
-    (1 + tol)^2) by the most, at most ``settings.chunk`` of them, and evaluates the halves.
+    (1 + tol)^2) by the most (``settings.chunk`` of them, or half the open boxes in large
+    groups, at most 8 chunks), and evaluates the halves.
     The best candidates are polished with CasADi once the search has narrowed them down.
 
     Returns, per agent of the group, ``phi_lower <= sup phi <= phi_upper`` with a witness
@@ -513,8 +515,11 @@ def maximise(
             continue
         # Best first: the boxes farthest above their target, at most `chunk` per round.
         excess = np.where(np.isfinite(upper), upper - target, np.inf)
-        if lo.shape[0] > settings.chunk:
-            pick = np.argpartition(-excess, settings.chunk)[: settings.chunk]
+        # At least `chunk`, and at least half of the open boxes, so that the number of rounds
+        # (each of which copies the open boxes) stays logarithmic in large groups.
+        chunk = max(settings.chunk, min(8 * settings.chunk, lo.shape[0] // 2))
+        if lo.shape[0] > chunk:
+            pick = np.argpartition(-excess, chunk)[:chunk]
             chosen = np.zeros(lo.shape[0], dtype=bool)
             chosen[pick] = True
         else:

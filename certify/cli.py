@@ -68,16 +68,27 @@ def _cmd_examples(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from certify.bounds import BoundSettings
+
     console = _console()
     spec = dynamics.EXAMPLE_PREFIX + DEMO_EXAMPLE
     console.print(f"[bold]certify demo[/bold]: the built-in network {spec}\n")
     network = _load(spec)
     console.print(network_summary(network))
+    console.print("\n[bold]1. bounds, design and certificate[/bold] (certify run)")
+    args.objective, args.rho, args.design = "product", None, None
+    out = Path(args.output)
+    code = _certify_and_report(network, BoundSettings(), args, out, f"certify run {spec}")
+    console.print("\n[bold]2. independent check[/bold] (certify check)")
+    args.certificate = str(out / "certificate.json")
+    checked = _cmd_check(args)
     console.print(
-        f"\nLoaded and validated {len(network)} agents. Next: 'certify bounds {spec}' computes "
-        "its reach sets and rigorous bounds M, L_1, L_2; 'certify examples' lists the others."
+        "\nNext: 'certify examples' lists the other networks; 'certify run SPEC -o DIR' "
+        "certifies your own."
     )
-    return ExitCode.OK
+    return code if code != ExitCode.OK else checked
 
 
 def _positive_float(text: str) -> float:
@@ -359,7 +370,14 @@ def build_parser() -> argparse.ArgumentParser:
     check = sub.add_parser("check", help="independently re-verify a certificate")
     check.add_argument("certificate", metavar="CERT.json")
     check.set_defaults(run=_cmd_check)
-    demo = sub.add_parser("demo", help=f"run the built-in demo (example:{DEMO_EXAMPLE})")
+    demo = sub.add_parser("demo", help=f"certify the built-in example:{DEMO_EXAMPLE} and check it")
+    demo.add_argument(
+        "-o",
+        "--output",
+        default="certify-demo",
+        metavar="DIR",
+        help="folder for the demo's certificate.json (default certify-demo)",
+    )
     demo.set_defaults(run=_cmd_demo)
     return parser
 

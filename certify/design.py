@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -210,7 +211,10 @@ class DesignSearch:
         if self.lam_var is None and (np.asarray(self.r2.value) <= 0).any():
             return None
         try:
-            self.problem.solve(solver=cp.CLARABEL)
+            with warnings.catch_warnings():
+                # An inaccurate solution is rejected below by its status; no need to warn.
+                warnings.simplefilter("ignore", UserWarning)
+                self.problem.solve(solver=cp.CLARABEL)
         except cp.SolverError:
             return None
         if self.problem.status != cp.OPTIMAL or self.d.value is None:
