@@ -308,14 +308,17 @@ def design_network(
         ell_min = max(ell_min, math.floor(float(T) / float(limits.min())) + 1)
     search = DesignSearch(data, objective, rho, network.n)
     by_ell: dict[int, float | None] = {}
+    solutions: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     times: list[float] = []
-    best: tuple[float, DesignPoint] | None = None
 
     def score(value: float) -> float:
         return -value if objective == "cells" else value
 
+    def leader() -> int | None:
+        feasible = [(score(v), -e) for e, v in by_ell.items() if v is not None]
+        return -max(feasible)[1] if feasible else None
+
     def try_ell(ell: int) -> None:
-        nonlocal best
         if ell in by_ell:
             return
         dt = float(T / ell)
@@ -328,14 +331,11 @@ def design_network(
         if sol is None:
             by_ell[ell] = None
             return
-        point = round_design(data, ell, T, sol[0], sol[1], rho is None)
-        if point is None:
-            by_ell[ell] = None
-            return
-        value = _objective_value(objective, point.d_max, data, network.n)
-        by_ell[ell] = value
-        if best is None or score(value) > score(best[0]):
-            best = (value, point)
+        solutions[ell] = sol
+        d = [Fraction(float(x)) for x in sol[0] if x > 0]
+        by_ell[ell] = (
+            _objective_value(objective, d, data, network.n) if len(d) == len(data) else None
+        )
 
     top = max_ell or max(4 * ell_min, ell_min + 40)
     candidates = sorted(
@@ -345,11 +345,25 @@ def design_network(
         try_ell(ell)
     # Refine around the best ell found so far (the objective is not always unimodal).
     for _ in range(3):
-        if best is None:
+        centre = leader()
+        if centre is None:
             break
-        centre = best[1].ell
         for ell in range(max(ell_min, centre - 6), centre + 7):
             try_ell(ell)
+    # Only the winner is rounded into exact numbers and verified; if its exact check fails
+    # (a margin lost), the next best is tried.
+    ranked = sorted(
+        (e for e, v in by_ell.items() if v is not None),
+        key=lambda e: (-score(by_ell[e] or 0.0), e),
+    )
+    best: tuple[float, DesignPoint] | None = None
+    for ell in ranked:
+        d, lam = solutions[ell]
+        point = round_design(data, ell, T, d, lam, rho is None)
+        if point is not None:
+            best = (_objective_value(objective, point.d_max, data, network.n), point)
+            break
+        by_ell[ell] = None
     if best is None:
         raise NotCertifiableError(explain_infeasible(network, data, limits))
     value, point = best
