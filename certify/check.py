@@ -192,13 +192,13 @@ def _sin(x: Interval) -> Interval:
     return (low, high)
 
 
-def _power(x: Interval, k: int, label: str) -> Interval:
+def _power(x: Interval, k: int, expr: sympy.Basic) -> Interval:
     if k == 0:
         return (flint.arb(1), flint.arb(1))
     if k < 0:
         if not (x[0] > 0 or x[1] < 0):
-            raise _UnboundedError(label)
-        p = _power(x, -k, label)
+            raise _UnboundedError(str(expr))
+        p = _power(x, -k, expr)
         return (_lo(1 / p[1]), _hi(1 / p[0]))
     a, b = x[0] ** k, x[1] ** k
     if k % 2 == 1 or x[0] >= 0:
@@ -218,7 +218,6 @@ def _ieval(
     """
     if expr in memo:
         return memo[expr]
-    label = str(expr)
     if expr.is_Symbol:
         out = env[expr]
     elif expr.is_Rational:
@@ -244,10 +243,10 @@ def _ieval(
         elif isinstance(expr, sympy.Pow):
             e = expr.args[1]
             if e.is_Integer:
-                out = _power(args[0], int(e), label)
+                out = _power(args[0], int(e), expr)
             else:
                 if not args[0][0] >= 0 or (e < 0 and not args[0][0] > 0):
-                    raise _UnboundedError(label)
+                    raise _UnboundedError(str(expr))
                 ex = flint.arb(int(e.p)) / int(e.q)
                 pa, pb = args[0][0] ** ex, args[0][1] ** ex
                 out = (_lo(pa), _hi(pb)) if e > 0 else (_lo(pb), _hi(pa))
@@ -267,11 +266,11 @@ def _ieval(
             )
         elif isinstance(expr, sympy.DiracDelta):
             if not (args[0][0] > 0 or args[0][1] < 0):
-                raise _UnboundedError(label)
+                raise _UnboundedError(str(expr))
             out = (flint.arb(0), flint.arb(0))
         elif isinstance(expr, sympy.log):
             if not args[0][0] > 0:
-                raise _UnboundedError(label)
+                raise _UnboundedError(str(expr))
             out = _monotone("log", args[0])
         elif isinstance(expr, sympy.sin):
             out = _sin(args[0])
@@ -280,7 +279,7 @@ def _ieval(
             out = _sin((_lo(args[0][0] + half), _hi(args[0][1] + half)))
         elif isinstance(expr, sympy.tan):
             if _contains_point(args[0], flint.arb.pi() / 2, flint.arb.pi()):
-                raise _UnboundedError(label)
+                raise _UnboundedError(str(expr))
             out = _monotone("tan", args[0])
         elif isinstance(expr, sympy.cosh):
             low, high = args[0]
@@ -295,7 +294,7 @@ def _ieval(
         else:
             raise _UnboundedError(f"unsupported {type(expr).__name__}")
     if not (out[0].is_finite() and out[1].is_finite()):
-        raise _UnboundedError(label)
+        raise _UnboundedError(str(expr))
     memo[expr] = out
     return out
 
@@ -342,8 +341,14 @@ def _entry_bounds(
     hi: np.ndarray,
     centers: list[list[Fraction]],
     radii: list[Fraction],
+    level: int = 2,
+    memo_box: dict[sympy.Basic, Interval] | None = None,
 ) -> list[tuple[flint.arb, flint.arb]]:
-    """(lower, upper) arb bounds of each entry over the box meet the balls."""
+    """(lower, upper) arb bounds of each entry over the box meet the balls.
+
+    ``level`` 0 is the natural interval extension alone, 1 adds the mean-value form with
+    ball terms, 2 (for M) the second-order Taylor form; cheaper levels are tried first.
+    """
     m = len(lo)
     syms = q.syms  # type: ignore[attr-defined]
     box = {s: _ball(float(lo[k]), float(hi[k])) for k, s in enumerate(syms)}
@@ -353,11 +358,14 @@ def _entry_bounds(
     dx_mag = [abs(d).upper() for d in dx]
     n = q.n
     out = []
-    memo_box: dict[sympy.Basic, Interval] = {}
+    memo_box = {} if memo_box is None else memo_box
     memo_pt: dict[sympy.Basic, Interval] = {}
     for e, expr in enumerate(q.entries):
         natural = _eval(expr, box, memo_box)
         best_up, best_lo = natural.upper(), natural.lower()
+        if level == 0:
+            out.append((best_lo, best_up))
+            continue
         try:
             at_c = _eval(expr, point, memo_pt)
             grads = [_eval(g, box, memo_box) for g in q.grads[e]]
@@ -385,7 +393,7 @@ def _entry_bounds(
         mv_lo = (at_c + lin_lo - remainder).lower()
         best_up = _min_up(best_up, mv_up)
         best_lo = _max_lo(best_lo, mv_lo)
-        if q.hessian is not None:
+        if q.hessian is not None and level >= 2:
             with contextlib.suppress(_UnboundedError):
                 best_up = _min_up(
                     best_up,
@@ -578,7 +586,16 @@ def _verify_cover(
                 return
             continue
         try:
-            up = _phi_upper(q, _entry_bounds(q, lo, hi, centers, radii))
+            memo: dict[sympy.Basic, Interval] = {}
+            for level in (0, 1, 2):
+                try:
+                    up = _phi_upper(q, _entry_bounds(q, lo, hi, centers, radii, level, memo))
+                except _UnboundedError:
+                    if level == 2:
+                        raise
+                    continue
+                if up <= target:
+                    break
         except _UnboundedError as exc:
             report.fail(agent, label, f"unbounded on a box of the cover ({exc}).")
             return
@@ -606,7 +623,7 @@ def _spec_hash(spec: object) -> str:
 def check_certificate(cert: dict[str, Any]) -> CheckReport:
     """Re-verify ``cert``; the report lists every failed condition."""
     saved = flint.ctx.prec
-    flint.ctx.prec = 128  # well above binary64, so stated floats are compared sharply
+    flint.ctx.prec = 96  # above binary64, so stated floats are compared sharply
     try:
         return _check(cert)
     finally:
