@@ -7,6 +7,7 @@ Each bound is reported as an interval [lower, upper]: ``upper`` from the branch 
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import time
@@ -24,6 +25,9 @@ from certify.local_problem import LocalProblem, Quantity, group_agents, neighbor
 from certify.reach import ReachSets, construct_reach_sets
 from certify.sets import Ball
 from dynamics import Network
+
+#: Most agents searched in one vectorised branch and bound.
+AGENT_BATCH = 1024
 
 __all__ = [
     "AgentBounds",
@@ -114,24 +118,38 @@ def _sqrt_down(x: np.ndarray) -> np.ndarray:
     return np.where(x > 0, np.asarray(ival.sqrt(ival.Interval(np.maximum(x, 0.0))).lo), 0.0)
 
 
+@functools.lru_cache(maxsize=1 << 16)
+def _enclose(q: Fraction) -> tuple[float, float]:
+    """The binary64 numbers just below and above ``q`` (equal when q is one)."""
+    f = float(q)  # correctly rounded to nearest
+    exact = Fraction(f)
+    if exact == q:
+        return f, f
+    return (f, math.nextafter(f, math.inf)) if exact < q else (math.nextafter(f, -math.inf), f)
+
+
 def _domain(
-    network: Network, group: LocalProblem, balls: list[Ball], own: list[Ball] | None
+    network: Network,
+    group: LocalProblem,
+    balls: list[Ball],
+    own: list[Ball] | None,
+    rows: list[int] | None = None,
 ) -> BallDomain:
+    """The balls of ``rows`` (default: all the group's agents) and of their neighbours."""
+    rows = group.agents if rows is None else rows
     n = network.n
-    a = len(group.agents)
+    a = len(rows)
     blocks = group.degree + 1
     c_lo = np.empty((a, blocks, n))
     c_hi = np.empty((a, blocks, n))
     r_lo = np.empty((a, blocks))
     r_hi = np.empty((a, blocks))
-    for row, index in enumerate(group.agents):
+    for row, index in enumerate(rows):
         for b, j in enumerate(neighbor_blocks(network, index)):
             ball = own[index] if (own is not None and b == 0) else balls[j]
             for d, value in enumerate(ball.center):
-                iv = ival.Interval(value)
-                c_lo[row, b, d], c_hi[row, b, d] = float(iv.lo), float(iv.hi)
-            r = ival.Interval(ball.radius)
-            r_lo[row, b], r_hi[row, b] = float(r.lo), float(r.hi)
+                c_lo[row, b, d], c_hi[row, b, d] = _enclose(value)
+            r_lo[row, b], r_hi[row, b] = _enclose(ball.radius)
     return BallDomain(c_lo, c_hi, r_lo, r_hi)
 
 
@@ -173,27 +191,32 @@ def _bound_all(
             if progress:
                 progress(len(group.agents))
             continue
-        result = maximise(group, quantity, _domain(network, group, balls, own), settings)
-        # The stated bound keeps a relative margin of 2^-30 over the cover's own bound, so an
-        # independent re-evaluation in other arithmetic (the checker's arb) confirms it.
-        upper = np.asarray(
-            (ival.Interval(_sqrt_up(result.phi_upper)) * ival.Interval(1 + 2.0**-30)).hi
-        )
-        lower = _sqrt_down(result.phi_lower)
-        full, _, _ = group.programs(quantity)
-        for row, index in enumerate(group.agents):
-            f = result.fault[row]
-            out[index] = Bound(
-                float(lower[row]),
-                float(upper[row]),
-                tuple(float(v) for v in result.witness[row]),
-                int(result.boxes[row]),
-                result.tree[row],
-                _agent_names(network, index, full.labels[f]) if f >= 0 else None,
-                radii_of(index),
+        # Large groups are searched in batches of agents: one vectorised search per batch keeps
+        # the open boxes of a round, which every round copies, proportional to the batch.
+        for start in range(0, len(group.agents), AGENT_BATCH):
+            rows = group.agents[start : start + AGENT_BATCH]
+            domain = _domain(network, group, balls, own, rows)
+            result = maximise(group, quantity, domain, settings)
+            # The stated bound keeps a relative margin of 2^-30 over the cover's own bound, so
+            # an independent re-evaluation in other arithmetic (the checker's arb) confirms it.
+            upper = np.asarray(
+                (ival.Interval(_sqrt_up(result.phi_upper)) * ival.Interval(1 + 2.0**-30)).hi
             )
-        if progress:
-            progress(len(group.agents))
+            lower = _sqrt_down(result.phi_lower)
+            full, _, _ = group.programs(quantity)
+            for row, index in enumerate(rows):
+                f = result.fault[row]
+                out[index] = Bound(
+                    float(lower[row]),
+                    float(upper[row]),
+                    tuple(float(v) for v in result.witness[row]),
+                    int(result.boxes[row]),
+                    result.tree[row],
+                    _agent_names(network, index, full.labels[f]) if f >= 0 else None,
+                    radii_of(index),
+                )
+            if progress:
+                progress(len(rows))
     return [b for b in out if b is not None]
 
 

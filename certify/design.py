@@ -26,7 +26,6 @@ from fractions import Fraction
 
 import cvxpy as cp
 import numpy as np
-import scipy.sparse as sparse
 
 from certify.conditions import AgentData, DesignPoint, verify_design
 from certify.errors import NotCertifiableError
@@ -135,8 +134,11 @@ class DesignSearch:
         degree = max((len(a.neighbors) for a in data), default=0)
         self.d = cp.Variable(count, pos=True)
         self.t = cp.Variable(count, nonneg=True)
-        self.p1 = cp.Parameter(count, nonneg=True)  # 1 + L_2 dt
-        self.q = cp.Parameter(count, nonneg=True)  # L_1 dt
+        # Every condition is divided by dt, so that dt enters through two scalar Parameters
+        # (s = 1/dt and h = dt): products of vector Parameters with variables would make
+        # cvxpy's parametrised problem data grow with the square of the network size.
+        self.s = cp.Parameter(nonneg=True)  # 1 / dt
+        self.h = cp.Parameter(nonneg=True)  # dt
         v = np.array([float(a.v_max) for a in data])
         l1 = np.array([float(a.L1) for a in data])
         l2 = np.array([float(a.L2) for a in data])
@@ -144,40 +146,45 @@ class DesignSearch:
         self.v, self.l1, self.l2, self.mb = v, l1, l2, mb
         constraints = []
         if degree:
+            # Neighbour slot k of every agent, by indexing d padded with one zero (no N x N
+            # matrices): column i of the stack holds the diameters of i's neighbours.
+            padded = cp.hstack([self.d, np.zeros(1)])
             rows = []
             for k in range(degree):
-                idx = [(i, a.neighbors[k]) for i, a in enumerate(data) if len(a.neighbors) > k]
-                select = sparse.csr_matrix(
-                    (np.ones(len(idx)), ([i for i, _ in idx], [j for _, j in idx])),
-                    shape=(count, count),
-                )
-                rows.append(select @ self.d)
+                idx = np.array([a.neighbors[k] if len(a.neighbors) > k else count for a in data])
+                rows.append(padded[idx])
             constraints.append(cp.SOC(self.t, cp.vstack(rows), axis=0))
+        keep = 1 - MARGIN
+        # (B1)/dt:  d/dt + L2 d + L1 ||d_N||  <  2 (1 - lam) v
+        # (B2)/dt:  d/dt + L1 ||d_N||  <  2 (1 - lam) v - 2 (L1 Mb + L2 lam v) dt
+        lhs1 = self.s * self.d + cp.multiply(l2, self.d) + cp.multiply(l1, self.t)
+        lhs2 = self.s * self.d + cp.multiply(l1, self.t)
         if rho is None:
             self.lam = np.array([float(a.lam) for a in data])
-            self.r1 = cp.Parameter(count)  # 2 (1 - lambda) v dt
-            self.r2 = cp.Parameter(count)  # r1 - 2 (L1 Mb + L2 lambda v) dt^2
             constraints += [
-                cp.multiply(self.p1, self.d) + cp.multiply(self.q, self.t) <= self.r1,
-                self.d + cp.multiply(self.q, self.t) <= self.r2,
+                lhs1 <= keep * 2 * (1 - self.lam) * v,
+                lhs2
+                <= keep * (2 * (1 - self.lam) * v - 2 * self.h * (l1 * mb + l2 * self.lam * v)),
             ]
             self.lam_var = None
         else:
-            # lambda enters linearly: r1 = 2 v dt - 2 v dt lambda, r2 = r1 - 2 L1 Mb dt^2
-            # - 2 L2 v dt^2 lambda; the planning capability r_i >= rho d_i is lambda v dt >= rho d.
+            # lambda enters linearly; the planning capability r_i = lam v dt >= rho d_i reads
+            # lam v >= rho d / dt.
             self.lam_var = cp.Variable(count)
-            self.vdt = cp.Parameter(count, nonneg=True)  # v dt
-            self.c2 = cp.Parameter(count, nonneg=True)  # 2 L1 Mb dt^2
-            self.c3 = cp.Parameter(count, nonneg=True)  # 2 L2 v dt^2
-            keep = 1 - MARGIN
-            r1 = keep * (2 * self.vdt - 2 * cp.multiply(self.vdt, self.lam_var))
-            r2 = r1 - self.c2 - cp.multiply(self.c3, self.lam_var)
+            lam = self.lam_var
             constraints += [
-                cp.multiply(self.p1, self.d) + cp.multiply(self.q, self.t) <= r1,
-                self.d + cp.multiply(self.q, self.t) <= r2,
-                cp.multiply(self.vdt, self.lam_var) >= rho * self.d,
-                self.lam_var >= 1e-6,
-                self.lam_var <= 1 - 1e-6,
+                lhs1 <= keep * (2 * v - 2 * cp.multiply(v, lam)),
+                lhs2
+                <= keep
+                * (
+                    2 * v
+                    - 2 * cp.multiply(v, lam)
+                    - 2 * self.h * cp.multiply(l1, mb)
+                    - 2 * self.h * cp.multiply(l2 * v, lam)
+                ),
+                cp.multiply(v, lam) >= rho * self.s * self.d,
+                lam >= 1e-6,
+                lam <= 1 - 1e-6,
             ]
         if objective == "product":
             goal = cp.Maximize(cp.sum(cp.log(self.d)))
@@ -190,25 +197,20 @@ class DesignSearch:
         self.problem = cp.Problem(goal, constraints)
 
     def set_dt(self, dt: float) -> None:
-        """Set the dt-dependent coefficients."""
-        self.p1.value = 1 + self.l2 * dt
-        self.q.value = self.l1 * dt
-        if self.lam_var is None:
-            keep = 1 - MARGIN
-            r1 = 2 * (1 - self.lam) * self.v * dt
-            self.r1.value = keep * r1
-            self.r2.value = keep * (
-                r1 - 2 * (self.l1 * self.mb + self.l2 * self.lam * self.v) * dt**2
-            )
-        else:
-            self.vdt.value = self.v * dt
-            self.c2.value = 2 * self.l1 * self.mb * dt**2
-            self.c3.value = 2 * self.l2 * self.v * dt**2
+        """Set the dt-dependent Parameters."""
+        self.s.value = 1 / dt
+        self.h.value = dt
 
     def solve(self, dt: float) -> tuple[np.ndarray, np.ndarray] | None:
         """Optimal (d, lambda) at ``dt``, or None when infeasible or the solver is unsure."""
         self.set_dt(dt)
-        if self.lam_var is None and (np.asarray(self.r2.value) <= 0).any():
+        if (
+            self.lam_var is None
+            and (
+                2 * (1 - self.lam) * self.v
+                <= 2 * dt * (self.l1 * self.mb + self.l2 * self.lam * self.v)
+            ).any()
+        ):
             return None
         try:
             with warnings.catch_warnings():
