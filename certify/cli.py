@@ -257,6 +257,14 @@ def _print_run(console: Console, run: object, path: object) -> None:
     console.print(table)
     if len(cert["agents"]) > len(rows):
         console.print(f"... {len(cert['agents']) - len(rows)} more agents in {path}")
+    search = cert.get("design_search")
+    if search:
+        tried = [(int(k), v) for k, v in search["by_ell"].items()]
+        shown = ", ".join(
+            f"{k}: {'infeasible' if v is None else format(v, '.4g')}" for k, v in tried[:8]
+        )
+        more = f", ... ({len(tried)} ell tried, {search['solves']} convex solves)"
+        console.print(f"objective by ell: {shown}{more if len(tried) > 8 else ''}")
     default = cert.get("default_design")
     if default:
         console.print(
