@@ -8,9 +8,10 @@ failed, 2 bad input or usage. Errors are one line on stderr starting with ``erro
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from fractions import Fraction
 from typing import TYPE_CHECKING, NoReturn
 
@@ -91,6 +92,22 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return code if code != ExitCode.OK else checked
 
 
+@contextlib.contextmanager
+def _progress_bar() -> Iterator[Callable[[str, int, int], None]]:
+    """A progress bar on stderr (only on a terminal); yields the callback the stages call."""
+    from rich.progress import Progress
+
+    with Progress(
+        console=Console(stderr=True), transient=True, disable=not sys.stderr.isatty()
+    ) as bar:
+        task = bar.add_task("reach sets", total=None)
+
+        def progress(label: str, done: int, total: int) -> None:
+            bar.update(task, description=f"bound {label}", completed=done, total=total)
+
+        yield progress
+
+
 def _positive_float(text: str) -> float:
     try:
         value = float(text)
@@ -115,8 +132,6 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
 
-    from rich.progress import Progress
-
     from certify.bounds import BoundSettings, bounds_to_json, compute_bounds
 
     network = _load(args.spec)
@@ -126,14 +141,7 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
             raise UsageError(f"--json {target}: the folder {target.parent} does not exist.")
     settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes, steps=args.steps)
     console = _console()
-    with Progress(
-        console=Console(stderr=True), transient=True, disable=not sys.stderr.isatty()
-    ) as bar:
-        task = bar.add_task("reach sets", total=None)
-
-        def progress(label: str, done: int, total: int) -> None:
-            bar.update(task, description=f"bound {label}", completed=done, total=total)
-
+    with _progress_bar() as progress:
         result = compute_bounds(network, settings, progress)
     table = Table(header_style="bold", title=f"{network.name}: bounds at tol {args.tol:g}")
     table.add_column("agent", no_wrap=True)
@@ -189,20 +197,11 @@ def _certify_and_report(
 ) -> int:
     from pathlib import Path
 
-    from rich.progress import Progress
-
     from certify.certificate import certificate_json
     from certify.pipeline import certify_network
 
     console = _console()
-    with Progress(
-        console=Console(stderr=True), transient=True, disable=not sys.stderr.isatty()
-    ) as bar:
-        task = bar.add_task("reach sets", total=None)
-
-        def progress(label: str, done: int, total: int) -> None:
-            bar.update(task, description=f"bound {label}", completed=done, total=total)
-
+    with _progress_bar() as progress:
         run = certify_network(
             network,
             settings,

@@ -139,9 +139,8 @@ def _read_text(text: str, fmt: str, source: str) -> object:
     raise SpecError(source, "", f"unknown spec format {fmt!r}; use yaml, json or toml.")
 
 
-def read_mapping(path: str | Path) -> object:
-    """Read a YAML, JSON or TOML file with the spec files' exact reading of numbers."""
-    path = Path(path)
+def _read_file(path: Path) -> tuple[str, str]:
+    """The text and format of a spec-like file, or a SpecError naming the file."""
     fmt = FORMATS.get(path.suffix.lower())
     if fmt is None:
         raise SpecError(
@@ -150,15 +149,23 @@ def read_mapping(path: str | Path) -> object:
             f"unknown file extension {path.suffix!r}; use .yaml, .yml, .json or .toml.",
         )
     try:
+        if path.stat().st_size > MAX_SPEC_BYTES:
+            raise SpecError(str(path), "", f"the file is larger than {MAX_SPEC_BYTES} bytes.")
         text = path.read_text("utf-8")
     except FileNotFoundError:
         raise SpecError(str(path), "", "no such file.") from None
     except IsADirectoryError:
-        raise SpecError(str(path), "", "is a directory, not a file.") from None
+        raise SpecError(str(path), "", "is a directory, not a spec file.") from None
     except UnicodeDecodeError:
         raise SpecError(str(path), "", "the file is not UTF-8 text.") from None
     except OSError as exc:
         raise SpecError(str(path), "", f"cannot read the file ({exc.strerror}).") from None
+    return text, fmt
+
+
+def read_mapping(path: str | Path) -> object:
+    """Read a YAML, JSON or TOML file with the spec files' exact reading of numbers."""
+    text, fmt = _read_file(Path(path))
     return _read_text(text, fmt, str(path))
 
 
@@ -197,25 +204,7 @@ def load_network(spec: str | Path) -> Network:
         name = text_spec[len(EXAMPLE_PREFIX) :]
         return parse_spec_text(example_text(name), "yaml", text_spec)
     path = Path(spec)
-    fmt = FORMATS.get(path.suffix.lower())
-    if fmt is None:
-        raise SpecError(
-            str(path),
-            "",
-            f"unknown file extension {path.suffix!r}; use .yaml, .yml, .json or .toml.",
-        )
-    try:
-        if path.stat().st_size > MAX_SPEC_BYTES:
-            raise SpecError(str(path), "", f"the file is larger than {MAX_SPEC_BYTES} bytes.")
-        text = path.read_text("utf-8")
-    except FileNotFoundError:
-        raise SpecError(str(path), "", "no such file.") from None
-    except IsADirectoryError:
-        raise SpecError(str(path), "", "is a directory, not a spec file.") from None
-    except UnicodeDecodeError:
-        raise SpecError(str(path), "", "the file is not UTF-8 text.") from None
-    except OSError as exc:
-        raise SpecError(str(path), "", f"cannot read the file ({exc.strerror}).") from None
+    text, fmt = _read_file(path)
     return parse_spec_text(text, fmt, str(path))
 
 
