@@ -115,6 +115,7 @@ def _step(
     m = [_up(float(x) * 1.1 + 1e-6) for x in start]
     verified: list[Fraction] | None = None
     worst: tuple[int, float] = (0, 0.0)
+    tightenings = 0
     for _ in range(40):
         values, faults, _ = bound(ends(m))
         if not np.isfinite(values).all():
@@ -126,9 +127,14 @@ def _step(
             )
         ok = all(Fraction(float(b)) <= mi for b, mi in zip(values, m, strict=True))
         if ok:
+            # A verified post-fixed point; lower it a couple of times while that is cheap
+            # (the tight bound refines it afterwards, so the loose one need not converge).
             verified = m
             tighter = [_up(float(b) * (1 + 1e-6)) for b in values]
-            if all(t >= mi * Fraction(999, 1000) for t, mi in zip(tighter, m, strict=True)):
+            tightenings += 1
+            if tightenings > 2 or all(
+                t >= mi * Fraction(99, 100) for t, mi in zip(tighter, m, strict=True)
+            ):
                 break
             m = tighter
             continue
@@ -137,7 +143,12 @@ def _step(
         growth = [float(b) / float(mi) for b, mi in zip(values, m, strict=True)]
         i = int(np.argmax(growth))
         worst = (i, growth[i])
-        m = [_up(max(float(mi), float(b)) * 1.2) for b, mi in zip(values, m, strict=True)]
+        # Raise the rates of the agents whose bound exceeded their rate (their neighbours
+        # follow on the next round if their sets grew too much).
+        m = [
+            _up(max(float(mi), float(b)) * 1.2) if Fraction(float(b)) > mi else mi
+            for b, mi in zip(values, m, strict=True)
+        ]
         if max(float(x) for x in m) > 1e12:
             break
     if verified is None:
