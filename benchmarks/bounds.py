@@ -15,30 +15,12 @@ import time
 import flint
 import numpy as np
 import sympy
+from _rings import ring
 
 import dynamics
 from certify.bounds import BoundSettings, BoundsResult, _domain, compute_bounds
 from certify.branch_and_bound import _entry_enclosures, initial_boxes
 from certify.local_problem import Quantity, group_agents
-
-
-def ring(n_agents: int) -> dynamics.Network:
-    coupling = dynamics.PairwiseCoupling.from_text(
-        ["x", "y"],
-        ["k*sin(x_j - x)", "k*sin(y_j - y)"],
-        ["-c*x", "-c*y"],
-        parameters={"k": "0.2", "c": "0.05"},
-    )
-    return dynamics.pairwise_ring(
-        n_agents,
-        coupling,
-        name=f"ring{n_agents}",
-        T="0.5",
-        tau="0.25",
-        v_max=1,
-        radius=n_agents / 50,
-        chords=[7],
-    )
 
 
 def summary(label: str, result: BoundsResult) -> str:

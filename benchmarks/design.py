@@ -17,31 +17,12 @@ import time
 from fractions import Fraction
 
 import numpy as np
+from _rings import ring
 from scipy.optimize import minimize
 
 import dynamics
 from certify.conditions import AgentData
 from certify.design import design_network
-
-
-def ring(n_agents: int) -> dynamics.Network:
-    coupling = dynamics.PairwiseCoupling.from_text(
-        ["x", "y"],
-        ["k*sin(x_j - x)", "k*sin(y_j - y)"],
-        ["-c*x", "-c*y"],
-        parameters={"k": "0.2", "c": "0.05"},
-    )
-    return dynamics.pairwise_ring(
-        n_agents,
-        coupling,
-        name=f"ring{n_agents}",
-        T="0.5",
-        tau="0.25",
-        v_max=1,
-        radius=n_agents / 50,
-        chords=[7],
-        lam="0.5",
-    )
 
 
 def data_for(net: dynamics.Network, seed: int = 0) -> list[AgentData]:
