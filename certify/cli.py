@@ -13,7 +13,8 @@ import sys
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from fractions import Fraction
-from typing import TYPE_CHECKING, NoReturn
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from rich.console import Console
 from rich.table import Table
@@ -69,8 +70,6 @@ def _cmd_examples(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from certify.bounds import BoundSettings
 
     console = _console()
@@ -130,7 +129,6 @@ def _positive_int(text: str) -> int:
 
 def _cmd_bounds(args: argparse.Namespace) -> int:
     import json
-    from pathlib import Path
 
     from certify.bounds import BoundSettings, bounds_to_json, compute_bounds
 
@@ -172,15 +170,10 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from certify.bounds import BoundSettings
     from certify.design import OBJECTIVES
 
-    formats = [f.strip() for f in args.format.split(",") if f.strip()]
-    for f in formats:
-        if f not in ("json",):
-            raise UsageError(f"--format: unknown format {f!r}; available: json.")
+    args.formats = _formats(args.format, ("json", "md", "pdf"))
     if args.objective not in OBJECTIVES:
         raise UsageError(f"--objective: use one of {', '.join(OBJECTIVES)}.")
     network = _load(args.spec)
@@ -192,11 +185,54 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return _certify_and_report(network, settings, args, out, command)
 
 
+def _formats(text: str, allowed: tuple[str, ...]) -> list[str]:
+    formats = [f.strip().lower() for f in text.split(",") if f.strip()]
+    if not formats:
+        raise UsageError(f"--format: give at least one of {', '.join(allowed)}.")
+    for f in formats:
+        if f not in allowed:
+            raise UsageError(f"--format: unknown format {f!r}; available: {', '.join(allowed)}.")
+    return formats
+
+
+def _write_reports(
+    cert: dict[str, Any], out: Path, formats: list[str], agents: list[str], source: str
+) -> list[Path]:
+    from reports import CertificateFieldError, ReportError, write_reports
+
+    wanted = [f for f in formats if f in ("md", "pdf")]
+    if not wanted:
+        return []
+    try:
+        return write_reports(cert, out, wanted, agents, source)
+    except (CertificateFieldError, ReportError) as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    import json
+
+    formats = _formats(args.format, ("md", "pdf"))
+    path = Path(args.certificate)
+    try:
+        cert = json.loads(path.read_text("utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UsageError(f"{path}: cannot read the certificate ({exc}).") from None
+    except json.JSONDecodeError as exc:
+        raise UsageError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}.") from None
+    out = Path(args.output)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"-o {out}: exists and is not a folder.")
+    written = _write_reports(cert, out, formats, args.agent or [], str(path))
+    console = _console()
+    for item in written:
+        console.print(f"wrote {item}")
+    return ExitCode.OK
+
+
 def _certify_and_report(
     network: Network, settings: BoundSettings, args: argparse.Namespace, out: object, command: str
 ) -> int:
-    from pathlib import Path
-
     from certify.certificate import certificate_json
     from certify.pipeline import certify_network
 
@@ -213,15 +249,21 @@ def _certify_and_report(
         )
     target = Path(str(out))
     target.mkdir(parents=True, exist_ok=True)
+    formats: list[str] = getattr(args, "formats", ["json", "md", "pdf"])
     path = target / "certificate.json"
-    tmp = target / "certificate.json.tmp"
-    tmp.write_text(certificate_json(run.certificate), "utf-8")
-    tmp.replace(path)
-    _print_run(console, run, path)
+    if "json" in formats:
+        tmp = target / "certificate.json.tmp"
+        tmp.write_text(certificate_json(run.certificate), "utf-8")
+        tmp.replace(path)
+    _print_run(console, run, path if "json" in formats else None)
+    written = _write_reports(run.certificate, target, formats, [], str(path))
+    for item in written:
+        if item.name in ("report.md", "report.pdf"):
+            console.print(f"wrote {item}")
     return ExitCode.OK if run.check.ok else ExitCode.NOT_CERTIFIED
 
 
-def _print_run(console: Console, run: object, path: object) -> None:
+def _print_run(console: Console, run: object, path: Path | None) -> None:
     from certify.pipeline import Certification
 
     assert isinstance(run, Certification)  # noqa: S101 - internal
@@ -255,7 +297,8 @@ def _print_run(console: Console, run: object, path: object) -> None:
         )
     console.print(table)
     if len(cert["agents"]) > len(rows):
-        console.print(f"... {len(cert['agents']) - len(rows)} more agents in {path}")
+        n_more = len(cert["agents"]) - len(rows)
+        console.print(f"... {n_more} more agents in {path or 'the report'}")
     search = cert.get("design_search")
     if search:
         tried = [(int(k), v) for k, v in search["by_ell"].items()]
@@ -273,7 +316,8 @@ def _print_run(console: Console, run: object, path: object) -> None:
         )
     for f in cert["failed"]:
         console.print(f"[red]failed[/red] {f['agent']} {f['condition']} (slack {f['slack']})")
-    console.print(f"wrote {path}")
+    if path is not None:
+        console.print(f"wrote {path}")
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
@@ -349,9 +393,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--output",
         default="certify-out",
         metavar="DIR",
-        help="folder for certificate.json (default certify-out)",
+        help="folder for certificate.json and the reports (default certify-out)",
     )
-    run.add_argument("--format", default="json", help="comma list of outputs (json)")
+    run.add_argument(
+        "--format",
+        default="json,md,pdf",
+        help="comma list of outputs: json (certificate.json), md (report.md), pdf "
+        "(report.pdf); default json,md,pdf",
+    )
     run.add_argument("--objective", default="product", help="product (default), cells or minmax")
     run.add_argument(
         "--rho",
@@ -377,6 +426,21 @@ def build_parser() -> argparse.ArgumentParser:
     check = sub.add_parser("check", help="independently re-verify a certificate")
     check.add_argument("certificate", metavar="CERT.json")
     check.set_defaults(run=_cmd_check)
+    report = sub.add_parser(
+        "report", help="render a stored certificate as Markdown and PDF (no recomputation)"
+    )
+    report.add_argument("certificate", metavar="CERT.json")
+    report.add_argument(
+        "-o", "--output", default=".", metavar="DIR", help="folder for the report (default .)"
+    )
+    report.add_argument("--format", default="md,pdf", help="comma list: md, pdf (default both)")
+    report.add_argument(
+        "--agent",
+        action="append",
+        metavar="NAME",
+        help="also give the proof data of this agent (repeatable)",
+    )
+    report.set_defaults(run=_cmd_report)
     demo = sub.add_parser("demo", help=f"certify the built-in example:{DEMO_EXAMPLE} and check it")
     demo.add_argument(
         "-o",

@@ -33,14 +33,17 @@ def test_show_large_network_is_truncated(capsys: pytest.CaptureFixture[str]) -> 
     assert "980 more agents" in out
 
 
-def test_examples_and_demo(capsys: pytest.CaptureFixture[str]) -> None:
+def test_examples_and_demo(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     code, out, _ = run(["examples"], capsys)
     assert code == 0
     assert "example:ring1000" in out
     assert "example:platoon3d" in out
-    code, out, _ = run(["demo"], capsys)
+    code, out, _ = run(["demo", "-o", str(tmp_path)], capsys)
     assert code == 0
     assert "consensus" in out
+    assert "VALID" in out
+    for name in ("certificate.json", "report.md", "report.pdf", "figures/graph.png"):
+        assert (tmp_path / name).is_file()
 
 
 def test_no_command_is_usage_error(capsys: pytest.CaptureFixture[str]) -> None:

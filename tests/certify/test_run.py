@@ -111,11 +111,12 @@ def _design(path: Path, cert: dict[str, object], factor: Fraction) -> Path:
 def test_design_file_check_mode(
     line_spec: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main(["run", str(line_spec), "-o", str(tmp_path / "opt")]) == 0
+    assert main(["run", str(line_spec), "-o", str(tmp_path / "opt"), "--format", "json"]) == 0
     cert = json.loads((tmp_path / "opt" / "certificate.json").read_text())
     good = _design(tmp_path / "good.json", cert, Fraction(1, 2))
     capsys.readouterr()
-    assert main(["run", str(line_spec), "--design", str(good), "-o", str(tmp_path / "g")]) == 0
+    g = str(tmp_path / "g")
+    assert main(["run", str(line_spec), "--design", str(good), "-o", g, "--format", "json"]) == 0
     bad = _design(tmp_path / "bad.json", cert, Fraction(3))
     assert main(["run", str(line_spec), "--design", str(bad), "-o", str(tmp_path / "b")]) == 1
     out = capsys.readouterr().out
@@ -125,6 +126,9 @@ def test_design_file_check_mode(
     assert rejected["verdict"] == "rejected"
     assert rejected["failed"]
     assert main(["check", str(tmp_path / "b" / "certificate.json")]) == 1
+    report = (tmp_path / "b" / "report.md").read_text()
+    assert "REJECTED" in report
+    assert "Failed conditions" in report
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,376 @@
+"""A validated, typed reading of a certificate, which is all a report is generated from.
+
+The report never recomputes bounds or designs: every number it prints is read from the
+certificate (the same file :mod:`certify.check` re-verifies), or derived from those numbers
+by the displayed formula.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+from reports.errors import CertificateFieldError
+
+__all__ = [
+    "AgentView",
+    "BoundView",
+    "CertificateView",
+    "ConditionView",
+    "FailureView",
+    "read_certificate",
+]
+
+#: The certificate format the report reads.
+FORMAT = "certify-certificate/1"
+
+#: Names of the per-agent conditions in a certificate, in the order of the theorem.
+CONDITIONS = ("dt_interval", "d_max_B1", "d_max_B2")
+
+
+@dataclass(frozen=True)
+class BoundView:
+    """One bound: the rigorous ``upper``, the attained ``lower`` and their relative gap."""
+
+    lower: float
+    upper: float
+    gap: float
+    boxes: int
+
+
+@dataclass(frozen=True)
+class ConditionView:
+    """One strict inequality of an agent: its right-hand side and rigorous slack."""
+
+    name: str
+    bound: float | None
+    slack: float | None
+    holds: bool
+
+    @property
+    def relative_slack(self) -> float | None:
+        """Slack divided by the right-hand side (None when either is missing)."""
+        if self.bound is None or self.slack is None or self.bound == 0:
+            return None
+        return self.slack / self.bound
+
+
+@dataclass(frozen=True)
+class AgentView:
+    """Everything the certificate states about one agent."""
+
+    index: int
+    name: str
+    x0: tuple[Fraction, ...]
+    v_max: Fraction
+    lam: Fraction
+    neighbors: tuple[str, ...]
+    d_max: float
+    r: Fraction
+    reach_radius: Fraction
+    M: BoundView
+    L1: BoundView
+    L2: BoundView
+    M_bold: float
+    mu_bold: float
+    conditions: tuple[ConditionView, ...]
+
+    @property
+    def min_relative_slack(self) -> float:
+        """The smallest relative slack over the agent's conditions (-inf if one is unknown)."""
+        values = [c.relative_slack for c in self.conditions]
+        return min((v if v is not None else -math.inf) for v in values) if values else math.inf
+
+    def condition(self, name: str) -> ConditionView:
+        """The condition called ``name``."""
+        for c in self.conditions:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+
+@dataclass(frozen=True)
+class FailureView:
+    """A condition a rejected certificate records as failing."""
+
+    agent: str
+    condition: str
+    slack: float | None
+
+
+@dataclass(frozen=True)
+class CertificateView:
+    """The certificate's content in typed form (see :func:`read_certificate`)."""
+
+    source: str
+    raw: Mapping[str, Any]
+    name: str
+    state: tuple[str, ...]
+    verdict: str
+    created: str
+    command: str
+    spec_sha256: str
+    tool: dict[str, str]
+    T: Fraction
+    tau: Fraction
+    dt: Fraction
+    ell: int
+    objective: str
+    steps: int
+    epsilon: Fraction
+    tol: float
+    max_boxes: int
+    product_log10_states: float
+    agents: tuple[AgentView, ...]
+    mu: dict[tuple[str, str], Fraction]
+    failed: tuple[FailureView, ...]
+    by_ell: dict[int, float | None]
+    solves: int
+    default_ell: int | None
+    default_d_max: float | None
+    default_log10_states: float | None
+    default_log10_ratio: float | None
+
+    @property
+    def n(self) -> int:
+        """State dimension."""
+        return len(self.state)
+
+    @property
+    def certified(self) -> bool:
+        """Whether the verdict is "certified"."""
+        return self.verdict == "certified"
+
+    @property
+    def edges(self) -> list[tuple[str, str]]:
+        """Edges (j, i): agent i reads agent j."""
+        return [(j, a.name) for a in self.agents for j in a.neighbors]
+
+    def agent(self, name: str) -> AgentView:
+        """The agent called ``name``."""
+        for a in self.agents:
+            if a.name == name:
+                return a
+        raise KeyError(name)
+
+    def log10_cells(self, agent: AgentView) -> float:
+        """log10 of agent's cell count: vol(R_i) / (d_max / sqrt(n))^n (as in the product)."""
+        n = self.n
+        ball = math.pi ** (n / 2) / math.gamma(n / 2 + 1)
+        r = float(agent.reach_radius)
+        cells = ball * r**n / (agent.d_max / math.sqrt(n)) ** n
+        return math.log10(max(1.0, cells))
+
+
+class _Reader:
+    """Field access with errors that name the certificate and the JSON path."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, field: str, message: str) -> CertificateFieldError:
+        return CertificateFieldError(self.source, field, message)
+
+    def get(self, obj: Mapping[str, Any], key: str, where: str) -> Any:
+        if not isinstance(obj, Mapping):
+            raise self.fail(where or "(top level)", "expected a JSON object.")
+        if key not in obj:
+            raise self.fail(f"{where}.{key}".lstrip("."), "is missing.")
+        return obj[key]
+
+    def exact(self, value: Any, field: str) -> Fraction:
+        if isinstance(value, bool) or value is None:
+            raise self.fail(field, f"expected a number, got {value!r}.")
+        if isinstance(value, int):
+            return Fraction(value)
+        if isinstance(value, float) and math.isfinite(value):
+            return Fraction(value)
+        if isinstance(value, str):
+            try:
+                return Fraction(value)
+            except (ValueError, ZeroDivisionError):
+                pass
+        raise self.fail(field, f"expected an exact number, got {value!r}.")
+
+    def real(self, value: Any, field: str, optional: bool = False) -> float:
+        if value is None and optional:
+            return math.nan
+        if isinstance(value, bool) or not isinstance(value, int | float | str):
+            raise self.fail(field, f"expected a number, got {value!r}.")
+        try:
+            out = float(Fraction(value)) if isinstance(value, str) else float(value)
+        except (ValueError, ZeroDivisionError):
+            raise self.fail(field, f"expected a number, got {value!r}.") from None
+        return out
+
+    def text(self, value: Any, field: str) -> str:
+        if not isinstance(value, str):
+            raise self.fail(field, f"expected a string, got {value!r}.")
+        return value
+
+    def integer(self, value: Any, field: str) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(field, f"expected an integer, got {value!r}.")
+        return value
+
+    def items(self, value: Any, field: str) -> Sequence[Any]:
+        if not isinstance(value, list):
+            raise self.fail(field, f"expected a list, got {type(value).__name__}.")
+        return value
+
+
+def _bound(rd: _Reader, obj: Any, where: str) -> BoundView:
+    upper = rd.real(rd.get(obj, "upper", where), f"{where}.upper")
+    lower = rd.real(rd.get(obj, "lower", where), f"{where}.lower")
+    gap_raw = obj.get("gap") if isinstance(obj, Mapping) else None
+    gap = math.inf if gap_raw is None else rd.real(gap_raw, f"{where}.gap")
+    boxes = obj.get("boxes", 0) if isinstance(obj, Mapping) else 0
+    return BoundView(lower, upper, gap, boxes if isinstance(boxes, int) else 0)
+
+
+def _agent(rd: _Reader, index: int, obj: Any) -> AgentView:
+    where = f"agents[{index}]"
+    g = rd.get
+    conditions = []
+    cond_obj = g(obj, "conditions", where)
+    for name in CONDITIONS:
+        c = g(cond_obj, name, f"{where}.conditions")
+        cw = f"{where}.conditions.{name}"
+        bound = g(c, "bound", cw)
+        slack = g(c, "slack", cw)
+        conditions.append(
+            ConditionView(
+                name,
+                None if bound is None else rd.real(bound, f"{cw}.bound"),
+                None if slack is None else rd.real(slack, f"{cw}.slack"),
+                bool(g(c, "holds", cw)),
+            )
+        )
+    reach = g(g(obj, "reach", where), "R", f"{where}.reach")
+    return AgentView(
+        index=index,
+        name=rd.text(g(obj, "name", where), f"{where}.name"),
+        x0=tuple(
+            rd.exact(v, f"{where}.x0[{k}]")
+            for k, v in enumerate(rd.items(g(obj, "x0", where), f"{where}.x0"))
+        ),
+        v_max=rd.exact(g(obj, "v_max", where), f"{where}.v_max"),
+        lam=rd.exact(g(obj, "lambda", where), f"{where}.lambda"),
+        neighbors=tuple(
+            rd.text(v, f"{where}.neighbors[{k}]")
+            for k, v in enumerate(rd.items(g(obj, "neighbors", where), f"{where}.neighbors"))
+        ),
+        d_max=rd.real(g(obj, "d_max", where), f"{where}.d_max"),
+        r=rd.exact(g(obj, "r", where), f"{where}.r"),
+        reach_radius=rd.exact(g(reach, "radius", f"{where}.reach.R"), f"{where}.reach.R.radius"),
+        M=_bound(rd, g(obj, "M", where), f"{where}.M"),
+        L1=_bound(rd, g(obj, "L1", where), f"{where}.L1"),
+        L2=_bound(rd, g(obj, "L2", where), f"{where}.L2"),
+        M_bold=rd.real(g(obj, "M_bold", where), f"{where}.M_bold"),
+        mu_bold=rd.real(g(obj, "mu_bold", where), f"{where}.mu_bold"),
+        conditions=tuple(conditions),
+    )
+
+
+def read_certificate(cert: Mapping[str, Any], source: str = "certificate") -> CertificateView:
+    """Validate ``cert`` for rendering and return its typed view.
+
+    Raises
+    ------
+    CertificateFieldError
+        Naming ``source`` and the JSON path of the first missing or malformed field.
+    """
+    rd = _Reader(source)
+    if not isinstance(cert, Mapping):
+        raise rd.fail("(top level)", "a certificate is a JSON object.")
+    fmt = cert.get("format")
+    if fmt != FORMAT:
+        raise rd.fail("format", f"expected {FORMAT!r}, got {fmt!r}.")
+    g = rd.get
+    spec = g(cert, "spec", "")
+    agents = tuple(
+        _agent(rd, k, a) for k, a in enumerate(rd.items(g(cert, "agents", ""), "agents"))
+    )
+    if not agents:
+        raise rd.fail("agents", "the certificate lists no agents.")
+    names = {a.name for a in agents}
+    mu: dict[tuple[str, str], Fraction] = {}
+    for k, m in enumerate(rd.items(g(cert, "mu", ""), "mu")):
+        where = f"mu[{k}]"
+        j = rd.text(g(m, "from", where), f"{where}.from")
+        i = rd.text(g(m, "to", where), f"{where}.to")
+        if j not in names or i not in names:
+            raise rd.fail(where, f"names an agent that is not in the certificate: {j!r} -> {i!r}.")
+        mu[(j, i)] = rd.exact(g(m, "value", where), f"{where}.value")
+    failed = tuple(
+        FailureView(
+            str(f.get("agent", "")) if isinstance(f, Mapping) else "",
+            rd.text(g(f, "condition", f"failed[{k}]"), f"failed[{k}].condition"),
+            None
+            if not isinstance(f, Mapping) or f.get("slack") is None
+            else rd.real(f["slack"], f"failed[{k}].slack"),
+        )
+        for k, f in enumerate(rd.items(g(cert, "failed", ""), "failed"))
+    )
+    search = cert.get("design_search") or {}
+    by_ell: dict[int, float | None] = {}
+    for key, value in (search.get("by_ell") or {}).items() if isinstance(search, Mapping) else ():
+        try:
+            ell = int(key)
+        except ValueError:
+            raise rd.fail(f"design_search.by_ell.{key}", "keys are integers ell.") from None
+        by_ell[ell] = None if value is None else rd.real(value, f"design_search.by_ell.{key}")
+    default = cert.get("default_design")
+    reach = g(cert, "reach_construction", "")
+    settings = g(cert, "bounds_settings", "")
+    tool = g(cert, "tool", "")
+    return CertificateView(
+        source=source,
+        raw=cert,
+        name=rd.text(g(spec, "name", "spec"), "spec.name"),
+        state=tuple(
+            rd.text(s, f"spec.state[{k}]")
+            for k, s in enumerate(rd.items(g(spec, "state", "spec"), "spec.state"))
+        ),
+        verdict=rd.text(g(cert, "verdict", ""), "verdict"),
+        created=str(cert.get("created", "")),
+        command=str(cert.get("command", "")),
+        spec_sha256=rd.text(g(cert, "spec_sha256", ""), "spec_sha256"),
+        tool={str(k): str(v) for k, v in tool.items()} if isinstance(tool, Mapping) else {},
+        T=rd.exact(g(cert, "T", ""), "T"),
+        tau=rd.exact(g(cert, "tau", ""), "tau"),
+        dt=rd.exact(g(cert, "dt", ""), "dt"),
+        ell=rd.integer(g(cert, "ell", ""), "ell"),
+        objective=rd.text(g(cert, "objective", ""), "objective"),
+        steps=rd.integer(g(reach, "steps", "reach_construction"), "reach_construction.steps"),
+        epsilon=rd.exact(g(reach, "epsilon", "reach_construction"), "reach_construction.epsilon"),
+        tol=rd.real(g(settings, "tol", "bounds_settings"), "bounds_settings.tol"),
+        max_boxes=rd.integer(
+            g(settings, "max_boxes", "bounds_settings"), "bounds_settings.max_boxes"
+        ),
+        product_log10_states=rd.real(g(cert, "product_log10_states", ""), "product_log10_states"),
+        agents=agents,
+        mu=mu,
+        failed=failed,
+        by_ell=dict(sorted(by_ell.items())),
+        solves=int(search.get("solves", 0)) if isinstance(search, Mapping) else 0,
+        default_ell=default.get("ell") if isinstance(default, Mapping) else None,
+        default_d_max=(
+            rd.real(default["d_max"], "default_design.d_max")
+            if isinstance(default, Mapping) and "d_max" in default
+            else None
+        ),
+        default_log10_states=(
+            rd.real(default["product_log10_states"], "default_design.product_log10_states")
+            if isinstance(default, Mapping) and "product_log10_states" in default
+            else None
+        ),
+        default_log10_ratio=(
+            rd.real(default["log10_ratio"], "default_design.log10_ratio")
+            if isinstance(default, Mapping) and "log10_ratio" in default
+            else None
+        ),
+    )

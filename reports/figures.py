@@ -1,0 +1,338 @@
+"""The report's figures, drawn with matplotlib from the certificate alone and saved as PNG.
+
+Each function takes the :class:`~reports.certificate_view.CertificateView` and a target
+path, and returns the path or None when the figure does not apply (no design search in
+check mode, a state space of dimension above 3 for the reach-set plot).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import networkx as nx
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection, PatchCollection
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Rectangle
+
+from reports.certificate_view import CONDITIONS, AgentView, CertificateView
+
+__all__ = [
+    "CONDITION_LABELS",
+    "bound_gaps_figure",
+    "graph_figure",
+    "objective_figure",
+    "reach_figure",
+    "slack_figure",
+    "spotlight_agents",
+]
+
+#: Plot labels of the per-agent conditions.
+CONDITION_LABELS = {
+    "dt_interval": r"$\Delta t < (1-\lambda)\, v_{\max} / (L_1 \mathbf{M} + L_2 \lambda v_{\max})$",
+    "d_max_B1": r"$d_{\max} < B_1$",
+    "d_max_B2": r"$d_{\max} < B_2$",
+}
+
+_DPI = 150
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    fig.savefig(path, dpi=_DPI, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def spotlight_agents(view: CertificateView, extra: Sequence[str] = ()) -> list[AgentView]:
+    """The agents a report details: the tightest (smallest relative slack) and ``extra``."""
+    tightest = min(view.agents, key=lambda a: (a.min_relative_slack, a.index))
+    out = [tightest]
+    for name in extra:
+        a = view.agent(name)
+        if a not in out:
+            out.append(a)
+    return out
+
+
+def _positions(view: CertificateView) -> dict[str, tuple[float, float]]:
+    pts = {a.name: tuple(float(v) for v in a.x0) for a in view.agents}
+    if view.n >= 2 and len({p[:2] for p in pts.values()}) == len(pts):
+        return {k: (p[0], p[1]) for k, p in pts.items()}
+    g = nx.DiGraph(view.edges)
+    g.add_nodes_from(pts)
+    layout = nx.circular_layout(g) if len(pts) > 30 else nx.kamada_kawai_layout(g)
+    return {k: (float(v[0]), float(v[1])) for k, v in layout.items()}
+
+
+def graph_figure(view: CertificateView, path: Path) -> Path:
+    """The communication graph: an arrow j -> i for every edge (agent i reads agent j)."""
+    pos = _positions(view)
+    large = len(view.agents) > 60
+    fig, ax = plt.subplots(figsize=(6.5, 4.6 if large else 4.2))
+    segments = [(pos[j], pos[i]) for j, i in view.edges]
+    if large:
+        ax.add_collection(LineCollection(segments, linewidths=0.3, colors="0.55"))
+        xy = np.array(list(pos.values()))
+        tight = spotlight_agents(view)[0]
+        ax.scatter(xy[:, 0], xy[:, 1], s=4, color="tab:blue", zorder=3)
+        ax.scatter(
+            *pos[tight.name], s=40, color="tab:red", zorder=4, label=f"tightest: {tight.name}"
+        )
+        ax.legend(loc="upper right", fontsize=8)
+    else:
+        g = nx.DiGraph(view.edges)
+        g.add_nodes_from(pos)
+        nx.draw_networkx(
+            g,
+            pos,
+            ax=ax,
+            node_size=420,
+            node_color="#cfe2f3",
+            edgecolors="#3d6f9e",
+            font_size=8,
+            arrowsize=12,
+            edge_color="0.4",
+            connectionstyle="arc3,rad=0.12",
+        )
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.autoscale_view()
+    coords = view.state[:2] if view.n >= 2 and _uses_states(view, pos) else ("", "")
+    ax.set_xlabel(coords[0])
+    ax.set_ylabel(coords[1])
+    ax.set_title(
+        f"{view.name}: {len(view.agents)} agents, {len(view.edges)} edges (j → i: i reads j)",
+        fontsize=10,
+    )
+    if not coords[0]:
+        ax.set_axis_off()
+    return _save(fig, path)
+
+
+def _uses_states(view: CertificateView, pos: dict[str, tuple[float, float]]) -> bool:
+    a = view.agents[0]
+    return pos[a.name] == (float(a.x0[0]), float(a.x0[1]))
+
+
+def _cells_2d(ax: Axes, a: AgentView, colour: str) -> None:
+    """Square cells of diameter d_max (side d_max / sqrt 2) that meet the reach disc."""
+    side = a.d_max / math.sqrt(2)
+    r = float(a.reach_radius)
+    cx, cy = float(a.x0[0]), float(a.x0[1])
+    k = math.ceil(r / side)
+    if (2 * k) ** 2 > 40_000:  # too many to draw: show the cells within a window of 40
+        k = 20
+    rects = []
+    for ix in range(-k, k):
+        for iy in range(-k, k):
+            x, y = cx + ix * side, cy + iy * side
+            nx_, ny_ = min(max(cx, x), x + side), min(max(cy, y), y + side)
+            if (nx_ - cx) ** 2 + (ny_ - cy) ** 2 < r * r:
+                rects.append(Rectangle((x, y), side, side))
+    ax.add_collection(
+        PatchCollection(rects, facecolor="none", edgecolor=colour, linewidths=0.25, alpha=0.8)
+    )
+
+
+def reach_figure(view: CertificateView, path: Path, extra: Sequence[str] = ()) -> Path | None:
+    """Reach sets R_i([0,T]) with each x0, and cells at d_max for the spotlighted agents.
+
+    2-D states are drawn in the plane, 3-D states projected onto the first two components,
+    1-D states as intervals, one row per agent. Higher dimensions return None.
+    """
+    n = view.n
+    if n > 3:
+        return None
+    spot = spotlight_agents(view, extra)[:4]
+    colours = ["tab:red", "tab:green", "tab:purple", "tab:orange"]
+    if n == 1:
+        return _reach_1d(view, path, spot, colours)
+    fig, ax = plt.subplots(figsize=(6.5, 5.0))
+    discs = [Circle((float(a.x0[0]), float(a.x0[1])), float(a.reach_radius)) for a in view.agents]
+    ax.add_collection(
+        PatchCollection(discs, facecolor="#cfe2f3", edgecolor="#3d6f9e", linewidths=0.5, alpha=0.35)
+    )
+    xy = np.array([[float(a.x0[0]), float(a.x0[1])] for a in view.agents])
+    ax.scatter(
+        xy[:, 0], xy[:, 1], s=6 if len(xy) > 60 else 14, color="#1f3b57", zorder=3, label="x0"
+    )
+    for a, colour in zip(spot, colours, strict=False):
+        _cells_2d(ax, a, colour)
+        ax.add_patch(
+            Circle(
+                (float(a.x0[0]), float(a.x0[1])),
+                float(a.reach_radius),
+                fill=False,
+                edgecolor=colour,
+                linewidth=1.2,
+                label=f"{a.name}: cells of diameter $d_{{\\max}}$ = {a.d_max:.3g}",
+            )
+        )
+    if len(view.agents) <= 30:
+        for a in view.agents:
+            ax.annotate(
+                a.name,
+                (float(a.x0[0]), float(a.x0[1])),
+                fontsize=7,
+                xytext=(3, 3),
+                textcoords="offset points",
+            )
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.autoscale_view()
+    proj = " (projection onto the first two components)" if n == 3 else ""
+    ax.set_xlabel(view.state[0])
+    ax.set_ylabel(view.state[1])
+    ax.set_title(f"Reach sets $R_i([0,T])$, T = {float(view.T):g}{proj}", fontsize=10)
+    ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
+    return _save(fig, path)
+
+
+def _reach_1d(view: CertificateView, path: Path, spot: list[AgentView], colours: list[str]) -> Path:
+    agents = view.agents if len(view.agents) <= 40 else tuple(spot)
+    fig, ax = plt.subplots(figsize=(6.5, 0.35 * len(agents) + 1.2))
+    for row, a in enumerate(agents):
+        c, r = float(a.x0[0]), float(a.reach_radius)
+        ax.plot([c - r, c + r], [row, row], color="#3d6f9e", linewidth=3, alpha=0.5)
+        ax.plot([c], [row], "o", color="#1f3b57", markersize=3)
+        if a in spot:
+            colour = colours[spot.index(a)]
+            ticks = np.arange(c - r, c + r + a.d_max, a.d_max)
+            ax.vlines(ticks, row - 0.25, row + 0.25, color=colour, linewidth=0.4)
+    ax.set_yticks(range(len(agents)), [a.name for a in agents], fontsize=7)
+    ax.set_xlabel(view.state[0])
+    ax.set_title(
+        "Reach sets $R_i([0,T])$ with $x_0$; cell boundaries of the detailed agents", fontsize=10
+    )
+    return _save(fig, path)
+
+
+def slack_figure(view: CertificateView, path: Path) -> Path:
+    """Relative slack (slack / right-hand side) of every condition, per agent."""
+    fig, ax = plt.subplots(figsize=(6.5, 3.4))
+    idx = np.arange(len(view.agents))
+    markers = {"dt_interval": "o", "d_max_B1": "s", "d_max_B2": "^"}
+    small = len(view.agents) > 40
+    for name in CONDITIONS:
+        values = np.array(
+            [
+                c.relative_slack if (c := a.condition(name)).relative_slack is not None else np.nan
+                for a in view.agents
+            ],
+            dtype=float,
+        )
+        bad = values <= 0
+        shown = np.where(bad, np.nan, values)
+        ax.plot(
+            idx,
+            shown,
+            markers[name],
+            markersize=2 if small else 5,
+            label=CONDITION_LABELS[name],
+            linestyle="none",
+        )
+        if bad.any():
+            ax.plot(
+                idx[bad],
+                np.full(
+                    int(bad.sum()),
+                    np.nanmin(shown) if np.isfinite(np.nanmin(shown, initial=np.inf)) else 1e-12,
+                ),
+                "x",
+                color="red",
+                markersize=7,
+                label=f"{name} fails",
+            )
+    ax.set_yscale("log")
+    ax.set_ylabel("slack / right-hand side")
+    ax.set_xlabel("agent")
+    if not small:
+        ax.set_xticks(
+            idx, [a.name for a in view.agents], rotation=90 if len(idx) > 12 else 0, fontsize=7
+        )
+    ax.set_title("Slack of each strict inequality (rigorous lower bounds)", fontsize=10)
+    ax.legend(fontsize=7, loc="best")
+    ax.grid(True, which="major", alpha=0.3)
+    return _save(fig, path)
+
+
+def objective_figure(view: CertificateView, path: Path) -> Path | None:
+    """The design objective against ell (dt = T / ell) from the design search."""
+    if not view.by_ell:
+        return None
+    ells = np.array(list(view.by_ell))
+    vals = np.array([np.nan if v is None else v for v in view.by_ell.values()], dtype=float)
+    fig, ax = plt.subplots(figsize=(6.5, 3.2))
+    ax.plot(ells, vals, "o-", markersize=3, color="tab:blue", label=f"objective ({view.objective})")
+    bad = ~np.isfinite(vals)
+    if bad.any():
+        ax.plot(
+            ells[bad],
+            np.full(int(bad.sum()), np.nanmin(vals) if (~bad).any() else 0.0),
+            "x",
+            color="0.5",
+            label="infeasible",
+        )
+    chosen = view.by_ell.get(view.ell)
+    if chosen is not None:
+        ax.plot(
+            [view.ell],
+            [chosen],
+            "o",
+            markersize=9,
+            mfc="none",
+            color="tab:red",
+            label=rf"chosen: $\ell$ = {view.ell}, $\Delta t$ = {float(view.dt):.4g}",
+        )
+    ax.set_xlabel(r"$\ell$  ($\Delta t = T / \ell$)")
+    ylabel = {
+        "product": r"$\sum_i \log\, d_{\max}(i)$ (higher is coarser)",
+        "cells": "total cells (lower is better)",
+        "minmax": r"$\min_i d_{\max}(i)$ (higher is coarser)",
+    }
+    ax.set_ylabel(ylabel.get(view.objective, "objective"), fontsize=8)
+    ax.set_title("Design objective against the time step", fontsize=10)
+    ax.legend(fontsize=7)
+    ax.grid(True, alpha=0.3)
+    return _save(fig, path)
+
+
+def bound_gaps_figure(view: CertificateView, path: Path) -> Path:
+    """Relative gap upper/lower - 1 of M, L_1, L_2 per agent, with the target tolerance."""
+    fig, ax = plt.subplots(figsize=(6.5, 3.2))
+    idx = np.arange(len(view.agents))
+    small = len(view.agents) > 40
+    for label, get, marker in (
+        ("$M$", "M", "o"),
+        ("$L_1$", "L1", "s"),
+        ("$L_2$", "L2", "^"),
+    ):
+        gaps = np.array([getattr(a, get).gap for a in view.agents], dtype=float)
+        ax.plot(
+            idx,
+            np.maximum(gaps, 1e-12),
+            marker,
+            markersize=2 if small else 5,
+            linestyle="none",
+            label=label,
+        )
+    ax.axhline(
+        view.tol, color="red", linewidth=0.8, linestyle="--", label=f"target tol {view.tol:g}"
+    )
+    ax.set_yscale("log")
+    ax.set_ylabel("upper / lower - 1")
+    ax.set_xlabel("agent")
+    if not small:
+        ax.set_xticks(
+            idx, [a.name for a in view.agents], rotation=90 if len(idx) > 12 else 0, fontsize=7
+        )
+    ax.set_title("Tightness of the rigorous bounds (gap to an attained value)", fontsize=10)
+    ax.legend(fontsize=7, ncol=4)
+    ax.grid(True, which="major", alpha=0.3)
+    return _save(fig, path)
