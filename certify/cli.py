@@ -210,16 +210,10 @@ def _write_reports(
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    import json
 
     formats = _formats(args.format, ("md", "pdf"))
     path = Path(args.certificate)
-    try:
-        cert = json.loads(path.read_text("utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UsageError(f"{path}: cannot read the certificate ({exc}).") from None
-    except json.JSONDecodeError as exc:
-        raise UsageError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}.") from None
+    cert = _read_json(path)
     out = Path(args.output)
     if out.exists() and not out.is_dir():
         raise UsageError(f"-o {out}: exists and is not a folder.")
@@ -341,6 +335,124 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return ExitCode.NOT_CERTIFIED
 
 
+def _read_json(path: Path, what: str = "certificate") -> Any:
+    import json
+
+    try:
+        return json.loads(path.read_text("utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UsageError(f"{path}: cannot read the {what} ({exc}).") from None
+    except json.JSONDecodeError as exc:
+        raise UsageError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}.") from None
+
+
+def _abstraction(path: Path) -> Any:
+    from certify.abstraction import Abstraction, AbstractionError
+
+    cert = _read_json(path)
+    try:
+        return Abstraction.from_certificate(cert)
+    except (AbstractionError, SpecError) as exc:
+        raise UsageError(f"{path}: {exc}") from None
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from certify.simulate import simulate
+
+    path = Path(args.certificate)
+    ab = _abstraction(path)
+    console = _console()
+    result = simulate(ab, args.transitions, args.seed)
+    net = ab.network
+    console.print(
+        f"simulated {result.transitions} closed-loop transitions of {net.name} "
+        f"({len(net)} agents, dt = {float(ab.dt):.6g}; {result.adversarial} adversarial: "
+        f"corner starts, targets at the edge of the reach ball), seed {result.seed}, "
+        f"{result.seconds:.1f} s"
+    )
+    t, who = result.worst_at
+    console.print(
+        f"worst |v_i| / v_max(i) = {result.worst_ratio:.6f} (agent {who}, transition {t}); "
+        f"largest |x_i(dt) - target| = {result.max_target_error:.2e} "
+        f"(integration error estimate {result.integration_error:.1e}); "
+        f"smallest distance to the reach-ball boundary {result.min_reach_margin:.4g}"
+    )
+    if result.ok:
+        console.print("[bold green]NO VIOLATION[/bold green]: every agent reached its target "
+                      "cell with |v_i| < v_max(i), inside its reach set.")  # fmt: skip
+        return ExitCode.OK
+    kinds: dict[str, int] = {}
+    for v in result.violations:
+        kinds[v.kind] = kinds.get(v.kind, 0) + 1
+    summary = ", ".join(f"{k}: {c}" for k, c in kinds.items())
+    console.print(f"[bold red]{len(result.violations)} VIOLATION(S)[/bold red] ({summary})")
+    for v in result.violations[:10]:
+        console.print(
+            f"  transition {v.transition}, agent {v.agent}: {v.kind} ({v.detail}: {v.value:.6g})"
+        )
+    console.print(
+        f"reproduce: certify simulate {path} --transitions {result.transitions} "
+        f"--seed {result.seed}"
+    )
+    return ExitCode.NOT_CERTIFIED
+
+
+def _cmd_abstraction(args: argparse.Namespace) -> int:
+    import json
+
+    ab = _abstraction(Path(args.certificate))
+    out = Path(args.output)
+    if out.parent and not out.parent.exists():
+        raise UsageError(f"-o {out}: the folder {out.parent} does not exist.")
+    data = ab.to_json(explicit=args.explicit, limit=args.limit)
+    tmp = Path(f"{out}.tmp")
+    tmp.write_text(json.dumps(data, indent=None if args.explicit else 1) + "\n", "utf-8")
+    tmp.replace(out)
+    console = _console()
+    for a in data["agents"]:
+        cells = len(a["cells"]) if "cells" in a else round(a["cell_count_estimate"])
+        ts = a.get("transitions")
+        more = "" if not args.explicit else (
+            f", {len(ts)} configurations" if ts is not None else ", transitions too many"
+        )  # fmt: skip
+        console.print(f"{a['name']}: {cells} cells{more}")
+    console.print(f"wrote {out}")
+    return ExitCode.OK
+
+
+def _cmd_online(args: argparse.Namespace) -> int:
+    from certify.bounds import BoundSettings
+    from certify.design import OBJECTIVES
+    from certify.online import Horizon, run_online
+
+    if args.objective not in OBJECTIVES:
+        raise UsageError(f"--objective: use one of {', '.join(OBJECTIVES)}.")
+    network = _load(args.spec)
+    out = Path(args.output)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"-o {out}: exists and is not a folder.")
+    console = _console()
+    settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes)
+
+    def show(h: Horizon) -> None:
+        console.print(
+            f"horizon {h.index}: {h.verdict}, dt = T/{h.ell}, product states ~ "
+            f"10^{h.product_log10_states:.1f}, plan stayed within {100 * h.reach_ratio:.0f}% "
+            f"of the reach radii, {h.seconds:.2f} s  ({h.certificate})"
+        )
+
+    done = run_online(network, args.horizons, out, args.seed, settings, args.objective, show)
+    times = [h.seconds for h in done]
+    console.print(
+        f"{len(done)} horizon(s) of {network.name} ({len(network)} agents): "
+        f"{sum(times):.2f} s in total, first {times[0]:.2f} s, "
+        f"later {sum(times[1:]) / max(1, len(times) - 1):.2f} s on average; "
+        f"summary in {out / 'summary.json'}"
+    )
+    ok = len(done) == args.horizons and all(h.verdict == "certified" for h in done)
+    return ExitCode.OK if ok else ExitCode.NOT_CERTIFIED
+
+
 def _gap_text(gap: float) -> str:
     return "inf" if gap == float("inf") else f"{100 * gap:.1f}%"
 
@@ -441,6 +553,48 @@ def build_parser() -> argparse.ArgumentParser:
         help="also give the proof data of this agent (repeatable)",
     )
     report.set_defaults(run=_cmd_report)
+    sim = sub.add_parser(
+        "simulate", help="closed-loop validation: integrate the feedback law on sampled transitions"
+    )
+    sim.add_argument("certificate", metavar="CERT.json")
+    sim.add_argument(
+        "--transitions", type=_positive_int, default=1000, help="transitions (default 1000)"
+    )
+    sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    sim.set_defaults(run=_cmd_simulate)
+    online = sub.add_parser(
+        "online", help="re-certify over consecutive horizons along a simulated trajectory"
+    )
+    online.add_argument("spec", metavar="SPEC", help="spec file or example:NAME")
+    online.add_argument(
+        "--horizons", type=_positive_int, default=3, help="number of horizons (default 3)"
+    )
+    online.add_argument(
+        "-o", "--output", default="certify-online", metavar="DIR",
+        help="folder for horizon-NNN/certificate.json and summary.json",
+    )  # fmt: skip
+    online.add_argument("--seed", type=int, default=0, help="seed of the random plan")
+    online.add_argument("--objective", default="product", help="as for run")
+    online.add_argument("--tol", type=_positive_float, default=0.01, help="bounds' target gap")
+    online.add_argument(
+        "--max-boxes", type=_positive_int, default=20_000, help="branch-and-bound budget"
+    )
+    online.set_defaults(run=_cmd_online)
+    abst = sub.add_parser("abstraction", help="export the cells and transition systems as JSON")
+    abst.add_argument("certificate", metavar="CERT.json")
+    abst.add_argument("-o", "--output", default="abstraction.json", metavar="FILE")
+    abst.add_argument(
+        "--explicit",
+        action="store_true",
+        help="list every cell and, for small networks, every transition",
+    )
+    abst.add_argument(
+        "--limit",
+        type=_positive_int,
+        default=100_000,
+        help="most configurations per agent enumerated with --explicit (default 100000)",
+    )
+    abst.set_defaults(run=_cmd_abstraction)
     demo = sub.add_parser("demo", help=f"certify the built-in example:{DEMO_EXAMPLE} and check it")
     demo.add_argument(
         "-o",

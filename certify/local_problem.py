@@ -62,6 +62,13 @@ def _canonical_f(agent: Agent, network: Network) -> sympy.ImmutableMatrix:
     return agent.f.xreplace(dict(zip(agent.symbols, canon, strict=True)))
 
 
+_COMPILED: dict[
+    tuple[sympy.ImmutableMatrix, int, int],
+    dict[Quantity, tuple[IntervalProgram, IntervalProgram, int]],
+] = {}
+_FLOWS: dict[tuple[sympy.ImmutableMatrix, int, int], IntervalProgram] = {}
+
+
 @dataclass
 class LocalProblem:
     """One canonical f shared by a group of agents, with its compiled interval programs.
@@ -81,6 +88,18 @@ class LocalProblem:
     _programs: dict[Quantity, tuple[IntervalProgram, IntervalProgram, int]] = field(
         default_factory=dict, repr=False
     )
+
+    def __post_init__(self) -> None:
+        # Compiled programs are shared by every LocalProblem with the same canonical f, so
+        # re-certifying a network (the next online horizon) does not compile them again.
+        self._programs = _COMPILED.setdefault((self.f, self.n, self.degree), {})
+
+    def flow_program(self) -> IntervalProgram:
+        """The interval program of f itself (n outputs), compiled once."""
+        key = (self.f, self.n, self.degree)
+        if key not in _FLOWS:
+            _FLOWS[key] = IntervalProgram(list(self.f), self.symbols)
+        return _FLOWS[key]
 
     @property
     def symbols(self) -> tuple[sympy.Symbol, ...]:

@@ -679,9 +679,9 @@ def _cycles(doc: Document, view: CertificateView) -> None:
         )
         return
     rows: list[list[CellValue]] = []
-    for cycle in nx.simple_cycles(g):
-        if len(rows) == _MAX_CYCLES:
-            break
+    # The shortest cycles first; enumeration is capped, as a graph can have exponentially many.
+    found = sorted(itertools.islice(nx.simple_cycles(g), 5000), key=lambda c: (len(c), c))
+    for cycle in found[:_MAX_CYCLES]:
         ring = [*cycle, cycle[0]]
         product = Fraction(1)
         for j, i in itertools.pairwise(ring):
@@ -690,7 +690,7 @@ def _cycles(doc: Document, view: CertificateView) -> None:
             [" → ".join(ring), "exactly 1" if product == 1 else exact_text(product, 8),
              "yes" if product >= 1 else "NO"]
         )  # fmt: skip
-    first = f" (the first {_MAX_CYCLES})" if len(rows) == _MAX_CYCLES else ""
+    first = f" (the {_MAX_CYCLES} shortest)" if len(found) > _MAX_CYCLES else ""
     if not rows:
         _p(doc, "The graph has no cycles.")
         return

@@ -94,7 +94,7 @@ def graph_figure(view: CertificateView, path: Path) -> Path:
             g,
             pos,
             ax=ax,
-            node_size=420,
+            node_size=max(420, 110 * max(len(n) for n in pos)),
             node_color="#cfe2f3",
             edgecolors="#3d6f9e",
             font_size=8,
@@ -104,15 +104,13 @@ def graph_figure(view: CertificateView, path: Path) -> Path:
         )
     ax.set_aspect("equal", adjustable="datalim")
     ax.autoscale_view()
-    coords = view.state[:2] if view.n >= 2 and _uses_states(view, pos) else ("", "")
-    ax.set_xlabel(coords[0])
-    ax.set_ylabel(coords[1])
+    ax.set_axis_off()
+    placed = " at x0" if _uses_states(view, pos) else ""
     ax.set_title(
-        f"{view.name}: {len(view.agents)} agents, {len(view.edges)} edges (j → i: i reads j)",
+        f"{view.name}: {len(view.agents)} agents{placed}, {len(view.edges)} edges "
+        "(j → i: i reads j)",
         fontsize=10,
     )
-    if not coords[0]:
-        ax.set_axis_off()
     return _save(fig, path)
 
 
@@ -161,7 +159,7 @@ def reach_figure(view: CertificateView, path: Path, extra: Sequence[str] = ()) -
     )
     xy = np.array([[float(a.x0[0]), float(a.x0[1])] for a in view.agents])
     ax.scatter(
-        xy[:, 0], xy[:, 1], s=6 if len(xy) > 60 else 14, color="#1f3b57", zorder=3, label="x0"
+        xy[:, 0], xy[:, 1], s=6 if len(xy) > 60 else 14, color="#1f3b57", zorder=3, label="$x_0$"
     )
     for a, colour in zip(spot, colours, strict=False):
         _cells_2d(ax, a, colour)

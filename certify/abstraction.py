@@ -1,0 +1,338 @@
+"""The transition systems of a certificate: cells, lazy post sets, the product operator.
+
+THEORY.md, "The transition system": agent i's states are the cells of a decomposition S_i
+of R_i([0,T]) (see :mod:`certify.cells`); under a cell configuration (the cells of i and of
+its ordered neighbours) agent i can move in one step dt to every cell that meets the ball
+B(chi_i(dt); r_i), where chi_i solves d chi/dt = f_i(chi, x_{l_j,G}) from x_{l_i,G}
+(reference:trajectory), (planning:condition).
+
+chi_i(dt) is enclosed in a box by validated integration (:func:`certify.flows.enclose_flow`);
+with c the box centre and w an upper bound of its half-diagonal, every cell that meets
+B(c; r_i - w) meets B(chi_i(dt); r_i) for the true chi_i(dt), so the post set returned is
+guaranteed.
+
+The abstraction is built from the certificate alone; it does not re-check it (that is
+``certify check``), so a tampered certificate gives a tampered abstraction, which the
+closed-loop simulation then exposes.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from certify.cells import Cell, CellDecomposition
+from certify.flows import AgentFlows, enclose_flow
+from dynamics import Network, network_from_mapping
+
+__all__ = ["Abstraction", "AbstractionError"]
+
+Point = tuple[Fraction, ...]
+Configuration = tuple[Cell, ...]
+
+
+class AbstractionError(ValueError):
+    """The certificate cannot be turned into an abstraction (a field is missing or wrong)."""
+
+
+def _q(value: object, where: str) -> Fraction:
+    if isinstance(value, bool) or not isinstance(value, int | float | str):
+        raise AbstractionError(f"certificate field {where}: expected a number, got {value!r}.")
+    try:
+        return Fraction(value)
+    except (ValueError, ZeroDivisionError):
+        raise AbstractionError(f"certificate field {where}: {value!r} is not a number.") from None
+
+
+def _radius_at(steps: Sequence[Mapping[str, Any]], v_max: Fraction, T: Fraction, t: Fraction,
+               where: str) -> Fraction:  # fmt: skip
+    """Growth-ball radius at time t from the certificate's reach steps."""
+    count = len(steps)
+    h = T / count
+    k = min(int(t / h), count - 1)
+    start = _q(steps[k].get("radius_start"), f"{where}.reach_steps[{k}].radius_start")
+    rate = _q(steps[k].get("rate"), f"{where}.reach_steps[{k}].rate")
+    return start + (rate + v_max) * (t - k * h)
+
+
+@dataclass
+class Abstraction:
+    """Cell decompositions, reference points and lazy post sets of every agent.
+
+    Attributes
+    ----------
+    network
+        The network of the certificate's embedded spec.
+    dt
+        The time step.
+    lam, d_max, r
+        Per agent: lambda(i), d_max(i) and r_i = lambda(i) dt v_max(i).
+    cells
+        Per agent: its :class:`~certify.cells.CellDecomposition`.
+    """
+
+    network: Network
+    dt: Fraction
+    lam: tuple[Fraction, ...]
+    d_max: tuple[Fraction, ...]
+    r: tuple[Fraction, ...]
+    cells: tuple[CellDecomposition, ...]
+    flows: AgentFlows = field(repr=False)
+    enclosure_steps: int = 128
+    _refs: list[dict[Cell, Point]] = field(default_factory=list, repr=False)
+
+    @classmethod
+    def from_certificate(cls, cert: Mapping[str, Any]) -> Abstraction:
+        """Build the abstraction that ``cert`` describes.
+
+        Raises
+        ------
+        AbstractionError
+            When a field the abstraction needs is missing or malformed.
+        """
+        try:
+            spec = cert["spec"]
+            records = cert["agents"]
+        except (KeyError, TypeError):
+            raise AbstractionError("The certificate has no 'spec' or 'agents' field.") from None
+        network = network_from_mapping(spec, "certificate spec")
+        if len(records) != len(network.agents):
+            raise AbstractionError(
+                f"The certificate lists {len(records)} agents; its spec has {len(network.agents)}."
+            )
+        dt = _q(cert.get("dt"), "dt")
+        T = network.T
+        lam, d_max, r, cells = [], [], [], []
+        for k, (agent, rec) in enumerate(zip(network.agents, records, strict=True)):
+            where = f"agents[{k}]"
+            if rec.get("name") != agent.name:
+                raise AbstractionError(f"certificate field {where}.name: expected {agent.name!r}.")
+            reach = rec.get("reach", {}).get("R", {})
+            center = tuple(_q(v, f"{where}.reach.R.center") for v in reach.get("center", []))
+            outer = _q(reach.get("radius"), f"{where}.reach.R.radius")
+            steps = rec.get("reach_steps") or []
+            if not steps:
+                raise AbstractionError(f"certificate field {where}.reach_steps is missing.")
+            inner = _radius_at(steps, agent.v_max, T, T - dt, where)
+            lam.append(_q(rec.get("lambda"), f"{where}.lambda"))
+            d_max.append(_q(rec.get("d_max"), f"{where}.d_max"))
+            r.append(lam[-1] * agent.v_max * dt)
+            cells.append(CellDecomposition(center, outer, min(inner, outer), d_max[-1]))
+        return cls(
+            network,
+            dt,
+            tuple(lam),
+            tuple(d_max),
+            tuple(r),
+            tuple(cells),
+            AgentFlows(network),
+            _refs=[{} for _ in network.agents],
+        )
+
+    # -- cells -----------------------------------------------------------------------------
+
+    def index(self, agent: str | int) -> int:
+        """Agent index from a name or index."""
+        return agent if isinstance(agent, int) else self.network.index(agent)
+
+    def reference(self, agent: str | int, cell: Cell) -> Point:
+        """x_{l,G} of ``cell`` of ``agent`` (cached)."""
+        i = self.index(agent)
+        cache = self._refs[i]
+        if cell not in cache:
+            cache[cell] = self.cells[i].reference(cell)
+        return cache[cell]
+
+    def configuration_agents(self, agent: str | int) -> list[int]:
+        """The agents whose cells form agent's configuration: itself, then its neighbours."""
+        return self.flows.blocks[self.index(agent)]
+
+    # -- post ------------------------------------------------------------------------------
+
+    def reference_enclosure(
+        self, agent: str | int, configurations: Sequence[Configuration]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Boxes (B, n) enclosing chi_i(dt) for a batch of configurations of ``agent``."""
+        i = self.index(agent)
+        blocks = self.configuration_agents(i)
+        refs = [
+            [self.reference(j, cell) for j, cell in zip(blocks, config, strict=True)]
+            for config in configurations
+        ]
+        lo = np.array([[_down(x) for p in row for x in p] for row in refs])
+        hi = np.array([[_upf(x) for p in row for x in p] for row in refs])
+        n = self.network.n
+        return enclose_flow(
+            self.flows.program(i),
+            lo[:, :n],
+            hi[:, :n],
+            lo[:, n:],
+            hi[:, n:],
+            self.dt,
+            self.enclosure_steps,
+        )
+
+    def target_ball(
+        self, agent: str | int, lo: np.ndarray, hi: np.ndarray
+    ) -> tuple[Point, Fraction]:
+        """Centre and radius r_i - w of the guaranteed ball for one enclosure box."""
+        i = self.index(agent)
+        center = tuple((Fraction(a) + Fraction(b)) / 2 for a, b in zip(lo, hi, strict=True))
+        half2 = sum(((Fraction(b) - Fraction(a)) / 2) ** 2 for a, b in zip(lo, hi, strict=True))
+        w = Fraction(math.nextafter(math.sqrt(float(half2)), math.inf))
+        while w * w < half2:
+            w = Fraction(math.nextafter(float(w), math.inf))
+        return center, self.r[i] - w
+
+    def post(self, agent: str | int, configuration: Configuration) -> list[Cell]:
+        """The cells agent can move to in one step under ``configuration`` (guaranteed).
+
+        ``configuration`` is the cell of the agent followed by the cells of its neighbours
+        in their order (:meth:`configuration_agents`).
+        """
+        i = self.index(agent)
+        if len(configuration) != len(self.configuration_agents(i)):
+            raise ValueError(
+                f"A configuration of {self.network.agents[i].name} has "
+                f"{len(self.configuration_agents(i))} cells, got {len(configuration)}."
+            )
+        lo, hi = self.reference_enclosure(i, [configuration])
+        center, radius = self.target_ball(i, lo[0], hi[0])
+        return self.cells[i].cells_meeting_ball(center, radius)
+
+    # -- explicit systems and the product operator ----------------------------------------
+
+    def explicit_transitions(
+        self, agent: str | int, limit: int = 100_000
+    ) -> dict[Configuration, list[Cell]]:
+        """TS_i in full: every configuration (own cell in R_i([0,T-dt])) and its post set.
+
+        Raises
+        ------
+        ValueError
+            When there are more than ``limit`` configurations.
+        """
+        i = self.index(agent)
+        blocks = self.configuration_agents(i)
+        own = [c for c in self.cells[i].cells() if c.layer == 0]
+        others = [self.cells[j].cells() for j in blocks[1:]]
+        total = len(own) * math.prod(len(o) for o in others)
+        if total > limit:
+            raise ValueError(
+                f"TS of {self.network.agents[i].name} has {total} configurations, above the "
+                f"limit {limit}; use post() lazily."
+            )
+        configs = [(a, *rest) for a in own for rest in itertools.product(*others)]
+        out: dict[Configuration, list[Cell]] = {}
+        for start in range(0, len(configs), 4096):
+            chunk = configs[start : start + 4096]
+            lo, hi = self.reference_enclosure(i, chunk)
+            for config, a, b in zip(chunk, lo, hi, strict=True):
+                center, radius = self.target_ball(i, a, b)
+                out[config] = self.cells[i].cells_meeting_ball(center, radius)
+        return out
+
+    def product_post(self, states: Iterable[tuple[Cell, ...]]) -> set[tuple[Cell, ...]]:
+        """The Post operator P of the product system (post:operator:def) on a set of states.
+
+        A product state is one cell per agent; its successors combine, for every agent, a
+        cell of its post set under the configuration the state induces. States with an
+        agent outside R_i([0,T-dt]) have no successors.
+        """
+        out: set[tuple[Cell, ...]] = set()
+        for state in states:
+            if any(c.layer != 0 for c in state):
+                continue
+            options = []
+            for i in range(len(self.network.agents)):
+                config = tuple(state[j] for j in self.configuration_agents(i))
+                options.append(self.post(i, config))
+            out.update(itertools.product(*options))
+        return out
+
+    def reachable(
+        self, initial: Iterable[tuple[Cell, ...]], steps: int, limit: int = 100_000
+    ) -> list[set[tuple[Cell, ...]]]:
+        """P^m(Q_0) for m = 0..steps (small networks; stops when a set exceeds ``limit``)."""
+        sets = [set(initial)]
+        for _ in range(steps):
+            nxt = self.product_post(sets[-1])
+            if len(nxt) > limit:
+                raise ValueError(f"P^m(Q_0) has more than {limit} states.")
+            sets.append(nxt)
+        return sets
+
+    def initial_state(self) -> tuple[Cell, ...]:
+        """The product state of the cells containing every agent's x0."""
+        return tuple(d.locate(a.x0) for d, a in zip(self.cells, self.network.agents, strict=True))
+
+    # -- export ----------------------------------------------------------------------------
+
+    def to_json(self, explicit: bool = False, limit: int = 100_000) -> dict[str, Any]:
+        """The abstraction as JSON data.
+
+        The compact form (always present) gives each agent's grid: centre, side h, radii,
+        d_max and r, from which every cell, reference point and post set can be recomputed
+        (see the module docstring of :mod:`certify.cells`). ``explicit`` adds every cell
+        with its box and reference point and, when the configurations number at most
+        ``limit``, every transition.
+        """
+        agents = []
+        for i, (a, d) in enumerate(zip(self.network.agents, self.cells, strict=True)):
+            rec: dict[str, Any] = {
+                "name": a.name,
+                "grid": {
+                    "kind": "two-layer-cubes",
+                    "center": [str(x) for x in d.center],
+                    "h": str(d.h),
+                    "outer_radius": str(d.outer),
+                    "inner_radius": str(d.inner),
+                },
+                "d_max": str(self.d_max[i]),
+                "r": str(self.r[i]),
+                "cell_count_estimate": d.count_estimate(),
+            }
+            if explicit:
+                cells = d.cells()
+                rec["cells"] = [
+                    {
+                        "key": c.key(),
+                        "lo": [float(x) for x in d.box(c)[0]],
+                        "hi": [float(x) for x in d.box(c)[1]],
+                        "reference": [float(x) for x in self.reference(i, c)],
+                        "inside_T_minus_dt": c.layer == 0,
+                    }
+                    for c in cells
+                ]
+                try:
+                    ts = self.explicit_transitions(i, limit)
+                except ValueError:
+                    rec["transitions"] = None
+                else:
+                    rec["transitions"] = [
+                        {"configuration": [c.key() for c in k], "post": [c.key() for c in v]}
+                        for k, v in ts.items()
+                    ]
+            agents.append(rec)
+        return {
+            "format": "certify-abstraction/1",
+            "network": self.network.name,
+            "dt": str(self.dt),
+            "agents": agents,
+        }
+
+
+def _down(q: Fraction) -> float:
+    f = float(q)
+    return f if Fraction(f) <= q else math.nextafter(f, -math.inf)
+
+
+def _upf(q: Fraction) -> float:
+    f = float(q)
+    return f if Fraction(f) >= q else math.nextafter(f, math.inf)

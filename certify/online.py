@@ -1,0 +1,147 @@
+"""Online horizons: certify, follow a random admissible plan for T, re-certify from there.
+
+The paper's scheme is online: after each horizon [kT, (k+1)T] the abstraction is rebuilt
+from the agents' states at (k+1)T. ``run_online`` simulates that loop: it certifies the
+network, integrates the open-loop dynamics dx_i/dt = f_i + v_i under random admissible
+inputs (piecewise constant over each dt, |v_i| <= v_max(i), random directions), checks that
+every agent stayed inside its certified reach set, and starts the next horizon from the
+states reached (rounded to exact multiples of 10^-6, which become the next spec's x0).
+
+Compiled work is shared between horizons: the interval programs of every canonical f_i
+(:mod:`certify.local_problem`) and the numeric f_i used for the plan are compiled once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from certify.bounds import BoundSettings
+from certify.certificate import certificate_json
+from certify.flows import AgentFlows
+from certify.pipeline import certify_network
+from dynamics import Network
+
+__all__ = ["Horizon", "run_online"]
+
+
+@dataclass(frozen=True)
+class Horizon:
+    """What one horizon produced."""
+
+    index: int
+    seconds: float
+    verdict: str
+    ell: int
+    dt: Fraction
+    product_log10_states: float
+    certificate: Path
+    reach_ratio: float
+
+    def to_json(self) -> dict[str, Any]:
+        """The summary entry of this horizon."""
+        return {
+            "horizon": self.index,
+            "seconds": round(self.seconds, 3),
+            "verdict": self.verdict,
+            "ell": self.ell,
+            "dt": str(self.dt),
+            "product_log10_states": self.product_log10_states,
+            "certificate": str(self.certificate),
+            "max_distance_over_reach_radius": self.reach_ratio,
+        }
+
+
+def _plan(
+    network: Network, flows: AgentFlows, ell: int, rng: np.random.Generator, steps: int = 20
+) -> np.ndarray:
+    """States at T under a random admissible plan (RK4 with ``steps`` steps per dt)."""
+    N, n = len(network.agents), network.n
+    x = np.array([[float(v) for v in a.x0] for a in network.agents])[None]
+    v_max = np.array([float(a.v_max) for a in network.agents])
+    h = float(network.T) / ell / steps
+    for _ in range(ell):
+        u = rng.normal(size=(N, n))
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        v = (u * (v_max * rng.random(N))[:, None])[None]
+        for _ in range(steps):
+            k1 = flows.evaluate(x) + v
+            k2 = flows.evaluate(x + h / 2 * k1) + v
+            k3 = flows.evaluate(x + h / 2 * k2) + v
+            k4 = flows.evaluate(x + h * k3) + v
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    out: np.ndarray = x[0]
+    return out
+
+
+def _moved(network: Network, states: np.ndarray) -> Network:
+    agents = tuple(
+        dataclasses.replace(a, x0=tuple(Fraction(round(float(v) * 10**6), 10**6) for v in s))
+        for a, s in zip(network.agents, states, strict=True)
+    )
+    return dataclasses.replace(network, agents=agents)
+
+
+def run_online(
+    network: Network,
+    horizons: int,
+    out_dir: Path,
+    seed: int = 0,
+    settings: BoundSettings | None = None,
+    objective: str = "product",
+    report: Callable[[Horizon], None] | None = None,
+) -> list[Horizon]:
+    """Run ``horizons`` consecutive horizons; write one certificate per horizon and a summary.
+
+    Stops early when a horizon cannot be certified (``NotCertifiableError`` propagates) or
+    is rejected.
+    """
+    rng = np.random.default_rng(seed)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    flows = AgentFlows(network)
+    done: list[Horizon] = []
+    current = network
+    for k in range(1, horizons + 1):
+        start = time.perf_counter()
+        run = certify_network(current, settings, objective, command=f"certify online (horizon {k})")
+        folder = out_dir / f"horizon-{k:03d}"
+        folder.mkdir(exist_ok=True)
+        path = folder / "certificate.json"
+        tmp = folder / "certificate.json.tmp"
+        tmp.write_text(certificate_json(run.certificate), "utf-8")
+        tmp.replace(path)
+        states = _plan(current, flows, run.point.ell, rng)
+        centers = np.array([[float(v) for v in a.x0] for a in current.agents])
+        radii = np.array([float(a.reach.radius) for a in run.bounds.agents])
+        ratio = float(np.max(np.linalg.norm(states - centers, axis=1) / radii))
+        horizon = Horizon(
+            k,
+            time.perf_counter() - start,
+            run.certificate["verdict"],
+            run.point.ell,
+            run.point.dt,
+            float(run.certificate["product_log10_states"]),
+            path,
+            ratio,
+        )
+        done.append(horizon)
+        if report is not None:
+            report(horizon)
+        summary = {
+            "network": network.name,
+            "horizons": [h.to_json() for h in done],
+            "seed": seed,
+        }
+        (out_dir / "summary.json").write_text(json.dumps(summary, indent=1) + "\n", "utf-8")
+        if horizon.verdict != "certified" or ratio >= 1:
+            break
+        current = _moved(current, states)
+    return done

@@ -1,0 +1,273 @@
+"""Closed-loop validation of a certificate: integrate the feedback law, check the promises.
+
+For each sampled transition every agent starts in a cell of R_i([0,T-dt]) at a point x_i0
+of it, and aims at a target point x in the guaranteed ball B(c; r_i - w) around its
+reference trajectory's end chi_i(dt) (see :mod:`certify.abstraction`). All agents then run
+the hybrid feedback law of Section 4 at the same time (feedback:ki1..3, vector:wi)
+
+    v_i = f_i(chi_i(t), x_{l_j,G}) - f_i(x_i, x_j) + (x_{l_i,G} - x_i0)/dt + lambda(i) w_i,
+    w_i = (x - chi_i(dt)) / (lambda(i) dt),
+
+and the coupled system is integrated (classical Runge-Kutta, fixed steps, with an error
+estimate from the half-step solution). The theorem promises, and the simulation checks at
+every integration node: |v_i(t)| < v_max(i), x_i stays in R_i([0,T]), and x_i(dt) = x, in
+the target cell. Half of the samples are adversarial: x_i0 at the cell corner farthest from
+the reference point and targets at the edge of the ball, so neighbours move about as fast as
+allowed.
+
+This is evidence, not proof: |v_i| is checked at sampled times along trajectories.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from certify.abstraction import Abstraction
+from certify.cells import Cell
+
+__all__ = ["Simulation", "Violation", "simulate"]
+
+
+@dataclass(frozen=True)
+class Violation:
+    """A broken promise: which transition (with the run's seed), agent, what, by how much."""
+
+    transition: int
+    agent: str
+    kind: str
+    value: float
+    detail: str
+
+
+@dataclass
+class Simulation:
+    """What a closed-loop simulation observed."""
+
+    transitions: int
+    seed: int
+    adversarial: int
+    worst_ratio: float = 0.0
+    worst_at: tuple[int, str] = (-1, "")
+    max_target_error: float = 0.0
+    integration_error: float = 0.0
+    min_reach_margin: float = math.inf
+    violations: list[Violation] = field(default_factory=list)
+    seconds: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        """Whether no promise was broken."""
+        return not self.violations
+
+
+def _unit(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    u = rng.normal(size=shape)
+    out: np.ndarray = u / np.linalg.norm(u, axis=-1, keepdims=True)
+    return out
+
+
+_Boxes = dict[tuple[int, Cell], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+def _cell_box(ab: Abstraction, i: int, cell: Cell, cache: _Boxes) -> tuple[np.ndarray, ...]:
+    key = (i, cell)
+    if key not in cache:
+        lo, hi = ab.cells[i].box(cell)
+        cache[key] = (
+            np.array([float(x) for x in lo]),
+            np.array([float(x) for x in hi]),
+            np.array([float(x) for x in ab.reference(i, cell)]),
+        )
+    return cache[key]
+
+
+def _point_in_cell(
+    ab: Abstraction, i: int, cell: Cell, rng: np.random.Generator, corner: bool, cache: _Boxes
+) -> tuple[float, ...]:
+    d = ab.cells[i]
+    lo, hi, ref = _cell_box(ab, i, cell, cache)
+    if corner:
+        # The corner farthest from the reference point, pulled 1e-6 of the way inwards.
+        best: tuple[float, tuple[float, ...]] | None = None
+        for bits in np.ndindex(*([2] * d.n)):
+            q = np.where(np.array(bits, dtype=bool), hi, lo)
+            p = tuple(float(v) for v in q + (ref - q) * 1e-6)
+            if d.locate_float(p) == cell:
+                dist = float(np.sum((np.array(p) - ref) ** 2))
+                if best is None or dist > best[0]:
+                    best = (dist, p)
+        if best is not None:
+            return best[1]
+    for _ in range(64):
+        p = tuple(float(v) for v in lo + (hi - lo) * rng.random(d.n))
+        if d.locate_float(p) == cell:
+            return p
+    return tuple(float(v) for v in ref)
+
+
+def _rk4(f: object, y: np.ndarray, h: float, steps: int, probe: object = None) -> np.ndarray:
+    for k in range(steps):
+        t = k * h
+        k1 = f(t, y)  # type: ignore[operator]
+        k2 = f(t + h / 2, y + h / 2 * k1)  # type: ignore[operator]
+        k3 = f(t + h / 2, y + h / 2 * k2)  # type: ignore[operator]
+        k4 = f(t + h, y + h * k3)  # type: ignore[operator]
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        if probe is not None:
+            probe(t + h, y)  # type: ignore[operator]
+    return y
+
+
+def simulate(
+    ab: Abstraction,
+    transitions: int = 1000,
+    seed: int = 0,
+    adversarial: float = 0.5,
+    steps: int = 200,
+    batch: int = 2000,
+) -> Simulation:
+    """Sample and integrate ``transitions`` closed-loop transitions; see the module doc."""
+    start = time.perf_counter()
+    result = Simulation(transitions, seed, 0)
+    rng = np.random.default_rng(seed)
+    boxes: _Boxes = {}
+    done = 0
+    while done < transitions:
+        S = min(batch, transitions - done)
+        _batch(ab, S, done, rng, adversarial, steps, result, boxes)
+        done += S
+    result.seconds = time.perf_counter() - start
+    return result
+
+
+def _batch(
+    ab: Abstraction,
+    S: int,
+    done: int,
+    rng: np.random.Generator,
+    adversarial: float,
+    steps: int,
+    result: Simulation,
+    boxes: _Boxes,
+) -> None:
+    """Sample, integrate and check S transitions (numbered from ``done``) into ``result``."""
+    net = ab.network
+    N, n = len(net.agents), net.n
+    v_max = np.array([float(a.v_max) for a in net.agents])
+    centers = np.array([[float(x) for x in d.center] for d in ab.cells])
+    outer = np.array([float(d.outer) for d in ab.cells])
+    dt = float(ab.dt)
+    hard = rng.random(S) < adversarial
+    result.adversarial += int(hard.sum())
+    cells: list[list[Cell]] = [[] for _ in range(N)]
+    X0 = np.empty((S, N, n))
+    REF = np.empty((S, N, n))
+    for i in range(N):
+        d = ab.cells[i]
+        u = _unit(rng, (S, n)) * (rng.random((S, 1)) ** (1 / n))
+        pts = centers[i] + u * float(d.inner) * (1 - 1e-9)
+        home = d.locate(d.center)
+        for s in range(S):
+            cell = d.locate_float(tuple(float(x) for x in pts[s])) or home
+            if cell.layer != 0:
+                cell = home
+            cells[i].append(cell)
+            X0[s, i] = _point_in_cell(ab, i, cell, rng, bool(hard[s]), boxes)
+            REF[s, i] = _cell_box(ab, i, cell, boxes)[2]
+    TARGET = np.empty((S, N, n))
+    LO = np.empty((S, N, n))
+    HI = np.empty((S, N, n))
+    target_cells: list[list[Cell | None]] = [[None] * S for _ in range(N)]
+    for i in range(N):
+        blocks = ab.configuration_agents(i)
+        configs = [tuple(cells[j][s] for j in blocks) for s in range(S)]
+        lo, hi = ab.reference_enclosure(i, configs)
+        LO[:, i], HI[:, i] = lo, hi
+        # The guaranteed ball B(c; r_i - w): c the box centre, w its half-diagonal. In
+        # floating point with a relative margin of 1e-3 (rho <= 0.999) the target stays
+        # strictly inside it.
+        rho = np.where(hard, 0.999, 0.999 * rng.random(S) ** (1 / n))
+        u = _unit(rng, (S, n))
+        c = (lo + hi) / 2
+        w = np.linalg.norm(hi - lo, axis=1) / 2 * (1 + 1e-12)
+        radius = np.maximum(float(ab.r[i]) - w, 0.0)
+        TARGET[:, i] = c + (rho * radius)[:, None] * u
+        for s in range(S):
+            x = tuple(float(v) for v in TARGET[s, i])
+            target_cells[i][s] = ab.cells[i].locate_float(x)
+            if target_cells[i][s] is None:
+                result.violations.append(
+                    Violation(done + s, net.agents[i].name, "target outside R_i([0,T])",
+                              float(np.linalg.norm(TARGET[s, i] - centers[i])),
+                              "the guaranteed ball leaves the reach set"))  # fmt: skip
+    # Pass 1: the reference trajectories chi_i (neighbours frozen at their references).
+    h = dt / steps
+
+    def chi_rhs(_t: float, chi: np.ndarray) -> np.ndarray:
+        return ab.flows.evaluate(chi, REF)
+
+    chi_T = _rk4(chi_rhs, REF.copy(), h, steps)
+    chi_half = _rk4(chi_rhs, REF.copy(), 2 * h, steps // 2)
+    err = float(np.max(np.abs(chi_T - chi_half))) / 15
+    result.integration_error = max(result.integration_error, err)
+    outside = (chi_T < LO - 1e-12) | (chi_T > HI + 1e-12)
+    for s, i in zip(*np.nonzero(outside.any(axis=2)), strict=True):
+        result.violations.append(
+            Violation(done + int(s), net.agents[int(i)].name, "enclosure",
+                      float(np.max(np.abs(chi_T[s, i] - (LO[s, i] + HI[s, i]) / 2))),
+                      "the integrated chi_i(dt) left its validated enclosure"))  # fmt: skip
+    drift = (REF - X0) / dt + (TARGET - chi_T) / dt
+    worst = np.zeros((S, N))
+    margin = np.full((S, N), np.inf)
+
+    def joint_rhs(_t: float, y: np.ndarray) -> np.ndarray:
+        chi = y[1]
+        g = ab.flows.evaluate(chi, REF)
+        return np.stack([g + drift, g])
+
+    def probe(_t: float, y: np.ndarray) -> None:
+        x, chi = y[0], y[1]
+        v = ab.flows.evaluate(chi, REF) - ab.flows.evaluate(x) + drift
+        ratio = np.linalg.norm(v, axis=2) / v_max
+        np.maximum(worst, ratio, out=worst)
+        dist = outer - np.linalg.norm(x - centers, axis=2)
+        np.minimum(margin, dist, out=margin)
+
+    probe(0.0, np.stack([X0, REF]))
+    final = _rk4(joint_rhs, np.stack([X0, REF.copy()]), h, steps, probe)
+    x_T = final[0]
+    miss = np.linalg.norm(x_T - TARGET, axis=2)
+    tol = 1e-9 + 100 * err
+    for s, i in zip(*np.nonzero(worst >= 1.0), strict=True):
+        result.violations.append(
+            Violation(done + int(s), net.agents[int(i)].name, "|v| >= v_max",
+                      float(worst[s, i]), "|v_i(t)| / v_max(i) along the step"))  # fmt: skip
+    for s, i in zip(*np.nonzero(margin <= 0), strict=True):
+        result.violations.append(
+            Violation(done + int(s), net.agents[int(i)].name, "left R_i([0,T])",
+                      float(-margin[s, i]), "distance outside the reach ball"))  # fmt: skip
+    for s, i in zip(*np.nonzero(miss > tol), strict=True):
+        result.violations.append(
+            Violation(done + int(s), net.agents[int(i)].name, "missed target",
+                      float(miss[s, i]), "|x_i(dt) - target|"))  # fmt: skip
+    for i in range(N):
+        for s in range(S):
+            want = target_cells[i][s]
+            if want is None or miss[s, i] <= tol:
+                continue
+            got = ab.cells[i].locate_float(tuple(float(v) for v in x_T[s, i]))
+            if got != want:
+                result.violations.append(
+                    Violation(done + s, net.agents[i].name, "wrong cell", float(miss[s, i]),
+                              f"ended in {got.key() if got else 'no cell'}, "
+                              f"target {want.key()}"))  # fmt: skip
+    k = np.unravel_index(int(np.argmax(worst)), worst.shape)
+    if worst[k] > result.worst_ratio:
+        result.worst_ratio = float(worst[k])
+        result.worst_at = (done + int(k[0]), net.agents[int(k[1])].name)
+    result.max_target_error = max(result.max_target_error, float(miss.max()))
+    result.min_reach_margin = min(result.min_reach_margin, float(margin.min()))
