@@ -195,6 +195,9 @@ class CellDecomposition:
 
     def cells_of_cube(self, cube: tuple[int, ...]) -> list[Cell]:
         """The cells (0 to 2 + 2^(n+1)) that the cube contributes."""
+        fast = self._cube_class_float(cube)
+        if fast is not None:
+            return fast
         out = []
         for layer in (0, 1):
             if not self._cube_meets_layer(layer, cube):
@@ -210,6 +213,27 @@ class CellDecomposition:
                 if self._interior_point(layer, slo, sside) is not None:
                     out.append(cell)
         return out
+
+    def _cube_class_float(self, cube: tuple[int, ...]) -> list[Cell] | None:
+        """The cube's cells when floating point decides them with a 1e-9 relative margin:
+        a cube wholly inside B(c, R'), wholly inside the annulus, or wholly outside B(c, R).
+        None when the cube is near a sphere (decided exactly by the caller)."""
+        h = self._float_h
+        near2 = far2 = 0.0
+        for k in cube:
+            a, b = abs((k - 0.5) * h), abs((k + 0.5) * h)
+            lo_, hi_ = (0.0 if (k - 0.5) * (k + 0.5) <= 0 else min(a, b)), max(a, b)
+            near2 += lo_ * lo_
+            far2 += hi_ * hi_
+        inner2, outer2 = self._float_inner2, self._float_outer2
+        m = 1 + 1e-9
+        if far2 * m < inner2:
+            return [Cell(0, cube)]
+        if near2 > outer2 * m:
+            return []
+        if near2 > inner2 * m and far2 * m < outer2:
+            return [Cell(1, cube)]
+        return None
 
     def reference(self, cell: Cell) -> Point:
         """The reference point x_{l,G}: in the cell, within d_max / 2 of all of it."""

@@ -84,11 +84,14 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     console.print("\n[bold]2. independent check[/bold] (certify check)")
     args.certificate = str(out / "certificate.json")
     checked = _cmd_check(args)
+    console.print("\n[bold]3. closed-loop validation[/bold] (certify simulate)")
+    args.transitions, args.seed = 1000, 0
+    simulated = _cmd_simulate(args)
     console.print(
-        "\nNext: 'certify examples' lists the other networks; 'certify run SPEC -o DIR' "
-        "certifies your own."
+        f"\nRead {out / 'report.pdf'} (or report.md). Next: 'certify examples' lists the other "
+        "networks; 'certify run SPEC -o DIR' certifies your own."
     )
-    return code if code != ExitCode.OK else checked
+    return next((c for c in (code, checked, simulated) if c != ExitCode.OK), ExitCode.OK)
 
 
 @contextlib.contextmanager

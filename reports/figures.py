@@ -116,7 +116,7 @@ def graph_figure(view: CertificateView, path: Path) -> Path:
 
 def _uses_states(view: CertificateView, pos: dict[str, tuple[float, float]]) -> bool:
     a = view.agents[0]
-    return pos[a.name] == (float(a.x0[0]), float(a.x0[1]))
+    return view.n >= 2 and pos[a.name] == (float(a.x0[0]), float(a.x0[1]))
 
 
 def _cells_2d(ax: Axes, a: AgentView, colour: str) -> None:
