@@ -284,10 +284,10 @@ def _failures(doc: Document, view: CertificateView) -> None:
     doc.heading(1, "Failed conditions")
     _p(
         doc,
-        "Each row is a condition that does not hold. The slack is the right-hand side minus "
-        "the left-hand side (rounded up, so the condition fails by at least its magnitude).",
+        "Each row is a condition that does not hold, with the amount by which its left-hand "
+        "side exceeds its right-hand side (a rigorous lower bound, rounded down).",
     )
-    rows = []
+    rows: list[list[CellValue]] = []
     for f in view.failed:
         text = _CONDITION_TEXT.get(f.condition, f.condition)
         if f.condition == "edges":
@@ -295,20 +295,30 @@ def _failures(doc: Document, view: CertificateView) -> None:
         elif f.condition == "dt < tau":
             text = f"Δt < τ = {exact_text(view.tau)}"
         rel = "–"
+        amount = "–" if f.slack is None else down(-f.slack, 4)
         if f.agent:
             try:
                 c = view.agent(f.agent).condition(f.condition)
             except KeyError:
                 c = None
             if c is not None and c.bound and f.slack is not None:
-                rel = percent_up(f.slack / abs(c.bound)) + " of the bound"
-        rows.append([f.agent or "(network)", text, "–" if f.slack is None else up(f.slack, 4), rel])
-    doc.add(Table.of(["agent", "condition", "slack", "relative"], rows, "llrr"))
+                rel = percent_up(-f.slack / abs(c.bound)).replace("inf", "–")
+        rows.append([f.agent or "(network)", rich(text), amount, rel])
+    doc.add(
+        Table.of(
+            ["agent", "condition", "fails by at least", "relative to the right-hand side"],
+            rows,
+            "llrr",
+        )
+    )
     _p(
         doc,
         "What usually helps: a smaller time step (larger ℓ), smaller d_max, a smaller λ, a "
-        "larger v_max, or a shorter horizon T; `certify run` without --design searches all "
-        "of these and finds the coarsest admissible design when one exists.",
+        "larger v_max, or a shorter horizon T. ",
+        Code("certify run"),
+        " without ",
+        Code("--design"),
+        " searches all of these and finds the coarsest admissible design when one exists.",
     )
 
 
