@@ -178,6 +178,36 @@ class Abstraction:
             self.enclosure_steps,
         )
 
+    def reference_box(self, agent: str | int, cell: Cell) -> tuple[list[float], list[float]]:
+        """The reference point of ``cell`` as a binary64 box [lo, hi] (outward rounded)."""
+        ref = self.reference(agent, cell)
+        return [_down(x) for x in ref], [_upf(x) for x in ref]
+
+    def enclose_all(self, ref_lo: np.ndarray, ref_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Enclosures of chi_i(dt) of every agent at once, for S configurations of the network.
+
+        ``ref_lo``, ``ref_hi`` (S, N, n) bound every agent's reference point in each of the
+        S product states; agents that share a canonical f are enclosed in one vectorised
+        call. Returns boxes (S, N, n).
+        """
+        S, _, n = ref_lo.shape
+        lo_out = np.empty_like(ref_lo)
+        hi_out = np.empty_like(ref_hi)
+        for g in self.flows.groups:
+            idx = np.array(g.agents)
+            blocks = np.array([self.flows.blocks[i] for i in g.agents])
+            nb = blocks[:, 1:]
+            x_lo = ref_lo[:, idx].reshape(-1, n)
+            x_hi = ref_hi[:, idx].reshape(-1, n)
+            y_lo = ref_lo[:, nb].reshape(S * len(idx), -1)
+            y_hi = ref_hi[:, nb].reshape(S * len(idx), -1)
+            lo, hi = enclose_flow(
+                g.flow_program(), x_lo, x_hi, y_lo, y_hi, self.dt, self.enclosure_steps
+            )
+            lo_out[:, idx] = lo.reshape(S, len(idx), n)
+            hi_out[:, idx] = hi.reshape(S, len(idx), n)
+        return lo_out, hi_out
+
     def target_ball(
         self, agent: str | int, lo: np.ndarray, hi: np.ndarray
     ) -> tuple[Point, Fraction]:

@@ -147,6 +147,13 @@ class CellDecomposition:
         mid = tuple(a + side / 2 for a in lo)
         if self.in_layer(layer, mid):
             return mid
+        # The open box misses the region when its closest point is outside the ball (or,
+        # for the annulus, its farthest point is inside the inner ball).
+        near2 = self._radius2(self._closest(lo, side, self.center))
+        far2 = self._radius2(self._farthest(lo, side, self.center))
+        bound2 = self.inner**2 if layer == 0 else self.outer**2
+        if near2 >= bound2 or (layer == 1 and far2 <= self.inner**2):
+            return None
         # Walk from the box centre towards the point of the box closest to (layer 0) or
         # farthest from (layer 1 inner edge) the centre, stopping short of the box boundary.
         near = self._closest(lo, side, self.center)

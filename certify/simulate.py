@@ -70,17 +70,21 @@ def _unit(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
     return out
 
 
-_Boxes = dict[tuple[int, Cell], tuple[np.ndarray, np.ndarray, np.ndarray]]
+_Boxes = dict[tuple[int, Cell], tuple[np.ndarray, ...]]
 
 
 def _cell_box(ab: Abstraction, i: int, cell: Cell, cache: _Boxes) -> tuple[np.ndarray, ...]:
+    """Cell box lo, hi, reference point (nearest) and its outward-rounded box, as floats."""
     key = (i, cell)
     if key not in cache:
         lo, hi = ab.cells[i].box(cell)
+        ref_lo, ref_hi = ab.reference_box(i, cell)
         cache[key] = (
             np.array([float(x) for x in lo]),
             np.array([float(x) for x in hi]),
             np.array([float(x) for x in ab.reference(i, cell)]),
+            np.array(ref_lo),
+            np.array(ref_hi),
         )
     return cache[key]
 
@@ -89,7 +93,7 @@ def _point_in_cell(
     ab: Abstraction, i: int, cell: Cell, rng: np.random.Generator, corner: bool, cache: _Boxes
 ) -> tuple[float, ...]:
     d = ab.cells[i]
-    lo, hi, ref = _cell_box(ab, i, cell, cache)
+    lo, hi, ref = _cell_box(ab, i, cell, cache)[:3]
     if corner:
         # The corner farthest from the reference point, pulled 1e-6 of the way inwards.
         best: tuple[float, tuple[float, ...]] | None = None
@@ -166,6 +170,8 @@ def _batch(
     cells: list[list[Cell]] = [[] for _ in range(N)]
     X0 = np.empty((S, N, n))
     REF = np.empty((S, N, n))
+    REF_LO = np.empty((S, N, n))
+    REF_HI = np.empty((S, N, n))
     for i in range(N):
         d = ab.cells[i]
         u = _unit(rng, (S, n)) * (rng.random((S, 1)) ** (1 / n))
@@ -177,16 +183,12 @@ def _batch(
                 cell = home
             cells[i].append(cell)
             X0[s, i] = _point_in_cell(ab, i, cell, rng, bool(hard[s]), boxes)
-            REF[s, i] = _cell_box(ab, i, cell, boxes)[2]
+            _, _, REF[s, i], REF_LO[s, i], REF_HI[s, i] = _cell_box(ab, i, cell, boxes)
     TARGET = np.empty((S, N, n))
-    LO = np.empty((S, N, n))
-    HI = np.empty((S, N, n))
+    LO, HI = ab.enclose_all(REF_LO, REF_HI)
     target_cells: list[list[Cell | None]] = [[None] * S for _ in range(N)]
     for i in range(N):
-        blocks = ab.configuration_agents(i)
-        configs = [tuple(cells[j][s] for j in blocks) for s in range(S)]
-        lo, hi = ab.reference_enclosure(i, configs)
-        LO[:, i], HI[:, i] = lo, hi
+        lo, hi = LO[:, i], HI[:, i]
         # The guaranteed ball B(c; r_i - w): c the box centre, w its half-diagonal. In
         # floating point with a relative margin of 1e-3 (rho <= 0.999) the target stays
         # strictly inside it.
