@@ -83,6 +83,7 @@ def arb_speed(network: dynamics.Network, boxes: int = 300) -> tuple[float, float
     lo = lo0[rows] + rng.uniform(0, 0.9, size=width.shape) * width
     hi = lo + 0.1 * width
     owner = rows
+    _entry_enclosures(group, Quantity.M, lo, hi, owner, domain)  # compile and warm up
     start = time.perf_counter()
     _entry_enclosures(group, Quantity.M, lo, hi, owner, domain)
     vec_rate = lo.shape[0] / (time.perf_counter() - start)
