@@ -412,13 +412,23 @@ def _cmd_abstraction(args: argparse.Namespace) -> int:
     tmp.write_text(json.dumps(data, indent=None if args.explicit else 1) + "\n", "utf-8")
     tmp.replace(out)
     console = _console()
-    for a in data["agents"]:
-        cells = len(a["cells"]) if "cells" in a else round(a["cell_count_estimate"])
-        ts = a.get("transitions")
-        more = "" if not args.explicit else (
-            f", {len(ts)} configurations" if ts is not None else ", transitions too many"
-        )  # fmt: skip
-        console.print(f"{a['name']}: {cells} cells{more}")
+    agents = data["agents"]
+    for a in agents[:20]:
+        if "cells" in a:
+            ts = a.get("transitions")
+            detail = (
+                f"{len(ts)} configurations enumerated"
+                if ts is not None
+                else f"TS_i not enumerated (more than --limit {args.limit} configurations)"
+            )
+            console.print(f"{a['name']}: {len(a['cells'])} cells, {detail}")
+        else:
+            console.print(
+                f"{a['name']}: about {a['cell_count_estimate']:,.0f} grid cubes (those cut by "
+                "the two spheres split into more cells)"
+            )
+    if len(agents) > 20:
+        console.print(f"... {len(agents) - 20} more agents")
     console.print(f"wrote {out}")
     return ExitCode.OK
 
