@@ -85,6 +85,7 @@ class Abstraction:
     cells: tuple[CellDecomposition, ...]
     flows: AgentFlows = field(repr=False)
     enclosure_steps: int = 128
+    verdict: str = ""
     _refs: list[dict[Cell, Point]] = field(default_factory=list, repr=False)
 
     @classmethod
@@ -132,6 +133,7 @@ class Abstraction:
             tuple(r),
             tuple(cells),
             AgentFlows(network),
+            verdict=str(cert.get("verdict", "")),
             _refs=[{} for _ in network.agents],
         )
 

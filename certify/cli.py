@@ -365,6 +365,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     path = Path(args.certificate)
     ab = _abstraction(path)
     console = _console()
+    verdict = ab.verdict
+    if verdict != "certified":
+        console.print(
+            f"[yellow]note[/yellow]: the certificate's verdict is {verdict!r}; simulating its "
+            "numbers anyway."
+        )
     result = simulate(ab, args.transitions, args.seed)
     net = ab.network
     console.print(

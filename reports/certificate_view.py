@@ -156,12 +156,16 @@ class CertificateView:
                 return a
         raise KeyError(name)
 
-    def log10_cells(self, agent: AgentView) -> float:
-        """log10 of agent's cell count: vol(R_i) / (d_max / sqrt(n))^n (as in the product)."""
+    def log10_cells(self, agent: AgentView, d_max: float | None = None) -> float:
+        """log10 of agent's cell count: vol(R_i) / (d_max / sqrt(n))^n (as in the product).
+
+        ``d_max`` replaces the agent's own (for the paper's default design).
+        """
         n = self.n
         ball = math.pi ** (n / 2) / math.gamma(n / 2 + 1)
         r = float(agent.reach_radius)
-        cells = ball * r**n / (agent.d_max / math.sqrt(n)) ** n
+        d = agent.d_max if d_max is None else d_max
+        cells = ball * r**n / (d / math.sqrt(n)) ** n
         return math.log10(max(1.0, cells))
 
 

@@ -227,6 +227,7 @@ def _summary(doc: Document, view: CertificateView, figs: ReportFigures) -> None:
     ]
     if view.default_d_max is not None and view.default_log10_states is not None:
         ratio = view.default_log10_ratio or 0.0
+        default_cells = [view.log10_cells(a, view.default_d_max) for a in view.agents]
         rows.append(
             (
                 "paper's default",
@@ -234,7 +235,13 @@ def _summary(doc: Document, view: CertificateView, figs: ReportFigures) -> None:
                     f"μ = 1 and one common d_max = {down(view.default_d_max, 5)} at ℓ = "
                     f"{view.default_ell}: about ",
                     power10(view.default_log10_states, 4),
-                    f" states, {near(10**ratio, 3)} times as many as this design",
+                    f" states, {near(10**ratio, 3)} times as many as this design; cells per agent ",
+                    power10(min(default_cells)),
+                    " (min), ",
+                    power10(statistics.median(default_cells)),
+                    " (median), ",
+                    power10(max(default_cells)),
+                    " (max)",
                 ),
             )
         )
