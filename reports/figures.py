@@ -211,6 +211,23 @@ def _reach_1d(view: CertificateView, path: Path, spot: list[AgentView], colours:
     return _save(fig, path)
 
 
+def _per_agent_axes(ax: Axes, view: CertificateView, ylabel: str, title: str) -> None:
+    """Log-scale y, agents along x (named when there are at most 40), grid and title."""
+    ax.set_yscale("log")
+    ax.set_ylabel(ylabel)
+    ax.set_xlabel("agent")
+    count = len(view.agents)
+    if count <= 40:
+        ax.set_xticks(
+            np.arange(count),
+            [a.name for a in view.agents],
+            rotation=90 if count > 12 else 0,
+            fontsize=7,
+        )
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, which="major", alpha=0.3)
+
+
 def slack_figure(view: CertificateView, path: Path) -> Path:
     """Relative slack (slack / right-hand side) of every condition, per agent."""
     fig, ax = plt.subplots(figsize=(6.5, 3.4))
@@ -247,16 +264,13 @@ def slack_figure(view: CertificateView, path: Path) -> Path:
                 markersize=7,
                 label=f"{name} fails",
             )
-    ax.set_yscale("log")
-    ax.set_ylabel("slack / right-hand side")
-    ax.set_xlabel("agent")
-    if not small:
-        ax.set_xticks(
-            idx, [a.name for a in view.agents], rotation=90 if len(idx) > 12 else 0, fontsize=7
-        )
-    ax.set_title("Slack of each strict inequality (rigorous lower bounds)", fontsize=10)
+    _per_agent_axes(
+        ax,
+        view,
+        "slack / right-hand side",
+        "Slack of each strict inequality (rigorous lower bounds)",
+    )
     ax.legend(fontsize=7, loc="best")
-    ax.grid(True, which="major", alpha=0.3)
     return _save(fig, path)
 
 
@@ -323,14 +337,8 @@ def bound_gaps_figure(view: CertificateView, path: Path) -> Path:
     ax.axhline(
         view.tol, color="red", linewidth=0.8, linestyle="--", label=f"target tol {view.tol:g}"
     )
-    ax.set_yscale("log")
-    ax.set_ylabel("upper / lower - 1")
-    ax.set_xlabel("agent")
-    if not small:
-        ax.set_xticks(
-            idx, [a.name for a in view.agents], rotation=90 if len(idx) > 12 else 0, fontsize=7
-        )
-    ax.set_title("Tightness of the rigorous bounds (gap to an attained value)", fontsize=10)
+    _per_agent_axes(
+        ax, view, "upper / lower - 1", "Tightness of the rigorous bounds (gap to an attained value)"
+    )
     ax.legend(fontsize=7, ncol=4)
-    ax.grid(True, which="major", alpha=0.3)
     return _save(fig, path)
