@@ -306,10 +306,15 @@ def _print_run(console: Console, run: object, path: Path | None) -> None:
         console.print(f"objective by ell: {shown}{more if len(tried) > 8 else ''}")
     default = cert.get("default_design")
     if default:
+        ratio = default["log10_ratio"]
+        compare = (
+            f"10^{ratio:.1f} times more than this design"
+            if ratio >= 0
+            else f"10^{-ratio:.1f} times fewer than this design (which meets --rho)"
+        )
         console.print(
             f"paper's default (mu = 1, common d_max = {default['d_max']:.5g}): product states "
-            f"~ 10^{default['product_log10_states']:.1f}, 10^{default['log10_ratio']:.1f} times "
-            "more than the optimum"
+            f"~ 10^{default['product_log10_states']:.1f}, {compare}"
         )
     for f in cert["failed"]:
         console.print(f"[red]failed[/red] {f['agent']} {f['condition']} (slack {f['slack']})")

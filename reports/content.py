@@ -235,7 +235,9 @@ def _summary(doc: Document, view: CertificateView, figs: ReportFigures) -> None:
                     f"μ = 1 and one common d_max = {down(view.default_d_max, 5)} at ℓ = "
                     f"{view.default_ell}: about ",
                     power10(view.default_log10_states, 4),
-                    f" states, {near(10**ratio, 3)} times as many as this design; cells per agent ",
+                    " states, ",
+                    *_as_many(ratio),
+                    "; cells per agent ",
                     power10(min(default_cells)),
                     " (min), ",
                     power10(statistics.median(default_cells)),
@@ -276,6 +278,18 @@ def _summary(doc: Document, view: CertificateView, figs: ReportFigures) -> None:
                 75,
             )
         )
+
+
+def _as_many(log10_ratio: float) -> tuple[Inline, ...]:
+    if log10_ratio >= 0:
+        return (Text(f"{near(10**log10_ratio, 3)} times as many as this design"),)
+    return (
+        power10(-log10_ratio),
+        Text(
+            " times fewer than this design, whose reach balls must hold the requested number "
+            "of cells (--rho)"
+        ),
+    )
 
 
 def _objective_text(objective: str) -> str:
