@@ -8,12 +8,12 @@ the hybrid feedback law of Section 4 at the same time (feedback:ki1..3, vector:w
     v_i = f_i(chi_i(t), x_{l_j,G}) - f_i(x_i, x_j) + (x_{l_i,G} - x_i0)/dt + lambda(i) w_i,
     w_i = (x - chi_i(dt)) / (lambda(i) dt),
 
-and the coupled system is integrated (classical Runge-Kutta, fixed steps, with an error
-estimate from the half-step solution). The theorem promises, and the simulation checks at
-every integration node: |v_i(t)| < v_max(i), x_i stays in R_i([0,T]), and x_i(dt) = x, in
-the target cell. Half of the samples are adversarial: x_i0 at the cell corner farthest from
-the reference point and targets at the edge of the ball, so neighbours move about as fast as
-allowed.
+and the coupled system is integrated with scipy's DOP853 (relative tolerance 1e-10; the
+reference trajectories alone at 1e-12, and their difference estimates the integration
+error). The theorem promises, and the simulation checks at 201 equally spaced times of the
+step: |v_i(t)| < v_max(i), x_i stays in R_i([0,T]), and x_i(dt) = x, in the target cell.
+Half of the samples are adversarial: x_i0 at the cell corner farthest from the reference
+point and targets at the edge of the ball, so neighbours move about as fast as allowed.
 
 This is evidence, not proof: |v_i| is checked at sampled times along trajectories.
 """
@@ -22,9 +22,11 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.integrate import solve_ivp
 
 from certify.abstraction import Abstraction
 from certify.cells import Cell
@@ -113,17 +115,28 @@ def _point_in_cell(
     return tuple(float(v) for v in ref)
 
 
-def _rk4(f: object, y: np.ndarray, h: float, steps: int, probe: object = None) -> np.ndarray:
-    for k in range(steps):
-        t = k * h
-        k1 = f(t, y)  # type: ignore[operator]
-        k2 = f(t + h / 2, y + h / 2 * k1)  # type: ignore[operator]
-        k3 = f(t + h / 2, y + h / 2 * k2)  # type: ignore[operator]
-        k4 = f(t + h, y + h * k3)  # type: ignore[operator]
-        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        if probe is not None:
-            probe(t + h, y)  # type: ignore[operator]
-    return y
+def _integrate(
+    f: Callable[[float, np.ndarray], np.ndarray],
+    y0: np.ndarray,
+    dt: float,
+    nodes: np.ndarray,
+    rtol: float,
+) -> np.ndarray:
+    """Solve y' = f(t, y) over [0, dt] for a whole batch with scipy's DOP853; y at ``nodes``."""
+    shape = y0.shape
+    sol = solve_ivp(
+        lambda t, z: f(t, z.reshape(shape)).ravel(),
+        (0.0, dt),
+        y0.ravel(),
+        method="DOP853",
+        rtol=rtol,
+        atol=1e-13,
+        t_eval=nodes,
+    )
+    if not sol.success:
+        raise ArithmeticError(f"The integrator failed: {sol.message}")
+    out: np.ndarray = sol.y.T.reshape((len(nodes), *shape))
+    return out
 
 
 def simulate(
@@ -141,7 +154,9 @@ def simulate(
     boxes: _Boxes = {}
     done = 0
     while done < transitions:
-        S = min(batch, transitions - done)
+        # At most about 50,000 states per batch keep the stored path (201 nodes) small.
+        per_batch = max(1, min(batch, 50_000 // (len(ab.network.agents) * ab.network.n)))
+        S = min(per_batch, transitions - done)
         _batch(ab, S, done, rng, adversarial, steps, result, boxes)
         done += S
     result.seconds = time.perf_counter() - start
@@ -207,15 +222,12 @@ def _batch(
                               float(np.linalg.norm(TARGET[s, i] - centers[i])),
                               "the guaranteed ball leaves the reach set"))  # fmt: skip
     # Pass 1: the reference trajectories chi_i (neighbours frozen at their references).
-    h = dt / steps
+    nodes = np.linspace(0.0, dt, steps + 1)
 
     def chi_rhs(_t: float, chi: np.ndarray) -> np.ndarray:
         return ab.flows.evaluate(chi, REF)
 
-    chi_T = _rk4(chi_rhs, REF.copy(), h, steps)
-    chi_half = _rk4(chi_rhs, REF.copy(), 2 * h, steps // 2)
-    err = float(np.max(np.abs(chi_T - chi_half))) / 15
-    result.integration_error = max(result.integration_error, err)
+    chi_T = _integrate(chi_rhs, REF, dt, nodes[-1:], rtol=1e-12)[-1]
     outside = (chi_T < LO - 1e-12) | (chi_T > HI + 1e-12)
     for s, i in zip(*np.nonzero(outside.any(axis=2)), strict=True):
         result.violations.append(
@@ -223,27 +235,28 @@ def _batch(
                       float(np.max(np.abs(chi_T[s, i] - (LO[s, i] + HI[s, i]) / 2))),
                       "the integrated chi_i(dt) left its validated enclosure"))  # fmt: skip
     drift = (REF - X0) / dt + (TARGET - chi_T) / dt
-    worst = np.zeros((S, N))
-    margin = np.full((S, N), np.inf)
 
     def joint_rhs(_t: float, y: np.ndarray) -> np.ndarray:
-        chi = y[1]
-        g = ab.flows.evaluate(chi, REF)
+        g = ab.flows.evaluate(y[1], REF)
         return np.stack([g + drift, g])
 
-    def probe(_t: float, y: np.ndarray) -> None:
+    # Pass 2: every agent under its feedback law at once; the checks run at every node.
+    path = _integrate(joint_rhs, np.stack([X0, REF]), dt, nodes, rtol=1e-10)
+    worst = np.zeros((S, N))
+    margin = np.full((S, N), np.inf)
+    for y in path:
         x, chi = y[0], y[1]
         v = ab.flows.evaluate(chi, REF) - ab.flows.evaluate(x) + drift
-        ratio = np.linalg.norm(v, axis=2) / v_max
-        np.maximum(worst, ratio, out=worst)
-        dist = outer - np.linalg.norm(x - centers, axis=2)
-        np.minimum(margin, dist, out=margin)
-
-    probe(0.0, np.stack([X0, REF]))
-    final = _rk4(joint_rhs, np.stack([X0, REF.copy()]), h, steps, probe)
+        np.maximum(worst, np.linalg.norm(v, axis=2) / v_max, out=worst)
+        np.minimum(margin, outer - np.linalg.norm(x - centers, axis=2), out=margin)
+    final = path[-1]
+    # The joint pass integrates chi again at the looser tolerance: the difference estimates
+    # its integration error.
+    err = float(np.max(np.abs(final[1] - chi_T)))
+    result.integration_error = max(result.integration_error, err)
     x_T = final[0]
     miss = np.linalg.norm(x_T - TARGET, axis=2)
-    tol = 1e-9 + 100 * err
+    tol = 1e-8 * (1 + float(np.max(np.abs(TARGET)))) + 100 * err
     for s, i in zip(*np.nonzero(worst >= 1.0), strict=True):
         result.violations.append(
             Violation(done + int(s), net.agents[int(i)].name, "|v| >= v_max",
