@@ -522,7 +522,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     bounds.add_argument("--all", action="store_true", help="list every agent")
     bounds.set_defaults(run=_cmd_bounds)
-    run = sub.add_parser("run", help="bounds, the coarsest design, and the certificate")
+    run = sub.add_parser("run", help="bounds, the coarsest design, the certificate and its reports")
     run.add_argument("spec", metavar="SPEC", help="spec file or example:NAME")
     run.add_argument(
         "-o",
@@ -619,7 +619,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="most configurations per agent enumerated with --explicit (default 100000)",
     )
     abst.set_defaults(run=_cmd_abstraction)
-    demo = sub.add_parser("demo", help=f"certify the built-in example:{DEMO_EXAMPLE} and check it")
+    demo = sub.add_parser(
+        "demo", help=f"certify the built-in example:{DEMO_EXAMPLE}, report, check and simulate it"
+    )
     demo.add_argument(
         "-o",
         "--output",
