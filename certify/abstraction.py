@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from certify.cells import Cell, CellDecomposition
-from certify.flows import AgentFlows, enclose_flow
+from certify.flows import AgentFlows, enclose_flow, float_bounds
 from dynamics import Network, network_from_mapping
 
 __all__ = ["Abstraction", "AbstractionError"]
@@ -163,12 +163,12 @@ class Abstraction:
         """Boxes (B, n) enclosing chi_i(dt) for a batch of configurations of ``agent``."""
         i = self.index(agent)
         blocks = self.configuration_agents(i)
-        refs = [
-            [self.reference(j, cell) for j, cell in zip(blocks, config, strict=True)]
+        boxes = [
+            [self.reference_box(j, cell) for j, cell in zip(blocks, config, strict=True)]
             for config in configurations
         ]
-        lo = np.array([[_down(x) for p in row for x in p] for row in refs])
-        hi = np.array([[_upf(x) for p in row for x in p] for row in refs])
+        lo = np.array([[x for box in row for x in box[0]] for row in boxes])
+        hi = np.array([[x for box in row for x in box[1]] for row in boxes])
         n = self.network.n
         return enclose_flow(
             self.flows.program(i),
@@ -182,8 +182,8 @@ class Abstraction:
 
     def reference_box(self, agent: str | int, cell: Cell) -> tuple[list[float], list[float]]:
         """The reference point of ``cell`` as a binary64 box [lo, hi] (outward rounded)."""
-        ref = self.reference(agent, cell)
-        return [_down(x) for x in ref], [_upf(x) for x in ref]
+        bounds = [float_bounds(x) for x in self.reference(agent, cell)]
+        return [lo for lo, _ in bounds], [hi for _, hi in bounds]
 
     def enclose_all(self, ref_lo: np.ndarray, ref_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Enclosures of chi_i(dt) of every agent at once, for S configurations of the network.
@@ -358,13 +358,3 @@ class Abstraction:
             "dt": str(self.dt),
             "agents": agents,
         }
-
-
-def _down(q: Fraction) -> float:
-    f = float(q)
-    return f if Fraction(f) <= q else math.nextafter(f, -math.inf)
-
-
-def _upf(q: Fraction) -> float:
-    f = float(q)
-    return f if Fraction(f) >= q else math.nextafter(f, math.inf)

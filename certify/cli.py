@@ -21,6 +21,7 @@ from rich.table import Table
 
 import dynamics
 from certify.errors import ExitCode, NotCertifiableError, UsageError
+from certify.output import write_text_atomic
 from dynamics import Network, SpecError, example_names, load_network
 from reports import network_summary
 
@@ -164,10 +165,7 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
         f"largest gap {_gap_text(max(gaps))}; {result.seconds:.2f} s"
     )
     if args.json is not None:
-        text = json.dumps(bounds_to_json(result), indent=1)
-        tmp = Path(f"{args.json}.tmp")
-        tmp.write_text(text + "\n", "utf-8")
-        tmp.replace(args.json)
+        write_text_atomic(args.json, json.dumps(bounds_to_json(result), indent=1) + "\n")
         console.print(f"wrote {args.json}")
     return ExitCode.OK
 
@@ -249,9 +247,7 @@ def _certify_and_report(
     formats: list[str] = getattr(args, "formats", ["json", "md", "pdf"])
     path = target / "certificate.json"
     if "json" in formats:
-        tmp = target / "certificate.json.tmp"
-        tmp.write_text(certificate_json(run.certificate), "utf-8")
-        tmp.replace(path)
+        write_text_atomic(path, certificate_json(run.certificate))
     _print_run(console, run, path if "json" in formats else None)
     written = _write_reports(run.certificate, target, formats, [], str(path))
     for item in written:
@@ -419,9 +415,7 @@ def _cmd_abstraction(args: argparse.Namespace) -> int:
     if out.parent and not out.parent.exists():
         raise UsageError(f"-o {out}: the folder {out.parent} does not exist.")
     data = ab.to_json(explicit=args.explicit, limit=args.limit)
-    tmp = Path(f"{out}.tmp")
-    tmp.write_text(json.dumps(data, indent=None if args.explicit else 1) + "\n", "utf-8")
-    tmp.replace(out)
+    write_text_atomic(out, json.dumps(data, indent=None if args.explicit else 1) + "\n")
     console = _console()
     agents = data["agents"]
     for a in agents[:20]:

@@ -17,7 +17,7 @@ from certify.interval_program import IntervalProgram
 from certify.local_problem import LocalProblem, group_agents, neighbor_blocks
 from dynamics import Network
 
-__all__ = ["AgentFlows", "enclose_flow"]
+__all__ = ["AgentFlows", "enclose_flow", "float_bounds"]
 
 FloatArray = np.ndarray
 
@@ -96,7 +96,8 @@ def _up(x: FloatArray) -> FloatArray:
     return out
 
 
-def _float_bounds(q: Fraction) -> tuple[float, float]:
+def float_bounds(q: Fraction) -> tuple[float, float]:
+    """The binary64 numbers just below and above ``q`` (both ``float(q)`` when exact)."""
     f = float(q)
     lo = f if Fraction(f) <= q else float(np.nextafter(f, -np.inf))
     hi = f if Fraction(f) >= q else float(np.nextafter(f, np.inf))
@@ -142,7 +143,7 @@ def enclose_flow(
     ArithmeticError
         When f is undefined on an a-priori box or no a-priori box is found.
     """
-    h_lo, h_hi = _float_bounds(duration / steps)
+    h_lo, h_hi = float_bounds(duration / steps)
     X_lo, X_hi = np.array(x_lo, dtype=float), np.array(x_hi, dtype=float)
 
     def f(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:

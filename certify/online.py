@@ -27,6 +27,7 @@ import numpy as np
 from certify.bounds import BoundSettings
 from certify.certificate import certificate_json
 from certify.flows import AgentFlows
+from certify.output import write_text_atomic
 from certify.pipeline import certify_network
 from dynamics import Network
 
@@ -114,10 +115,7 @@ def run_online(
         run = certify_network(current, settings, objective, command=f"certify online (horizon {k})")
         folder = out_dir / f"horizon-{k:03d}"
         folder.mkdir(exist_ok=True)
-        path = folder / "certificate.json"
-        tmp = folder / "certificate.json.tmp"
-        tmp.write_text(certificate_json(run.certificate), "utf-8")
-        tmp.replace(path)
+        path = write_text_atomic(folder / "certificate.json", certificate_json(run.certificate))
         states = _plan(current, flows, run.point.ell, rng)
         centers = np.array([[float(v) for v in a.x0] for a in current.agents])
         radii = np.array([float(a.reach.radius) for a in run.bounds.agents])
