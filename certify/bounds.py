@@ -20,6 +20,7 @@ import ival
 import numpy as np
 
 from certify.branch_and_bound import BallDomain, SearchSettings, attained, maximise
+from certify.confirmation import CheckerConfirmation, CoverClaim
 from certify.errors import NotCertifiableError
 from certify.local_problem import LocalProblem, Quantity, group_agents, neighbor_blocks
 from certify.reach import ReachSets, construct_reach_sets
@@ -118,6 +119,11 @@ def _sqrt_down(x: np.ndarray) -> np.ndarray:
     return np.where(x > 0, np.asarray(ival.sqrt(ival.Interval(np.maximum(x, 0.0))).lo), 0.0)
 
 
+def _up_float(q: Fraction) -> float:
+    """The smallest binary64 number >= ``q``."""
+    return _enclose(q)[1]
+
+
 @functools.lru_cache(maxsize=1 << 16)
 def _enclose(q: Fraction) -> tuple[float, float]:
     """The binary64 numbers just below and above ``q`` (equal when q is one)."""
@@ -174,7 +180,9 @@ def _bound_all(
     own: list[Ball] | None,
     settings: SearchSettings,
     progress: Callable[[int], None] | None = None,
+    confirm: CheckerConfirmation | None = None,
 ) -> list[Bound]:
+    """Every agent's bound of ``quantity``; with ``confirm``, as the checker confirms it."""
     out: list[Bound | None] = [None] * len(network)
 
     def radii_of(index: int) -> tuple[Fraction, ...]:
@@ -197,27 +205,48 @@ def _bound_all(
             rows = group.agents[start : start + AGENT_BATCH]
             domain = _domain(network, group, balls, own, rows)
             result = maximise(group, quantity, domain, settings)
-            # The stated bound keeps a relative margin of 2^-30 over the cover's own bound, so
-            # an independent re-evaluation in other arithmetic (the checker's arb) confirms it.
-            upper = np.asarray(
-                (ival.Interval(_sqrt_up(result.phi_upper)) * ival.Interval(1 + 2.0**-30)).hi
-            )
+            upper = _sqrt_up(result.phi_upper)
             lower = _sqrt_down(result.phi_lower)
             full, _, _ = group.programs(quantity)
-            for row, index in enumerate(rows):
-                f = result.fault[row]
-                out[index] = Bound(
+            batch = [
+                Bound(
                     float(lower[row]),
                     float(upper[row]),
                     tuple(float(v) for v in result.witness[row]),
                     int(result.boxes[row]),
                     result.tree[row],
-                    _agent_names(network, index, full.labels[f]) if f >= 0 else None,
+                    _agent_names(network, index, full.labels[f])
+                    if (f := result.fault[row]) >= 0
+                    else None,
                     radii_of(index),
                 )
+                for row, index in enumerate(rows)
+            ]
+            if confirm is not None:
+                batch = _confirmed(confirm, quantity, rows, batch)
+            for index, b in zip(rows, batch, strict=True):
+                out[index] = b
             if progress:
                 progress(len(rows))
     return [b for b in out if b is not None]
+
+
+def _confirmed(
+    confirm: CheckerConfirmation, quantity: Quantity, rows: list[int], bounds: list[Bound]
+) -> list[Bound]:
+    """The bounds as the independent checker confirms them (upper raised, lower lowered)."""
+    finite = [k for k, b in enumerate(bounds) if math.isfinite(b.upper)]
+    claims = [
+        CoverClaim(rows[k], quantity.value, bounds[k].radii, bounds[k].tree, bounds[k].upper)
+        for k in finite
+    ]
+    out = list(bounds)
+    for k, c in zip(finite, confirm.covers(claims), strict=True):
+        b = bounds[k]
+        fault = b.fault if math.isfinite(c.upper) else "the checker's enclosure of a box"
+        lower = confirm.lower(rows[k], quantity.value, b.witness, b.lower)
+        out[k] = Bound(lower, c.upper, b.witness, b.boxes + c.repaired, c.tree, fault, b.radii)
+    return out
 
 
 def compute_bounds(
@@ -247,6 +276,7 @@ def compute_bounds(
     refine = SearchSettings(tol=0.6 * settings.tol, max_boxes=settings.max_boxes)
     centers = [a.x0 for a in network.agents]
     total = len(network)
+    confirm = CheckerConfirmation(network)
 
     def tick(label: str) -> Callable[[int], None]:
         done = [0]
@@ -263,9 +293,30 @@ def compute_bounds(
     ) -> tuple[np.ndarray, list[str | None], list[Any]]:
         balls = [Ball(c, r) for c, r in zip(centers, radii, strict=True)]
         bounds = _bound_all(
-            network, groups, Quantity.M, balls, None, search, tick(label) if label else None
+            network,
+            groups,
+            Quantity.M,
+            balls,
+            None,
+            search,
+            tick(label) if label else None,
+            confirm if label else None,
         )
         return np.array([b.upper for b in bounds]), [b.fault for b in bounds], list(bounds)
+
+    def confirm_rates(
+        agents: list[int], proofs: list[Any], rates: list[Fraction]
+    ) -> list[tuple[float, Any]]:
+        claims = [
+            CoverClaim(i, "M", p.radii, p.tree, float(_up_float(r)))
+            for i, p, r in zip(agents, proofs, rates, strict=True)
+        ]
+        out = []
+        for p, c in zip(proofs, confirm.covers(claims), strict=True):
+            out.append(
+                (c.upper, Bound(p.lower, c.upper, p.witness, p.boxes, c.tree, p.fault, p.radii))
+            )
+        return out
 
     reach = construct_reach_sets(
         network,
@@ -273,16 +324,17 @@ def compute_bounds(
         settings.steps,
         refine=lambda radii: m_over(radii, refine, "M"),
         close=settings.tol / 4,
+        confirm=confirm_rates,
     )
     t_reach = time.perf_counter() - start
     balls = [reach.over(i, network.T) for i in range(total)]
 
-    m_bounds = _m_bounds(network, groups, reach, balls)
+    m_bounds = _m_bounds(network, groups, reach, balls, confirm)
     _check_finite(network, "M", m_bounds)
     inflated = [reach.inflated(i, network.tau, Fraction(m_bounds[i].upper)) for i in range(total)]
-    l1 = _bound_all(network, groups, Quantity.L1, balls, inflated, fine, tick("L1"))
+    l1 = _bound_all(network, groups, Quantity.L1, balls, inflated, fine, tick("L1"), confirm)
     _check_finite(network, "L_1", l1)
-    l2 = _bound_all(network, groups, Quantity.L2, balls, inflated, fine, tick("L2"))
+    l2 = _bound_all(network, groups, Quantity.L2, balls, inflated, fine, tick("L2"), confirm)
     _check_finite(network, "L_2", l2)
     agents = tuple(
         AgentBounds(a.name, m_bounds[i], l1[i], l2[i], balls[i], inflated[i])
@@ -298,7 +350,11 @@ def compute_bounds(
 
 
 def _m_bounds(
-    network: Network, groups: list[LocalProblem], reach: ReachSets, balls: list[Ball]
+    network: Network,
+    groups: list[LocalProblem],
+    reach: ReachSets,
+    balls: list[Ball],
+    confirm: CheckerConfirmation,
 ) -> list[Bound]:
     """M(i) = the largest verified step rate (constant:ci), proven by the last step's cover.
 
@@ -320,8 +376,9 @@ def _m_bounds(
         lower = _sqrt_down(np.maximum(values, 0.0))
         for row, i in enumerate(rows):
             p = proofs[row]
+            low = confirm.lower(i, "M", tuple(float(v) for v in moved[row]), float(lower[row]))
             out[i] = Bound(
-                float(min(lower[row], upper[row])),
+                float(min(low, upper[row])),
                 upper[row],
                 tuple(float(v) for v in moved[row]),
                 p.boxes,

@@ -1,4 +1,4 @@
-"""Over-approximated reach sets: balls growing at each agent's speed bound (THEORY.md).
+"""Over-approximated reach sets: balls growing at each agent's speed bound (docs/theory.md).
 
 R_i([0, t]) = int B(X_i0; r_i(t)) with r_i(0) = eps and r_i growing at rate rho_i = M_i + v_max(i)
 on each of S equal steps of [0, T]. On step k the rates must be a post-fixed point: the
@@ -31,6 +31,10 @@ EPSILON = Fraction(1, 2**20)
 #: the subexpression at fault where a bound is infinite, and per agent an opaque proof
 #: object (the cover behind the bound) or None.
 RadiusBound = Callable[[list[Fraction]], tuple[np.ndarray, list[str | None], list[Any]]]
+
+#: confirm(agents, proofs, rates) -> per agent the rate the proof is confirmed to prove (at
+#: least the given one; inf if none) and the proof object to state with it.
+RadiusConfirm = Callable[[list[int], list[Any], list[Fraction]], list[tuple[float, Any]]]
 
 
 @dataclass(frozen=True)
@@ -98,14 +102,19 @@ def _step(
     network: Network,
     refine: RadiusBound | None = None,
     close: float = 0.0,
+    confirm: RadiusConfirm | None = None,
 ) -> tuple[list[Fraction], list[Fraction], list[Any]]:
     """A verified post-fixed point M of one step starting from ``radii``.
 
     ``bound`` (a cheap, looser bound) finds a post-fixed point M_c: the bound over the balls
-    of radii ``ends(M_c)`` is at most M_c. ``refine`` (the tight bound) then bounds |f| over
-    those same balls by B <= M_c; B is a post-fixed point as well, because the sets built
-    from B lie inside the balls B was proven over. Refining once more, over ``ends(B)``,
-    brings the proof domain close to the final sets. Returns (M, proof radii, proofs).
+    of radii ``ends(M_c)`` is at most M_c. ``refine`` (the tight bound, whose values are
+    already what the checker confirms) then bounds |f| over those same balls by B; where
+    B <= M_c, B is a post-fixed point as well, because the sets built from B lie inside the
+    balls B was proven over, and the agent states B with the refined cover; elsewhere it
+    keeps M_c with the cover that proved it. Refining once more, over ``ends(B)``, brings the
+    proof domain close to the final sets; that round is kept only if it holds for every
+    agent (its domain depends on all of them). Covers that were not refined are confirmed
+    with ``confirm``. Returns (M, proof radii, proofs).
     """
 
     def ends(m: list[Fraction]) -> list[Fraction]:
@@ -114,10 +123,11 @@ def _step(
     start, _, _ = bound(list(radii))
     m = [_up(float(x) * 1.1 + 1e-6) for x in start]
     verified: list[Fraction] | None = None
+    verified_proofs: list[Any] = []
     worst: tuple[int, float] = (0, 0.0)
     tightenings = 0
     for _ in range(40):
-        values, faults, _ = bound(ends(m))
+        values, faults, found = bound(ends(m))
         if not np.isfinite(values).all():
             i = int(np.argmax(~np.isfinite(values)))
             raise NotCertifiableError(
@@ -129,7 +139,7 @@ def _step(
         if ok:
             # A verified post-fixed point; lower it a couple of times while that is cheap
             # (the tight bound refines it afterwards, so the loose one need not converge).
-            verified = m
+            verified, verified_proofs = m, list(found)
             tighter = [_up(float(b) * (1 + 1e-6)) for b in values]
             tightenings += 1
             if tightenings > 2 or all(
@@ -156,24 +166,39 @@ def _step(
         raise NotCertifiableError(
             f"Agent {name!r}: no reach-set enclosure exists on a step of length {float(h):g}."
         )
-    proof_radii = ends(verified)
-    proofs: list[Any] = [None] * len(verified)
+    rates, proof_radii, proofs = list(verified), ends(verified), list(verified_proofs)
+    coarse = list(range(len(rates)))  # agents whose stated proof is the coarse one
     if refine is not None:
-        # Once more when the first cover's domain is much larger than the final sets (its
-        # lower end is re-attained inside them, so a loose domain would widen M's gap).
-        for _ in range(2):
-            radii_now = ends(verified)
+        values, _, found = refine(proof_radii)
+        coarse = []
+        for i, (b, mi) in enumerate(zip(values, verified, strict=True)):
+            if math.isfinite(float(b)) and Fraction(float(b)) <= mi:
+                rates[i], proofs[i] = Fraction(float(b)), found[i]
+            else:
+                coarse.append(i)
+        shrink = min(
+            (float(r / mi) for r, mi in zip(rates, verified, strict=True) if mi > 0), default=1.0
+        )
+        if shrink < 1 - close and not coarse:
+            # Once more, over the smaller balls (M's lower end is re-attained inside the final
+            # sets, so a loose domain would widen its gap); kept only if it holds everywhere.
+            radii_now = ends(rates)
             values, _, found = refine(radii_now)
-            lowered = [
-                min(Fraction(float(b)), mi) if math.isfinite(float(b)) else mi
-                for b, mi in zip(values, verified, strict=True)
-            ]
-            ratios = [float(lo / mi) for lo, mi in zip(lowered, verified, strict=True) if mi > 0]
-            shrink = min(ratios, default=1.0)
-            verified, proof_radii, proofs = lowered, radii_now, found
-            if shrink >= 1 - close:
-                break
-    return verified, proof_radii, proofs
+            again = [Fraction(float(b)) if math.isfinite(float(b)) else None for b in values]
+            if all(b is not None and b <= r for b, r in zip(again, rates, strict=True)):
+                rates = [b for b in again if b is not None]
+                proof_radii, proofs = radii_now, list(found)
+    if coarse and confirm is not None:
+        confirmed = confirm(coarse, [proofs[i] for i in coarse], [rates[i] for i in coarse])
+        for i, (rate, proof) in zip(coarse, confirmed, strict=True):
+            if not (math.isfinite(rate) and Fraction(rate) <= verified[i]):
+                raise NotCertifiableError(
+                    f"Agent {network.agents[i].name!r}: the independent checker does not confirm "
+                    f"the speed bound {float(verified[i]):.6g} of a reach-set step; raise "
+                    "--max-boxes so the bound is proven on smaller boxes."
+                )
+            rates[i], proofs[i] = max(rates[i], Fraction(rate)), proof
+    return rates, proof_radii, proofs
 
 
 def construct_reach_sets(
@@ -182,6 +207,7 @@ def construct_reach_sets(
     steps: int | None = None,
     refine: RadiusBound | None = None,
     close: float = 0.0,
+    confirm: RadiusConfirm | None = None,
 ) -> ReachSets:
     """Growth-ball reach sets with verified post-fixed points, subdividing [0, T] as needed.
 
@@ -196,6 +222,8 @@ def construct_reach_sets(
     close
         Refine a second time only when the first refinement lowers some rate by more than
         this fraction.
+    confirm
+        Confirms (and may raise) the rates of covers that ``refine`` did not produce.
     steps
         Number of steps; ``None`` tries 1, 2, 4, ... 64 and keeps the first that works.
 
@@ -216,7 +244,7 @@ def construct_reach_sets(
         try:
             for _ in range(s):
                 current = [r[-1] for r in radii]
-                m, pr, pf = _step(current, v, h, bound, network, refine, close)
+                m, pr, pf = _step(current, v, h, bound, network, refine, close, confirm)
                 for i, mi in enumerate(m):
                     rates[i].append(mi)
                     radii[i].append(current[i] + (mi + v[i]) * h)

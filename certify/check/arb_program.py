@@ -1,0 +1,245 @@
+"""Straight-line arb programs: SymPy expressions compiled once, evaluated on arrays of balls.
+
+An :class:`ArbProgram` turns a list of SymPy expressions into a sequence of operations over
+numbered slots, every shared subexpression computed once. :meth:`ArbProgram.evaluate` runs
+it on NumPy object arrays of python-flint ``arb`` balls, one element per box, so one call
+encloses the expressions on a whole batch of boxes and no SymPy tree is walked per box. The
+arithmetic is arb's own (ball arithmetic with rigorous error bounds); nothing here rounds by
+hand.
+
+Domains are arb's too: a square root or logarithm of a ball that reaches below zero, a
+division by a ball that contains zero, a pole of ``tan`` inside a ball, give an
+indeterminate (non-finite) ball, and every later operation on it stays non-finite, so a box
+on which some operation leaves its domain is recognised at the outputs
+(:func:`finite_mask`). ``sign`` (the derivative of ``abs``) is enclosed by its generalised
+gradient ``[-1, 1]`` on a ball that contains zero; ``DiracDelta`` (a derivative of ``sign``)
+is zero off its kink and non-finite on a ball that meets it, so only forms that do not need
+it are used there.
+"""
+
+from __future__ import annotations
+
+import operator
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import flint
+import numpy as np
+import sympy
+
+__all__ = ["ArbArray", "ArbProgram", "arb_constant", "finite_mask", "map_arb", "power"]
+
+#: A NumPy object array whose elements are ``flint.arb`` balls.
+ArbArray = np.ndarray
+
+
+def map_arb(fn: Callable[[Any], Any], values: ArbArray) -> ArbArray:
+    """Apply ``fn`` to every ball of ``values`` (an object array of any shape)."""
+    flat = values.ravel()
+    out = np.empty(flat.shape[0], dtype=object)
+    out[:] = [fn(v) for v in flat]
+    return out.reshape(values.shape)
+
+
+def finite_mask(values: ArbArray) -> np.ndarray:
+    """Boolean array: which balls are finite (not indeterminate, not infinite)."""
+    flat = values.ravel()
+    return np.fromiter((v.is_finite() for v in flat), dtype=bool, count=flat.shape[0]).reshape(
+        values.shape
+    )
+
+
+def arb_constant(value: sympy.Expr) -> flint.arb:
+    """A ball enclosing a constant SymPy number (rational, pi or E)."""
+    if value.is_Rational:
+        return flint.arb(int(value.p)) / int(value.q)
+    if value == sympy.pi:
+        return flint.arb.pi()
+    if value == sympy.E:
+        return flint.arb(1).exp()
+    if isinstance(value, sympy.Float):
+        # A Float only comes from a user's Python code; it stands for its exact binary value.
+        exact = sympy.Rational(value)
+        return flint.arb(int(exact.p)) / int(exact.q)
+    raise ValueError(f"The checker cannot enclose the constant {value}.")
+
+
+def _delta(x: flint.arb) -> flint.arb:
+    """DiracDelta: zero off the kink, indeterminate on a ball that contains 0."""
+    return flint.arb.nan() if x.contains(0) else flint.arb(0)
+
+
+def _rational_power(p: int, q: int) -> Callable[[flint.arb], flint.arb]:
+    """x ** (p/q) for x >= 0 (the real principal branch); indeterminate below zero."""
+
+    def power(x: flint.arb) -> flint.arb:
+        if not x >= 0:
+            return flint.arb.nan()
+        root = x.sqrt() if q == 2 else x.root(q)
+        return power(root, p) if p >= 0 else 1 / power(root, -p)
+
+    return power
+
+
+_UNARY: dict[type, Callable[[flint.arb], flint.arb]] = {
+    sympy.sin: operator.methodcaller("sin"),
+    sympy.cos: operator.methodcaller("cos"),
+    sympy.tan: operator.methodcaller("tan"),
+    sympy.exp: operator.methodcaller("exp"),
+    sympy.log: operator.methodcaller("log"),
+    sympy.tanh: operator.methodcaller("tanh"),
+    sympy.atan: operator.methodcaller("atan"),
+    sympy.sinh: operator.methodcaller("sinh"),
+    sympy.cosh: operator.methodcaller("cosh"),
+    sympy.Abs: abs,
+    sympy.sign: operator.methodcaller("sgn"),
+}
+
+
+class ArbProgram:
+    """Compiled ball evaluation of ``exprs`` in the variables ``symbols``.
+
+    Parameters
+    ----------
+    exprs
+        The outputs, SymPy expressions in ``symbols`` and constants.
+    symbols
+        The variables; input column m is symbol m.
+
+    Raises
+    ------
+    ValueError
+        For an operation the checker does not know (the message names it).
+
+    Examples
+    --------
+    >>> import flint, numpy as np, sympy
+    >>> x = sympy.Symbol("x")
+    >>> prog = ArbProgram([x**2 - x], [x])
+    >>> box = np.array([flint.arb(0.5, 0.5)], dtype=object)
+    >>> out = prog.evaluate([box])
+    >>> bool(out[0][0].contains(-0.25)) and bool(out[0][0].contains(0))
+    True
+    """
+
+    def __init__(self, exprs: Sequence[sympy.Expr], symbols: Sequence[sympy.Symbol]) -> None:
+        self.symbols = tuple(symbols)
+        self._slot: dict[sympy.Basic, int] = {}
+        self._ops: list[tuple[str, Any, tuple[int, ...]]] = []
+        for k, s in enumerate(self.symbols):
+            self._slot[s] = self._emit("var", k, ())
+        self.outputs = tuple(self._compile(e) for e in exprs)
+
+    def __len__(self) -> int:
+        return len(self._ops)
+
+    def _emit(self, op: str, data: Any, args: tuple[int, ...]) -> int:
+        self._ops.append((op, data, args))
+        return len(self._ops) - 1
+
+    def _compile(self, expr: sympy.Basic) -> int:
+        if expr in self._slot:
+            return self._slot[expr]
+        slot = self._compile_new(expr)
+        self._slot[expr] = slot
+        return slot
+
+    def _compile_new(self, expr: sympy.Basic) -> int:
+        if expr.is_Symbol:
+            raise ValueError(f"The symbol {expr} is not a variable of this program.")
+        if expr.is_number and (expr.is_Rational or expr in (sympy.pi, sympy.E)):
+            return self._emit("const", arb_constant(expr), ())
+        if isinstance(expr, sympy.Add | sympy.Mul):
+            op = "add" if isinstance(expr, sympy.Add) else "mul"
+            return self._emit(op, None, tuple(self._compile(a) for a in expr.args))
+        if isinstance(expr, sympy.Pow):
+            base, e = expr.args
+            b = self._compile(base)
+            if e.is_Integer:
+                k = int(e)
+                fn = _power_op(k) if k >= 0 else _inverse_power_op(-k)
+                return self._emit("unary", fn, (b,))
+            if e.is_Rational:
+                return self._emit("unary", _rational_power(int(e.p), int(e.q)), (b,))
+            raise ValueError(f"The checker cannot enclose the power {expr}.")
+        func = type(expr)
+        if func in _UNARY and len(expr.args) == 1:
+            return self._emit("unary", _UNARY[func], (self._compile(expr.args[0]),))
+        if func is sympy.DiracDelta and len(expr.args) == 1:
+            return self._emit("unary", _delta, (self._compile(expr.args[0]),))
+        raise ValueError(f"The checker cannot enclose {str(expr)[:80]!r}.")
+
+    def evaluate(self, inputs: Sequence[ArbArray]) -> list[ArbArray]:
+        """The outputs on a batch: ``inputs[m]`` holds the balls of variable m, shape (B,).
+
+        Returns one object array of shape (B,) per output (a constant output is broadcast).
+        """
+        batch = inputs[0].shape[0] if inputs else 1
+        values: list[Any] = []
+        for op, data, args in self._ops:
+            if op == "var":
+                value: Any = inputs[data]
+            elif op == "const":
+                value = data
+            elif op == "add":
+                value = values[args[0]]
+                for a in args[1:]:
+                    value = value + values[a]
+            elif op == "mul":
+                value = values[args[0]]
+                for a in args[1:]:
+                    value = value * values[a]
+            else:
+                value = _apply(data, values[args[0]])
+            values.append(value)
+        out = []
+        for slot in self.outputs:
+            v = values[slot]
+            if not isinstance(v, np.ndarray):
+                full = np.empty(batch, dtype=object)
+                full[:] = [v] * batch
+                v = full
+            out.append(v)
+        return out
+
+
+def power(x: flint.arb, k: int) -> flint.arb:
+    """x ** k for an integer k >= 0 by multiplication.
+
+    python-flint's ``**`` returns an indeterminate ball for a ball whose midpoint is exactly
+    0, so powers are built from products here. An even power is taken of |x| and clipped to
+    [0, inf), so its upper end is exactly sup |x|^k up to rounding; an odd one is x times it.
+    """
+    if k == 0:
+        return flint.arb(1)
+    if k % 2 == 1:
+        return x if k == 1 else x * power(x, k - 1)
+    base = abs(x)
+    out = flint.arb(1)
+    while k:
+        if k & 1:
+            out = (out * base).nonnegative_part()
+        k >>= 1
+        if k:
+            base = (base * base).nonnegative_part()
+    return out
+
+
+def _power_op(k: int) -> Callable[[flint.arb], flint.arb]:
+    def fn(x: flint.arb) -> flint.arb:
+        return power(x, k)
+
+    return fn
+
+
+def _inverse_power_op(k: int) -> Callable[[flint.arb], flint.arb]:
+    def fn(x: flint.arb) -> flint.arb:
+        return 1 / power(x, k)
+
+    return fn
+
+
+def _apply(fn: Callable[[Any], Any], value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return map_arb(fn, value)
+    return fn(value)

@@ -1,0 +1,360 @@
+"""Replay of recorded covers: every leaf box proven, every pruned box shown to miss the set.
+
+A cover is a bisection tree in preorder over the bounding box of a product of balls (one
+ball per variable block: the agent's, then each neighbour's): ``L`` is a leaf, ``P`` a
+pruned box, ``<d>.`` a split of variable d at the midpoint of the box (left half first).
+The root box is the checker's own: each exact ball end rounded outward to binary64.
+
+:func:`prove_covers` verifies many covers at once. Covers of agents with the same canonical
+f_i and quantity are batched: their leaves are enclosed together, cheapest form first
+(:data:`certify.check.enclosures.FORMS`), and only the leaves a form did not prove are
+passed to the next. A cover proves a claim c when every leaf has a form with phi <= c^2.
+For a claim that is not proven, the outcome carries the largest phi upper bound over the
+leaves no form proved (each leaf taking its best form), so that :func:`proven_claim` gives
+the smallest binary64 claim the same cover does prove.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import flint
+import numpy as np
+
+from certify.check.enclosures import FORMS, BoxBatch, form_upper
+from certify.check.quantities import AgentPrograms, QuantityPrograms
+from certify.check.spectral import smaller
+from dynamics import Network
+
+__all__ = [
+    "CoverOutcome",
+    "CoverTask",
+    "MalformedCoverError",
+    "leaves_of",
+    "prove_covers",
+    "proven_claim",
+    "repaired_tree",
+    "root_box",
+]
+
+#: Leaves enclosed per vectorised evaluation (bounds the memory of one batch).
+CHUNK = 4096
+
+_TOKEN = re.compile(r"L|P|(\d+)\.")
+
+
+class MalformedCoverError(ValueError):
+    """A cover tree that is not a complete binary tree over the stated variables."""
+
+
+@dataclass(frozen=True)
+class CoverTask:
+    """One cover to verify: agent ``agent``'s quantity ``kind`` over balls of ``radii``.
+
+    ``radii`` has one radius per block (the agent, then its neighbours in order), the balls
+    centred at their initial states; ``claim`` is the stated upper bound of sqrt(phi).
+    ``only`` restricts the enclosures to the leaves at these positions (a producer that
+    proved the other leaves before and changed only these); the checker never sets it.
+    """
+
+    agent: int
+    kind: str
+    radii: tuple[Fraction, ...]
+    tree: str
+    claim: Fraction
+    only: frozenset[int] | None = None
+
+
+@dataclass
+class CoverOutcome:
+    """The verdict on one cover.
+
+    ``worst`` is the largest phi upper bound among leaves that no form proved below
+    claim^2 (None when every leaf is proven); ``problem`` explains a cover that cannot
+    prove any claim (malformed, a pruned box that meets the set, a leaf with no finite
+    enclosure), and ``bad_leaves`` lists those boxes by their position among the tree's
+    leaves (``L`` and ``P`` in preorder); ``unproven`` lists the leaves no form proved, by
+    position, with their best phi upper bound.
+    """
+
+    boxes: int = 0
+    worst: flint.arb | None = None
+    problem: str | None = None
+    bad_leaves: list[int] = field(default_factory=list)
+    unproven: list[tuple[int, flint.arb]] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """Whether the cover proves its claim."""
+        return self.problem is None and self.worst is None
+
+
+def root_box(
+    centers: Sequence[Sequence[Fraction]], radii: Sequence[Fraction]
+) -> tuple[list[float], list[float]]:
+    """The bounding box of the product of balls, each end rounded outward to binary64."""
+    lo, hi = [], []
+    for c, r in zip(centers, radii, strict=True):
+        for x in c:
+            lo.append(math.nextafter(float(x - r), -math.inf))
+            hi.append(math.nextafter(float(x + r), math.inf))
+    return lo, hi
+
+
+def leaves_of(
+    tree: str, lo0: list[float], hi0: list[float]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The leaves of a preorder bisection tree: (lo, hi, pruned) arrays, one row per leaf.
+
+    Raises
+    ------
+    MalformedCoverError
+        When the text is not a complete binary tree over ``len(lo0)`` variables.
+    """
+    m = len(lo0)
+    los: list[list[float]] = []
+    his: list[list[float]] = []
+    pruned: list[bool] = []
+    stack = [(lo0, hi0)]
+    pos = 0
+    for match in _TOKEN.finditer(tree):
+        if match.start() != pos:
+            raise MalformedCoverError(f"unexpected text at position {pos} of the cover tree.")
+        pos = match.end()
+        if not stack:
+            raise MalformedCoverError("the cover tree has more nodes than a binary tree allows.")
+        lo, hi = stack.pop()
+        token = match.group(0)
+        if token in ("L", "P"):
+            los.append(lo)
+            his.append(hi)
+            pruned.append(token == "P")
+            continue
+        d = int(match.group(1))
+        if d >= m:
+            raise MalformedCoverError(f"the cover tree splits variable {d} of {m}.")
+        mid = 0.5 * (lo[d] + hi[d])
+        left_hi = list(hi)
+        left_hi[d] = mid
+        right_lo = list(lo)
+        right_lo[d] = mid
+        stack.append((right_lo, hi))
+        stack.append((lo, left_hi))
+    if pos != len(tree):
+        raise MalformedCoverError(f"unexpected text at position {pos} of the cover tree.")
+    if stack:
+        raise MalformedCoverError("the cover tree is incomplete.")
+    shape = (len(los), m)
+    return (
+        np.array(los, dtype=float).reshape(shape),
+        np.array(his, dtype=float).reshape(shape),
+        np.array(pruned, dtype=bool),
+    )
+
+
+def _misses(
+    lo: Sequence[float],
+    hi: Sequence[float],
+    centers: Sequence[Sequence[Fraction]],
+    radii: Sequence[Fraction],
+    n: int,
+) -> bool:
+    """Whether the box provably misses the product of balls (exact rational arithmetic)."""
+    for b, (c, r) in enumerate(zip(centers, radii, strict=True)):
+        dist2 = Fraction(0)
+        for k in range(n):
+            low, high = Fraction(lo[b * n + k]), Fraction(hi[b * n + k])
+            gap = max(Fraction(0), low - c[k], c[k] - high)
+            dist2 += gap * gap
+        if dist2 > r * r:
+            return True
+    return False
+
+
+def repaired_tree(
+    tree: str, lo0: list[float], hi0: list[float], bad: Sequence[int]
+) -> tuple[str, frozenset[int]]:
+    """``tree`` with its leaves at the positions ``bad`` made provable, if they can be.
+
+    A pruned box becomes a leaf (it is then enclosed instead); a leaf becomes a split of its
+    widest variable into two leaves. Returns the new tree and the positions of the changed
+    leaves in it.
+    """
+    lo, hi, _ = leaves_of(tree, lo0, hi0)
+    wanted = set(bad)
+    parts: list[str] = []
+    changed: set[int] = set()
+    k = new = 0
+    for match in _TOKEN.finditer(tree):
+        token = match.group(0)
+        if token in ("L", "P"):
+            if k in wanted and token == "P":
+                token = "L"
+                changed.add(new)
+                new += 1
+            elif k in wanted:
+                token = f"{int(np.argmax(hi[k] - lo[k]))}.LL"
+                changed.update((new, new + 1))
+                new += 2
+            else:
+                new += 1
+            k += 1
+        parts.append(token)
+    return "".join(parts), frozenset(changed)
+
+
+def proven_claim(worst: flint.arb) -> float:
+    """The smallest binary64 c with c^2 >= worst in arb (so a cover bounded by worst proves c)."""
+    saved = flint.ctx.prec
+    flint.ctx.prec = 96
+    try:
+        return _proven_claim(worst)
+    finally:
+        flint.ctx.prec = saved
+
+
+def _proven_claim(worst: flint.arb) -> float:
+    c = float(worst.sqrt().upper().mid()) if worst > 0 else 0.0
+    c = max(c, 0.0)
+    while not (flint.arb(c) * flint.arb(c) >= worst):
+        c = math.nextafter(c, math.inf)
+    while (
+        c > 0
+        and flint.arb(math.nextafter(c, -math.inf)) * flint.arb(math.nextafter(c, -math.inf))
+        >= worst
+    ):
+        c = math.nextafter(c, -math.inf)
+    return c
+
+
+@dataclass
+class _Leaves:
+    task: int
+    rows: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    centers: list[flint.arb]
+    radii: list[flint.arb]
+
+
+def _arb(q: Fraction) -> flint.arb:
+    return flint.arb(q.numerator) / q.denominator
+
+
+def prove_covers(
+    network: Network, tasks: Sequence[CoverTask], programs: AgentPrograms | None = None
+) -> list[CoverOutcome]:
+    """Verify every task's cover; one outcome per task, in order.
+
+    Runs at arb precision 96 bits whatever the caller's, so the outcome of every comparison
+    is the same wherever it is computed.
+    """
+    saved = flint.ctx.prec
+    flint.ctx.prec = 96
+    try:
+        return _prove(network, tasks, programs or AgentPrograms(network))
+    finally:
+        flint.ctx.prec = saved
+
+
+def _prove(
+    network: Network, tasks: Sequence[CoverTask], compiled: AgentPrograms
+) -> list[CoverOutcome]:
+    outcomes = [CoverOutcome() for _ in tasks]
+    groups: dict[tuple[object, ...], list[_Leaves]] = {}
+    programs: dict[tuple[object, ...], QuantityPrograms] = {}
+    n = network.n
+    for t, task in enumerate(tasks):
+        agent = network.agents[task.agent]
+        blocks = [task.agent, *(network.index(j) for j in agent.neighbors)]
+        centers = [list(network.agents[b].x0) for b in blocks]
+        if len(task.radii) != len(blocks) or any(r < 0 for r in task.radii):
+            outcomes[t].problem = "the cover's domain radii do not match the agent's blocks."
+            continue
+        lo0, hi0 = root_box(centers, task.radii)
+        try:
+            lo, hi, pruned = leaves_of(task.tree, lo0, hi0)
+        except MalformedCoverError as exc:
+            outcomes[t].problem = f"the recorded cover is invalid: {exc}"
+            continue
+        outcomes[t].boxes = int(lo.shape[0])
+        selected = np.ones(lo.shape[0], dtype=bool)
+        if task.only is not None:
+            selected[:] = False
+            selected[[k for k in task.only if 0 <= k < lo.shape[0]]] = True
+        for k in np.flatnonzero(pruned & selected).tolist():
+            if not _misses(lo[k].tolist(), hi[k].tolist(), centers, task.radii, n):
+                outcomes[t].problem = "a box marked pruned meets the set."
+                outcomes[t].bad_leaves.append(k)
+        if outcomes[t].problem is not None:
+            continue
+        keep = ~pruned & selected
+        key = (compiled.f(task.agent), len(agent.neighbors), task.kind)
+        if key not in programs:
+            programs[key] = compiled.programs(task.agent, task.kind)
+        if programs[key].trivial:
+            continue
+        groups.setdefault(key, []).append(
+            _Leaves(
+                t,
+                np.flatnonzero(keep),
+                lo[keep],
+                hi[keep],
+                [_arb(x) for c in centers for x in c],
+                [_arb(r) for r in task.radii],
+            )
+        )
+    for key, members in groups.items():
+        _prove_group(programs[key], members, tasks, outcomes)
+    return outcomes
+
+
+def _prove_group(
+    q: QuantityPrograms,
+    members: list[_Leaves],
+    tasks: Sequence[CoverTask],
+    outcomes: list[CoverOutcome],
+) -> None:
+    owner = np.concatenate([np.full(mb.lo.shape[0], mb.task) for mb in members])
+    leaf = np.concatenate([mb.rows for mb in members])
+    lo = np.concatenate([mb.lo for mb in members])
+    hi = np.concatenate([mb.hi for mb in members])
+    index = {mb.task: mb for mb in members}
+    target_of = {mb.task: _arb(tasks[mb.task].claim) * _arb(tasks[mb.task].claim) for mb in members}
+    for start in range(0, lo.shape[0], CHUNK):
+        stop = min(start + CHUNK, lo.shape[0])
+        own = owner[start:stop]
+        centers = np.empty((stop - start, q.m), dtype=object)
+        radii = np.empty((stop - start, q.blocks), dtype=object)
+        for row, t in enumerate(own.tolist()):
+            centers[row, :] = index[t].centers
+            radii[row, :] = index[t].radii
+        batch = BoxBatch(lo[start:stop], hi[start:stop], centers, radii)
+        target = np.empty(stop - start, dtype=object)
+        target[:] = [target_of[t] for t in own.tolist()]
+        best = np.full(stop - start, flint.arb.nan(), dtype=object)
+        open_ = np.ones(stop - start, dtype=bool)
+        for form in FORMS:
+            if not open_.any():
+                break
+            rows = np.flatnonzero(open_)
+            sub = batch if rows.shape[0] == stop - start else batch.subset(open_)
+            up = form_upper(q, form, sub)
+            for r, u in zip(rows.tolist(), up, strict=True):
+                best[r] = smaller(best[r], u)
+                if u.is_finite() and u <= target[r]:
+                    open_[r] = False
+        for r in np.flatnonzero(open_).tolist():
+            out = outcomes[int(own[r])]
+            value = best[r]
+            if not value.is_finite():
+                if out.problem is None:
+                    out.problem = "no enclosure is finite on a box of the cover."
+                out.bad_leaves.append(int(leaf[start + r]))
+                continue
+            out.worst = value if out.worst is None or value > out.worst else out.worst
+            out.unproven.append((int(leaf[start + r]), value))

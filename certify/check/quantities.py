@@ -1,0 +1,145 @@
+"""The maximised quantities phi of M, L_1 and L_2, with their derivatives, compiled once.
+
+The checker's own account (independent of the producer's): for an agent with canonical
+variables (own components first, then each neighbour's in order),
+
+- M: phi = |f_i|^2, whose square root bounds |f_i| (dynamics:bound);
+- L_1: the entries of G = A A^T with A = D_{x_N} f_i, lambda_max(G) = ||A||^2 (dynamics:bound1);
+- L_2: the same with A = D_{x_i} f_i (dynamics:bound2).
+
+Agents whose f_i is the same function of the canonical variables (every template agent of one
+degree) share one :class:`QuantityPrograms`, so their boxes are evaluated in one batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import sympy
+
+from certify.check.arb_program import ArbProgram
+from dynamics import Agent, Network, PairwiseCoupling
+
+__all__ = [
+    "AgentPrograms",
+    "QuantityPrograms",
+    "canonical_f",
+    "canonical_symbols",
+    "quantity_programs",
+]
+
+
+def canonical_symbols(n: int, degree: int) -> tuple[sympy.Symbol, ...]:
+    """The variables of a bound: ``o0..`` for the own state, ``n{k}_{c}`` for neighbour k."""
+    own = [sympy.Symbol(f"o{c}", real=True) for c in range(n)]
+    nbr = [sympy.Symbol(f"n{k}_{c}", real=True) for k in range(degree) for c in range(n)]
+    return tuple(own + nbr)
+
+
+def canonical_f(agent: Agent) -> sympy.ImmutableMatrix:
+    """f_i of ``agent`` in canonical variables (agents written alike give equal matrices)."""
+    canon = canonical_symbols(agent.n, len(agent.neighbors))
+    return sympy.ImmutableMatrix(agent.f.xreplace(dict(zip(agent.symbols, canon, strict=True))))
+
+
+@dataclass(frozen=True)
+class QuantityPrograms:
+    """The compiled programs of one quantity of one canonical f.
+
+    Attributes
+    ----------
+    kind
+        ``"M"``, ``"L1"`` or ``"L2"``.
+    n, blocks
+        State dimension and number of variable blocks (1 + degree); m = n * blocks variables.
+    entries
+        The E entries (phi for M; the upper triangle of G for L), row by row.
+    gradients
+        Their gradients, entry-major (E * m outputs).
+    hessian
+        M only: the upper triangle of the Hessian of phi (m (m + 1) / 2 outputs).
+    phi_and_gradient
+        M only: phi and its gradient (1 + m outputs), for the Taylor form's centre.
+    trivial
+        phi is identically zero (L_1 without neighbours, or f constant in the block).
+    """
+
+    kind: str
+    n: int
+    blocks: int
+    entries: ArbProgram
+    gradients: ArbProgram
+    hessian: ArbProgram | None
+    phi_and_gradient: ArbProgram | None
+    trivial: bool
+
+    @property
+    def m(self) -> int:
+        """Number of variables."""
+        return self.n * self.blocks
+
+
+@lru_cache(maxsize=256)
+def quantity_programs(f: sympy.ImmutableMatrix, n: int, degree: int, kind: str) -> QuantityPrograms:
+    """Compile phi's entries and derivatives for ``kind`` of the canonical ``f``."""
+    syms = canonical_symbols(n, degree)
+    if kind == "M":
+        entries = [sum((e**2 for e in f), sympy.Integer(0))]
+    else:
+        block = syms[:n] if kind == "L2" else syms[n:]
+        if not block:
+            entries = [sympy.Integer(0)] * (n * (n + 1) // 2)
+        else:
+            A = f.jacobian(list(block))
+            G = A * A.T
+            entries = [G[a, b] for a in range(n) for b in range(a, n)]
+    grads = [sympy.diff(e, s) for e in entries for s in syms]
+    hessian = phi_grad = None
+    if kind == "M":
+        m = len(syms)
+        hessian = ArbProgram(
+            [sympy.diff(grads[u], syms[v]) for u in range(m) for v in range(u, m)], syms
+        )
+        phi_grad = ArbProgram([entries[0], *grads], syms)
+    return QuantityPrograms(
+        kind=kind,
+        n=n,
+        blocks=degree + 1,
+        entries=ArbProgram(entries, syms),
+        gradients=ArbProgram(grads, syms),
+        hessian=hessian,
+        phi_and_gradient=phi_grad,
+        trivial=all(e == 0 for e in entries),
+    )
+
+
+class AgentPrograms:
+    """The compiled quantities of every agent of one network, each canonical f compiled once.
+
+    Template agents with the same coupling and degree have the same canonical f by
+    construction (f_i = s(x_i) + sum_k p(x_i, x_{j_k})), so it is derived once for them.
+    """
+
+    def __init__(self, network: Network) -> None:
+        self.network = network
+        self._f: dict[int, sympy.ImmutableMatrix] = {}
+        self._template: dict[tuple[int, int], sympy.ImmutableMatrix] = {}
+
+    def f(self, index: int) -> sympy.ImmutableMatrix:
+        """Agent ``index``'s f in canonical variables."""
+        if index not in self._f:
+            agent = self.network.agents[index]
+            if isinstance(agent.dynamics, PairwiseCoupling):
+                key = (id(agent.dynamics), len(agent.neighbors))
+                if key not in self._template:
+                    self._template[key] = canonical_f(agent)
+                self._f[index] = self._template[key]
+            else:
+                self._f[index] = canonical_f(agent)
+        return self._f[index]
+
+    def programs(self, index: int, kind: str) -> QuantityPrograms:
+        """The compiled programs of agent ``index``'s quantity ``kind``."""
+        degree = len(self.network.agents[index].neighbors)
+        return quantity_programs(self.f(index), self.network.n, degree, kind)

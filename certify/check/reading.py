@@ -1,0 +1,52 @@
+"""Reading a certificate file and its numbers, exactly."""
+
+from __future__ import annotations
+
+import json
+import math
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+from certify.check.errors import CertificateError
+
+__all__ = ["FORMAT", "exact", "load_certificate"]
+
+#: The format this checker reads (the checker's own copy: it shares no code with the writer).
+FORMAT = "certify-certificate/1"
+
+
+def load_certificate(path: str | Path) -> dict[str, Any]:
+    """Read a certificate file, raising :class:`CertificateError` if it is unreadable."""
+    try:
+        text = Path(path).read_text("utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CertificateError(f"{path}: cannot read the certificate ({exc}).") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise CertificateError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}.") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise CertificateError(f"{path}: not a certificate of format {FORMAT!r}.")
+    for key in ("spec", "spec_sha256", "agents", "mu", "T", "tau", "dt", "ell", "verdict"):
+        if key not in data:
+            raise CertificateError(f"{path}: the certificate has no {key!r} field.")
+    return data
+
+
+def exact(value: object, where: str) -> Fraction:
+    """A stored number, exactly: JSON numbers are binary64, strings are Fractions."""
+    if isinstance(value, bool) or value is None:
+        raise CertificateError(f"{where}: expected a number, got {value!r}.")
+    if isinstance(value, int):
+        return Fraction(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise CertificateError(f"{where}: expected a finite number, got {value!r}.")
+        return Fraction(value)
+    if isinstance(value, str):
+        try:
+            return Fraction(value)
+        except (ValueError, ZeroDivisionError):
+            raise CertificateError(f"{where}: {value!r} is not a number.") from None
+    raise CertificateError(f"{where}: expected a number, got {type(value).__name__}.")

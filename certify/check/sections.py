@@ -1,0 +1,452 @@
+"""The checks of a certificate, section by section, from its embedded spec and numbers.
+
+1. the SHA-256 of the embedded normalised spec; agents, x0, v_max, neighbours against it;
+   T, tau; dt = T / ell exactly and dt < tau;
+2. the reach sets: radii r_{k+1} = r_k + (rate_k + v_max) h exactly from r_0 = eps > 0, each
+   step's rate proven over balls containing the step's sets by its recorded cover
+   (sup |f_i| <= rate); R_i([0,T]) and the inflated set as stated (constant:ci);
+3. each bound's upper end over every box of its recorded cover (pruned boxes must miss the
+   set), and its lower end at its witness point;
+4. (deltat:interval), (dmax:interval) B1 and B2 exactly, with the stated slacks no larger
+   than the true ones; (diameters:restrictions) on every edge, and hence every cycle
+   product >= 1 (the potentials p_i = d_max(i)); r_i = lambda v_max dt.
+
+Covers are collected from sections 2 and 3 and proven in one batched pass
+(:func:`certify.check.covers.prove_covers`); identical covers (the last reach step's and
+M's) are proven once, for the smaller claim.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+import flint
+
+from certify.check.covers import CoverTask, prove_covers
+from certify.check.quantities import AgentPrograms
+from certify.check.reading import exact
+from certify.check.report import CheckReport
+from certify.check.witness import attained_phi
+from dynamics import Network, SpecError, network_from_mapping
+
+__all__ = ["check_sections", "spec_hash"]
+
+
+def spec_hash(spec: object) -> str:
+    """SHA-256 of the canonical JSON text of the embedded spec (sorted keys, no spaces)."""
+    text = json.dumps(spec, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
+    return hashlib.sha256(text.encode("ascii")).hexdigest()
+
+
+def _a(q: Fraction) -> flint.arb:
+    return flint.arb(q.numerator) / q.denominator
+
+
+def _lt_sqrt_sum(x: Fraction, A: Fraction, y: Fraction, B: Fraction, C: Fraction) -> bool:
+    """x sqrt(A) + y sqrt(B) < C exactly, for x, y, A, B >= 0 (squared with sign checks)."""
+    if C <= 0:
+        return False
+    xa, yb = x * x * A, y * y * B
+    remaining = C * C - xa - yb
+    return remaining > 0 and 4 * xa * yb < remaining * remaining
+
+
+@dataclass(frozen=True)
+class _Claim:
+    """A stated upper bound to be proven by a cover, and where to report it."""
+
+    agent: str
+    label: str
+    claim: Fraction
+
+
+class _Covers:
+    """Cover tasks collected from the sections, proven together, deduplicated."""
+
+    def __init__(self, programs: AgentPrograms) -> None:
+        self.programs = programs
+        self.tasks: dict[tuple[int, str, tuple[Fraction, ...], str], Fraction] = {}
+        self.claims: dict[tuple[int, str, tuple[Fraction, ...], str], list[_Claim]] = {}
+
+    def add(
+        self, index: int, kind: str, radii: tuple[Fraction, ...], tree: str, claim: _Claim
+    ) -> None:
+        key = (index, kind, radii, tree)
+        self.tasks[key] = min(self.tasks.get(key, claim.claim), claim.claim)
+        self.claims.setdefault(key, []).append(claim)
+
+    def prove(self, report: CheckReport, network: Network) -> None:
+        keys = list(self.tasks)
+        tasks = [CoverTask(k[0], k[1], k[2], k[3], self.tasks[k]) for k in keys]
+        for key, outcome in zip(keys, prove_covers(network, tasks, self.programs), strict=True):
+            report.boxes += outcome.boxes
+            for c in self.claims[key]:
+                if outcome.problem is not None:
+                    report.fail(c.agent, c.label, outcome.problem)
+                elif outcome.worst is not None and not outcome.worst <= _a(c.claim) * _a(c.claim):
+                    shown = outcome.worst.sqrt().upper()
+                    report.fail(
+                        c.agent,
+                        c.label,
+                        f"the claimed upper bound {float(c.claim):.17g} is not proven: a box of "
+                        f"the cover has sqrt(phi) up to {float(shown.mid()):.17g} "
+                        f"(slack {float(c.claim) - float(shown.mid()):.3g}).",
+                    )
+
+
+def check_sections(cert: dict[str, Any]) -> CheckReport:
+    """Every check of ``cert``; the report lists each failure."""
+    report = CheckReport()
+    if spec_hash(cert["spec"]) != cert["spec_sha256"]:
+        report.fail("", "spec_sha256", "the embedded spec does not match its hash.")
+    try:
+        network = network_from_mapping(cert["spec"], "certificate spec")
+    except SpecError as exc:
+        report.fail("", "spec", f"the embedded spec is invalid: {exc}")
+        return report
+    T, tau = exact(cert["T"], "T"), exact(cert["tau"], "tau")
+    dt, ell = exact(cert["dt"], "dt"), cert["ell"]
+    if T != network.T or tau != network.tau:
+        report.fail("", "horizon", f"T = {cert['T']}, tau = {cert['tau']} differ from the spec.")
+    if not isinstance(ell, int) or ell < 1 or dt * ell != network.T:
+        report.fail("", "T = ell dt", f"ell = {ell!r}, dt = {cert['dt']}: T = ell dt fails.")
+    if not 0 < dt < network.tau:
+        report.fail("", "dt < tau", f"dt = {float(dt):g}, tau = {float(network.tau):g}.")
+    agents = cert["agents"]
+    if not isinstance(agents, list) or [a.get("name") for a in agents] != list(network.names):
+        report.fail("", "agents", "the agents differ from the spec's (names or order).")
+        return report
+    index = {name: k for k, name in enumerate(network.names)}
+    _check_agents_fields(report, network, agents)
+    if report.failures:
+        return report
+    d = [exact(a["d_max"], f"agents[{k}].d_max") for k, a in enumerate(agents)]
+    M = [exact(a["M"]["upper"], f"agents[{k}].M.upper") for k, a in enumerate(agents)]
+    L1 = [exact(a["L1"]["upper"], f"agents[{k}].L1.upper") for k, a in enumerate(agents)]
+    L2 = [exact(a["L2"]["upper"], f"agents[{k}].L2.upper") for k, a in enumerate(agents)]
+    lam = [exact(a["lambda"], f"agents[{k}].lambda") for k, a in enumerate(agents)]
+    covers = _Covers(AgentPrograms(network))
+    radii_R, radii_inf = _check_reach(report, covers, cert, network, agents, M)
+    mu = _check_edges(report, cert, network, d, index)
+    _check_conditions(report, network, agents, d, M, L1, L2, lam, mu, dt)
+    _check_bounds(report, covers, network, agents, radii_R, radii_inf)
+    covers.prove(report, network)
+    if cert.get("verdict") != "certified":
+        report.fail("", "verdict", f"the certificate's verdict is {cert.get('verdict')!r}.")
+    return report
+
+
+def _check_agents_fields(
+    report: CheckReport, network: Network, agents: list[dict[str, Any]]
+) -> None:
+    for a, spec_agent in zip(agents, network.agents, strict=True):
+        name = spec_agent.name
+        x0 = tuple(exact(v, f"{name}.x0") for v in a.get("x0", []))
+        if x0 != spec_agent.x0:
+            report.fail(name, "x0", f"{a.get('x0')} differs from the spec's X_0.")
+        if exact(a.get("v_max"), f"{name}.v_max") != spec_agent.v_max:
+            report.fail(name, "v_max", f"{a.get('v_max')} differs from the spec.")
+        if list(a.get("neighbors", [])) != list(spec_agent.neighbors):
+            report.fail(name, "neighbors", f"{a.get('neighbors')} differ from the spec.")
+
+
+def _check_reach(
+    report: CheckReport,
+    covers: _Covers,
+    cert: dict[str, Any],
+    network: Network,
+    agents: list[dict[str, Any]],
+    M: list[Fraction],
+) -> tuple[list[Fraction], list[Fraction]]:
+    """The growth balls and their step rates (reach sets property 3 and (constant:ci))."""
+    construction = cert.get("reach_construction", {})
+    steps = int(construction.get("steps", 0))
+    eps = exact(construction.get("epsilon"), "epsilon")
+    T, tau = network.T, network.tau
+    h = T / steps if steps > 0 else Fraction(0)
+    zero = [Fraction(0)] * len(agents)
+    if steps < 1 or eps <= 0:
+        report.fail("", "reach sets", "the growth-ball construction needs steps >= 1, eps > 0.")
+        return zero, zero
+    radius_at: list[list[Fraction]] = []
+    rates: list[list[Fraction]] = []
+    proof: list[list[Fraction]] = []
+    trees: list[list[Any]] = []
+    for k, (a, spec_agent) in enumerate(zip(agents, network.agents, strict=True)):
+        rows = a.get("reach_steps", [])
+        if len(rows) != steps:
+            report.fail(
+                spec_agent.name, "reach sets", f"{len(rows)} steps recorded, {steps} stated."
+            )
+            return zero, zero
+        r = [eps]
+        rr, pr, cv = [], [], []
+        for s, row in enumerate(rows):
+            if exact(row["radius_start"], "radius_start") != r[-1]:
+                report.fail(
+                    spec_agent.name, "reach sets", f"step {s} does not start at r = {r[-1]}."
+                )
+            rate = exact(row["rate"], "rate")
+            r.append(r[-1] + (rate + spec_agent.v_max) * h)
+            p = exact(row["proof_radius"], "proof_radius")
+            if p < r[-1]:
+                report.fail(
+                    spec_agent.name,
+                    "reach sets",
+                    f"step {s}: the rate is proven over radius {float(p):g} < {float(r[-1]):g}.",
+                )
+            rr.append(rate)
+            pr.append(p)
+            cv.append(row.get("cover"))
+        if M[k] < max(rr):
+            report.fail(
+                spec_agent.name,
+                "M",
+                f"M = {float(M[k]):.17g} is below a step rate {float(max(rr)):.17g} (constant:ci).",
+            )
+        radius_at.append(r)
+        rates.append(rr)
+        proof.append(pr)
+        trees.append(cv)
+    # Each step's rate is a bound of |f_i| over the proof balls of i and its neighbours.
+    for k, spec_agent in enumerate(network.agents):
+        blocks = [k, *(network.index(j) for j in spec_agent.neighbors)]
+        for s in range(steps):
+            cover = trees[k][s]
+            radii = tuple(proof[b][s] for b in blocks)
+            label = f"reach step {s} rate"
+            if cover is None:
+                if covers.programs.programs(k, "M").trivial:
+                    continue
+                report.fail(spec_agent.name, label, "no cover over the proof balls.")
+                continue
+            stated = tuple(exact(x, "domain_radii") for x in cover.get("domain_radii", []))
+            if stated != radii:
+                report.fail(spec_agent.name, label, "the cover is not over the proof balls.")
+                continue
+            covers.add(
+                k,
+                "M",
+                radii,
+                str(cover.get("tree", "")),
+                _Claim(spec_agent.name, label, rates[k][s]),
+            )
+    radii_R, radii_inf = [], []
+    for k, (a, spec_agent) in enumerate(zip(agents, network.agents, strict=True)):
+        r_T = radius_at[k][-1]
+        j = min(int((T - tau) / h), steps - 1)
+        r_before = radius_at[k][j] + (rates[k][j] + spec_agent.v_max) * (T - tau - j * h)
+        inflated = r_before + (M[k] + spec_agent.v_max) * tau
+        stored_R = exact(a["reach"]["R"]["radius"], "reach.R.radius")
+        stored_inf = exact(a["reach"]["inflated"]["radius"], "reach.inflated.radius")
+        centre = [exact(c, "center") for c in a["reach"]["R"]["center"]]
+        if centre != list(spec_agent.x0):
+            report.fail(
+                spec_agent.name, "reach R([0,T])", "its centre differs from the agent's X_0."
+            )
+        if stored_R != r_T:
+            report.fail(
+                spec_agent.name,
+                "reach R([0,T])",
+                f"radius {float(stored_R):.17g} but the growth balls give {float(r_T):.17g}.",
+            )
+        if stored_inf != inflated:
+            report.fail(
+                spec_agent.name,
+                "reach inflated",
+                f"radius {float(stored_inf):.17g} but (constant:ci) gives {float(inflated):.17g}.",
+            )
+        radii_R.append(r_T)
+        radii_inf.append(inflated)
+    return radii_R, radii_inf
+
+
+def _check_edges(
+    report: CheckReport,
+    cert: dict[str, Any],
+    network: Network,
+    d: list[Fraction],
+    index: dict[str, int],
+) -> dict[tuple[int, int], Fraction]:
+    mu: dict[tuple[int, int], Fraction] = {}
+    for entry in cert["mu"]:
+        j, i = index.get(entry.get("from")), index.get(entry.get("to"))
+        if j is None or i is None:
+            report.fail("", "mu", f"an entry names unknown agents: {entry}.")
+            continue
+        mu[(j, i)] = exact(entry.get("value"), "mu.value")
+    for i, agent in enumerate(network.agents):
+        for j_name in agent.neighbors:
+            j = network.index(j_name)
+            if (j, i) not in mu:
+                report.fail(
+                    agent.name,
+                    "diameters:restrictions",
+                    f"no mu for edge ({j_name}, {agent.name}).",
+                )
+                continue
+            if d[i] <= 0 or not d[j] <= mu[(j, i)] * d[i]:
+                report.fail(
+                    agent.name,
+                    "diameters:restrictions",
+                    f"d_max({j_name}) = {float(d[j]):.6g} > mu = {float(mu[(j, i)]):.6g} "
+                    f"times d_max({agent.name}) = {float(d[i]):.6g}.",
+                )
+    return mu
+
+
+def _check_conditions(
+    report: CheckReport,
+    network: Network,
+    agents: list[dict[str, Any]],
+    d: list[Fraction],
+    M: list[Fraction],
+    L1: list[Fraction],
+    L2: list[Fraction],
+    lam: list[Fraction],
+    mu: dict[tuple[int, int], Fraction],
+    dt: Fraction,
+) -> None:
+    for i, (a, agent) in enumerate(zip(agents, network.agents, strict=True)):
+        v, lm, l1, l2 = agent.v_max, lam[i], L1[i], L2[i]
+        name = agent.name
+        if not 0 < lm < 1:
+            report.fail(name, "lambda", f"lambda = {float(lm):g} is not in (0, 1).")
+            continue
+        if exact(a["r"], "r") != lm * v * dt:
+            report.fail(name, "distance:r", f"r = {a['r']} differs from lambda v_max dt.")
+        nbrs = [network.index(j) for j in agent.neighbors]
+        mb2 = sum(((M[j] + network.agents[j].v_max) ** 2 for j in nbrs), Fraction(0))
+        mub2 = sum((mu.get((j, i), Fraction(0)) ** 2 for j in nbrs), Fraction(0))
+        tests = {
+            "dt_interval": _lt_sqrt_sum(
+                l1 * dt, mb2, Fraction(0), Fraction(0), (1 - lm) * v - l2 * lm * v * dt
+            ),
+            "d_max_B1": d[i] > 0
+            and _lt_sqrt_sum(
+                l1 * dt * d[i],
+                mub2,
+                Fraction(0),
+                Fraction(0),
+                2 * (1 - lm) * v * dt - d[i] * (1 + l2 * dt),
+            ),
+            "d_max_B2": d[i] > 0
+            and _lt_sqrt_sum(
+                l1 * dt * d[i],
+                mub2,
+                2 * l1 * dt * dt,
+                mb2,
+                2 * (1 - lm) * v * dt - 2 * l2 * lm * v * dt * dt - d[i],
+            ),
+        }
+        mb, mub = _a(mb2).sqrt(), _a(mub2).sqrt()
+        slack = {
+            "dt_interval": (_a((1 - lm) * v) / (_a(l1) * mb + _a(l2 * lm * v)) - _a(dt))
+            if (l1 > 0 and mb2 > 0) or l2 > 0
+            else None,
+            "d_max_B1": _a(2 * (1 - lm) * v * dt) / (1 + (_a(l1) * mub + _a(l2)) * _a(dt))
+            - _a(d[i]),
+            "d_max_B2": (
+                _a(2 * (1 - lm) * v * dt) - 2 * (_a(l1) * mb + _a(l2 * lm * v)) * _a(dt * dt)
+            )
+            / (1 + _a(l1 * dt) * mub)
+            - _a(d[i]),
+        }
+        stored = a.get("conditions", {})
+        for cname, holds in tests.items():
+            s = slack[cname]
+            shown = f"slack {float(s.mid()):.6g}" if s is not None else "no upper limit"
+            if not holds:
+                report.fail(name, cname, f"the strict inequality fails ({shown}).")
+                continue
+            claimed = stored.get(cname, {}).get("slack")
+            if (
+                claimed is not None
+                and s is not None
+                and (not claimed > 0 or _a(Fraction(claimed)) > s)
+            ):
+                report.fail(name, cname, f"the stated slack {claimed} exceeds the true {shown}.")
+
+
+def _check_bounds(
+    report: CheckReport,
+    covers: _Covers,
+    network: Network,
+    agents: list[dict[str, Any]],
+    radii_R: list[Fraction],
+    radii_inf: list[Fraction],
+) -> None:
+    for k, (a, agent) in enumerate(zip(agents, network.agents, strict=True)):
+        blocks = [k, *(network.index(j) for j in agent.neighbors)]
+        centers = [list(network.agents[b].x0) for b in blocks]
+        for label in ("M", "L1", "L2"):
+            b = a[label]
+            upper = exact(b["upper"], f"{label}.upper")
+            lower = exact(b["lower"], f"{label}.lower")
+            if lower > upper:
+                report.fail(
+                    agent.name, label, f"lower {float(lower):g} exceeds upper {float(upper):g}."
+                )
+            if covers.programs.programs(k, label).trivial:
+                if upper < 0:
+                    report.fail(agent.name, label, "a norm bound is negative.")
+                continue
+            needed = [
+                radii_inf[k] if (label != "M" and n == 0) else radii_R[bk]
+                for n, bk in enumerate(blocks)
+            ]
+            cover = b.get("cover") or {}
+            radii = tuple(exact(x, "domain_radii") for x in cover.get("domain_radii", []))
+            if len(radii) != len(needed) or any(
+                r < nd for r, nd in zip(radii, needed, strict=True)
+            ):
+                report.fail(agent.name, label, "the cover's domain does not contain the sets.")
+                continue
+            covers.add(
+                k,
+                label,
+                radii,
+                str(cover.get("tree", "")),
+                _Claim(agent.name, f"{label} upper", upper),
+            )
+            _check_witness(
+                report, covers.programs, k, label, lower, b.get("witness", []), centers, needed
+            )
+
+
+def _check_witness(
+    report: CheckReport,
+    programs: AgentPrograms,
+    k: int,
+    label: str,
+    lower: Fraction,
+    witness: list[float],
+    centers: list[list[Fraction]],
+    radii: list[Fraction],
+) -> None:
+    """The lower end is attained: the witness lies in the set and phi there >= lower^2."""
+    network = programs.network
+    n = network.n
+    agent = network.agents[k].name
+    if lower <= 0:
+        return
+    if len(witness) != n * len(centers):
+        report.fail(agent, label, "the lower bound has no witness point.")
+        return
+    point = [exact(w, f"{label}.witness") for w in witness]
+    for b, (c, r) in enumerate(zip(centers, radii, strict=True)):
+        if sum((point[b * n + j] - c[j]) ** 2 for j in range(n)) > r * r:
+            report.fail(agent, label, "the witness of the lower bound lies outside the set.")
+            return
+    phi = attained_phi(network, k, label, point, programs)
+    if phi is None:
+        report.fail(agent, label, "the quantity is undefined at the witness.")
+        return
+    if not phi >= _a(lower) * _a(lower):
+        report.fail(
+            agent, label, f"the lower bound {float(lower):.17g} is not attained at its witness."
+        )
