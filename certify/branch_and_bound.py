@@ -170,7 +170,14 @@ def _entry_enclosures(
     radius_hi = domain.radius_hi[owner]
     e_lo = nat.lo[:, :n_entries].copy()  # box program: entries, gradients, (Hessian)
     e_hi = nat.hi[:, :n_entries].copy()
-    ok = ~(nat.invalid | at_c.invalid)
+    # The box is invalid where an entry is; the mean-value form also needs the entries at the
+    # centre and the gradients over the box (not defined at a kink of abs, say).
+    invalid = nat.output_invalid[:, :n_entries].any(axis=1)
+    ok = ~(
+        invalid
+        | at_c.output_invalid[:, :n_entries].any(axis=1)
+        | nat.output_invalid[:, n_entries : n_entries + n_entries * m].any(axis=1)
+    )
     dx_mag = np.maximum(np.abs(dx.lo), np.abs(dx.hi))
     smear = np.zeros(lo.shape)
     with np.errstate(invalid="ignore"):
@@ -202,7 +209,8 @@ def _entry_enclosures(
     width = hi - lo
     smear = np.where(ok[:, None] & np.isfinite(smear), smear, width)
     smear = np.where((smear.max(axis=1) > 0)[:, None], smear, width)
-    return ival.Interval(e_lo, e_hi), nat.invalid, nat.fault, smear
+    fault = np.where(invalid, nat.fault, -1)
+    return ival.Interval(e_lo, e_hi), invalid, fault, smear
 
 
 _UNIT = 2.0**-53
@@ -289,7 +297,8 @@ def _taylor_upper(
     total = sum_up(
         np.concatenate([at_c.hi[:, :1], np.minimum(box_up, ball_up), quad], axis=1), axis=1
     )
-    return np.where(nat.invalid | at_c.invalid, np.inf, total)
+    bad = nat.output_invalid[:, start:].any(axis=1) | at_c.invalid | np.isnan(total)
+    return np.where(bad, np.inf, total)
 
 
 def _lambda_max_upper(n: int, entries: ival.Interval) -> np.ndarray:
@@ -393,9 +402,10 @@ def _phi_lower_at(problem: LocalProblem, quantity: Quantity, points: np.ndarray)
     """Rigorous lower bounds of phi at the given points (Rayleigh quotients for L)."""
     _, values, _n_entries = problem.programs(quantity)
     out = values.evaluate(points, points)
-    lower = np.where(out.invalid, -np.inf, 0.0)
+    undefined = out.output_invalid[:, :_n_entries].any(axis=1)
+    lower = np.where(undefined, -np.inf, 0.0)
     if quantity is Quantity.M:
-        return np.where(out.invalid, -np.inf, out.lo[:, 0])
+        return np.where(undefined, -np.inf, out.lo[:, 0])
     n = problem.n
     mid = np.zeros((points.shape[0], n, n))
     k = 0
@@ -418,7 +428,7 @@ def _phi_lower_at(problem: LocalProblem, quantity: Quantity, points: np.ndarray)
             num = num + (term if a == b else term * ival.Interval(2.0))
             k += 1
     q = num / den
-    return np.where(out.invalid, -np.inf, np.maximum(lower, np.asarray(q.lo)))
+    return np.where(undefined, -np.inf, np.maximum(lower, np.asarray(q.lo)))
 
 
 def maximise(

@@ -27,6 +27,7 @@ from reports import network_summary
 
 if TYPE_CHECKING:  # the producer is imported only by the commands that run it
     from certify.bounds import BoundSettings
+    from certify.check import CheckReport
 
 __all__ = ["DEMO_EXAMPLE", "build_parser", "main", "main_exit"]
 
@@ -80,6 +81,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     console.print(network_summary(network))
     console.print("\n[bold]1. bounds, design and certificate[/bold] (certify run)")
     args.objective, args.rho, args.design = "product", None, None
+    args.no_check = True  # step 2 is the check
     out = Path(args.output)
     code = _certify_and_report(network, BoundSettings(), args, out, f"certify run {spec}")
     console.print("\n[bold]2. independent check[/bold] (certify check)")
@@ -228,6 +230,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
 def _certify_and_report(
     network: Network, settings: BoundSettings, args: argparse.Namespace, out: object, command: str
 ) -> int:
+    import json
+
     from certify.certificate import certificate_json
     from certify.pipeline import certify_network
 
@@ -246,23 +250,36 @@ def _certify_and_report(
     target.mkdir(parents=True, exist_ok=True)
     formats: list[str] = getattr(args, "formats", ["json", "md", "pdf"])
     path = target / "certificate.json"
+    text = certificate_json(run.certificate)
     if "json" in formats:
-        write_text_atomic(path, certificate_json(run.certificate))
-    _print_run(console, run, path if "json" in formats else None)
+        write_text_atomic(path, text)
+    checked = None
+    if run.check.ok and not getattr(args, "no_check", False):
+        from certify.check import check_certificate
+
+        # The written text, read back: the check sees exactly what was filed.
+        checked = check_certificate(json.loads(text))
+    _print_run(console, run, path if "json" in formats else None, checked)
     written = _write_reports(run.certificate, target, formats, [], str(path))
     for item in written:
         if item.name in ("report.md", "report.pdf"):
             console.print(f"wrote {item}")
+    if checked is not None and not checked.ok:
+        return ExitCode.NOT_CERTIFIED
     return ExitCode.OK if run.check.ok else ExitCode.NOT_CERTIFIED
 
 
-def _print_run(console: Console, run: object, path: Path | None) -> None:
+def _print_run(
+    console: Console, run: object, path: Path | None, checked: CheckReport | None = None
+) -> None:
     from certify.pipeline import Certification
 
     assert isinstance(run, Certification)  # noqa: S101 - internal
     cert = run.certificate
     net = run.network
     verdict = cert["verdict"]
+    if checked is not None and not checked.ok:
+        verdict = "did not check"
     style = "bold green" if verdict == "certified" else "bold red"
     console.print(
         f"[{style}]{verdict.upper()}[/{style}]  {net.name}: {len(net)} agents, "
@@ -316,6 +333,23 @@ def _print_run(console: Console, run: object, path: Path | None) -> None:
         console.print(f"[red]failed[/red] {f['agent']} {f['condition']} (slack {f['slack']})")
     if path is not None:
         console.print(f"wrote {path}")
+    if checked is not None:
+        _print_check(console, checked, str(path or "the certificate"), len(net))
+
+
+def _print_check(console: Console, report: CheckReport, name: str, agents: int) -> None:
+    for failure in report.failures:
+        console.print(str(failure))
+    if report.ok:
+        console.print(
+            f"[bold green]VALID[/bold green]: {name} re-verified independently in "
+            f"{report.seconds:.1f} s ({agents} agents, {report.boxes} boxes)"
+        )
+    else:
+        console.print(
+            f"[bold red]INVALID[/bold red]: {name}: {len(report.failures)} failed check(s); "
+            "the certificate did not check, so nothing is certified"
+        )
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
@@ -326,17 +360,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
         report = check_certificate(cert)
     except CertificateError as exc:
         raise UsageError(str(exc)) from None
-    console = _console()
-    for failure in report.failures:
-        console.print(str(failure))
-    if report.ok:
-        console.print(
-            f"VALID: {args.certificate} ({len(cert['agents'])} agents, "
-            f"{report.boxes} boxes re-verified)"
-        )
-        return ExitCode.OK
-    console.print(f"INVALID: {args.certificate}: {len(report.failures)} failed check(s)")
-    return ExitCode.NOT_CERTIFIED
+    _print_check(_console(), report, str(args.certificate), len(cert["agents"]))
+    return ExitCode.OK if report.ok else ExitCode.NOT_CERTIFIED
 
 
 def _read_json(path: Path, what: str = "certificate") -> Any:
@@ -552,6 +577,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="branch-and-bound budget per agent and bound",
     )
     run.add_argument("--steps", type=_positive_int, default=None, help="reach-set steps")
+    run.add_argument(
+        "--no-check",
+        action="store_true",
+        help="do not re-verify the written certificate with the independent checker",
+    )
     run.set_defaults(run=_cmd_run)
     check = sub.add_parser("check", help="independently re-verify a certificate")
     check.add_argument("certificate", metavar="CERT.json")

@@ -12,8 +12,9 @@ range, or any intermediate result is unbounded, is marked invalid and its output
 bound is infinite and :attr:`IntervalProgram.labels` names the subexpression at fault.
 
 Derivatives of ``abs`` are ``sign``, enclosed by its generalised gradient: ``[-1, 1]`` on
-an interval containing zero. ``DiracDelta`` (a second derivative of ``abs``) makes a box
-that meets its kink invalid, so only the natural extension is used there.
+an interval containing zero. ``DiracDelta`` (a second derivative of ``abs``) makes the
+outputs that contain it invalid on a box that meets its kink, and only those: validity is
+tracked per output, so forms that do not need the missing derivative are still used there.
 """
 
 from __future__ import annotations
@@ -40,17 +41,22 @@ class IntervalBatch:
     lo, hi
         Arrays of shape (B, K): output k on box b lies in [lo[b, k], hi[b, k]].
     invalid
-        Boolean array of shape (B,): the expressions are not defined (or not bounded) on
-        the whole box; its outputs are [-inf, inf].
+        Boolean array of shape (B,): some output is not defined (or not bounded) on the
+        whole box.
     fault
         Integer array of shape (B,): index into :attr:`IntervalProgram.labels` of the first
         subexpression that failed on an invalid box, -1 on valid ones.
+    output_invalid
+        Boolean array of shape (B, K): output k is not defined (or not bounded) on box b;
+        its enclosure is [-inf, inf]. The other outputs of the box stay usable (the
+        derivative of ``abs`` at its kink does not spoil ``abs`` itself).
     """
 
     lo: FloatArray
     hi: FloatArray
     invalid: np.ndarray
     fault: np.ndarray
+    output_invalid: np.ndarray
 
 
 def interval_constant(value: sympy.Expr) -> ival.Interval:
@@ -181,17 +187,36 @@ class IntervalProgram:
         """Enclose every output on each box [lo[b], hi[b]] (arrays of shape (B, m))."""
         lo = np.asarray(lo, dtype=float)
         hi = np.asarray(hi, dtype=float)
+        with np.errstate(all="ignore"):
+            return self._evaluate(lo, hi)
+
+    def _evaluate(self, lo: FloatArray, hi: FloatArray) -> IntervalBatch:
         batch = lo.shape[0]
         values: list[ival.Interval] = []
-        invalid = np.zeros(batch, dtype=bool)
-        fault = np.full(batch, -1, dtype=np.int64)
+        # Per slot: index of the first subexpression that failed on each box (-1: none), or
+        # None for a slot that is valid everywhere (constants, variables).
+        faults: list[np.ndarray | None] = []
 
-        def mark(bad: np.ndarray, index: int) -> None:
-            new = bad & ~invalid
-            fault[new] = index
-            invalid[...] = invalid | bad
+        def inherit(args: tuple[int, ...]) -> np.ndarray | None:
+            out: np.ndarray | None = None
+            for a in args:
+                f = faults[a]
+                if f is None:
+                    continue
+                out = f.copy() if out is None else np.where(out >= 0, out, f)
+            return out
+
+        def mark(fault: np.ndarray | None, bad: np.ndarray, index: int) -> np.ndarray | None:
+            bad = np.broadcast_to(bad, (batch,))
+            if not bad.any():
+                return fault
+            if fault is None:
+                fault = np.full(batch, -1, dtype=np.int64)
+            fault[(fault < 0) & bad] = index
+            return fault
 
         for index, (op, data, args) in enumerate(self._ops):
+            fault = inherit(args)
             if op == "var":
                 k = int(data)  # type: ignore[call-overload]
                 value = ival.Interval(lo[:, k].copy(), hi[:, k].copy())
@@ -207,22 +232,22 @@ class IntervalProgram:
                     value = value * values[a]
             elif op == "div":
                 den = values[args[1]]
-                mark(np.broadcast_to((den.lo <= 0) & (den.hi >= 0), (batch,)), index)
+                fault = mark(fault, (den.lo <= 0) & (den.hi >= 0), index)
                 value = values[args[0]] / den
             elif op == "pown":
                 value = ival.pown(values[args[0]], int(data))  # type: ignore[call-overload]
             elif op == "sqrt":
                 arg = values[args[0]]
-                mark(np.broadcast_to(arg.lo < 0, (batch,)), index)
+                fault = mark(fault, arg.lo < 0, index)
                 value = ival.sqrt(arg)
             elif op == "powq":
                 arg = values[args[0]]
                 q = data if isinstance(data, Fraction) else Fraction(str(data))
-                mark(np.broadcast_to(arg.lo <= 0 if q < 0 else arg.lo < 0, (batch,)), index)
+                fault = mark(fault, arg.lo <= 0 if q < 0 else arg.lo < 0, index)
                 value = ival.pow(arg, ival.Interval(q))
             elif op == "log":
                 arg = values[args[0]]
-                mark(np.broadcast_to(arg.lo <= 0, (batch,)), index)
+                fault = mark(fault, arg.lo <= 0, index)
                 value = ival.log(arg)
             elif op == "sign":
                 arg = values[args[0]]
@@ -231,21 +256,31 @@ class IntervalProgram:
                 value = ival.Interval(np.asarray(s_lo, float), np.asarray(s_hi, float))
             elif op == "delta":
                 arg = values[args[0]]
-                mark(np.broadcast_to((arg.lo <= 0) & (arg.hi >= 0), (batch,)), index)
+                fault = mark(fault, (arg.lo <= 0) & (arg.hi >= 0), index)
                 zero = np.zeros(np.broadcast(arg.lo, arg.hi).shape)
                 value = ival.Interval(zero, zero.copy())
             else:  # unary
                 fn: Callable[[ival.Interval], ival.Interval] = data  # type: ignore[assignment]
                 value = fn(values[args[0]])
             values.append(value)
-        out_lo = np.empty((batch, len(self.outputs)))
-        out_hi = np.empty((batch, len(self.outputs)))
+            faults.append(fault)
+        n_out = len(self.outputs)
+        out_lo = np.empty((batch, n_out))
+        out_hi = np.empty((batch, n_out))
+        out_fault = np.full((batch, n_out), -1, dtype=np.int64)
         for k, slot in enumerate(self.outputs):
             v = values[slot]
             out_lo[:, k] = np.broadcast_to(np.asarray(v.lo, float), (batch,))
             out_hi[:, k] = np.broadcast_to(np.asarray(v.hi, float), (batch,))
-        unbounded = np.asarray(~(np.isfinite(out_lo) & np.isfinite(out_hi)).all(axis=1))
-        mark(unbounded, self._unbounded_label)
-        out_lo[invalid] = -np.inf
-        out_hi[invalid] = np.inf
-        return IntervalBatch(out_lo, out_hi, invalid, fault)
+            f = faults[slot]
+            if f is not None:
+                out_fault[:, k] = f
+        unbounded = ~(np.isfinite(out_lo) & np.isfinite(out_hi))
+        out_fault = np.where((out_fault < 0) & unbounded, self._unbounded_label, out_fault)
+        output_invalid = out_fault >= 0
+        out_lo[output_invalid] = -np.inf
+        out_hi[output_invalid] = np.inf
+        invalid = output_invalid.any(axis=1)
+        first = np.argmax(output_invalid, axis=1)
+        fault = np.where(invalid, out_fault[np.arange(batch), first], -1)
+        return IntervalBatch(out_lo, out_hi, invalid, fault, output_invalid)

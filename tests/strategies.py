@@ -86,3 +86,101 @@ def spec_mapping(draw: st.DrawFn) -> dict[str, Any]:
         del k
     spec["agents"] = agents
     return spec
+
+
+#: Terms of the chain property test: g(d) for a difference, own or neighbour component d,
+#: from the whole whitelist; rational ones have denominators bounded away from zero.
+CHAIN_TERMS = [
+    "sin({d})",
+    "cos({d})",
+    "tanh({d})",
+    "atan({d})",
+    "{d}/(1 + ({d})**2)",
+    "cos({d})*({d})",
+    "exp(-({d})**2)",
+    "sqrt(1 + ({d})**2)",
+    "abs({d})",
+    "sinh({d})/(2 + cosh({d}))",
+    "({d})**3/(3 + ({d})**4)",
+    "tanh({d})/(1 + exp(-({d})))",
+    "sin({d})*tanh({d})",
+    "k*({d})",
+]
+SELF_TERMS = ["-0.1*{x}", "-0.1*({x})**3", "-0.05*abs({x})", "0.1*cos({x})", "-k*atan({x})"]
+
+
+def _weight(draw: st.DrawFn, low: str = "1/20", high: str = "1/2") -> str:
+    w = draw(st.fractions(min_value=low, max_value=high, max_denominator=40))
+    sign = draw(st.sampled_from(["", "-"]))
+    return f"{sign}{w.numerator}/{w.denominator}"
+
+
+@st.composite
+def chain_spec(draw: st.DrawFn) -> dict[str, Any]:
+    """A random network for the whole chain: run, then check.
+
+    State dimension 1 to 3, 1 to 6 agents, a random directed graph (agents without
+    neighbours, cycles, chords), random x0, v_max, T, tau and lambda, explicit f or the
+    coupling template, terms from :data:`CHAIN_TERMS` and :data:`SELF_TERMS`.
+    """
+    n = draw(st.integers(1, 3))
+    state = ["x", "y", "z"][:n]
+    count = draw(st.integers(1, 6))
+    names = [f"a{k}" for k in range(count)]
+    T = draw(st.fractions(min_value="1/5", max_value=1, max_denominator=20))
+    tau = T * draw(st.fractions(min_value="1/5", max_value="4/5", max_denominator=10))
+    spec: dict[str, Any] = {
+        "name": "chain",
+        "state": state,
+        "horizon": {"T": str(T), "tau": str(tau)},
+        "parameters": {"k": str(draw(st.fractions(min_value="1/20", max_value="3/10")))},
+    }
+    if draw(st.booleans()):
+        spec["design"] = {"lambda": str(draw(st.sampled_from(["1/4", "1/2", "2/3"])))}
+    use_template = draw(st.booleans())
+    if use_template:
+        term = draw(st.sampled_from(CHAIN_TERMS))
+        spec["coupling"] = {
+            "pair": [f"{_weight(draw)}*" + term.format(d=f"({c}_j - {c})") for c in state]
+        }
+        if draw(st.booleans()):
+            own = draw(st.sampled_from(SELF_TERMS))
+            spec["coupling"]["self"] = [own.format(x=c) for c in state]
+    agents = []
+    for name in names:
+        others = [m for m in names if m != name]
+        neighbors = (
+            draw(st.lists(st.sampled_from(others), unique=True, max_size=3)) if others else []
+        )
+        agent: dict[str, Any] = {
+            "name": name,
+            "x0": [
+                str(draw(st.fractions(min_value=-2, max_value=2, max_denominator=8))) for _ in state
+            ],
+            "v_max": str(draw(st.fractions(min_value="1/10", max_value=2, max_denominator=20))),
+            "neighbors": neighbors,
+        }
+        if not use_template or draw(st.booleans()):
+            rows = []
+            for c in state:
+                parts = (
+                    [draw(st.sampled_from(SELF_TERMS)).format(x=c)] if draw(st.booleans()) else []
+                )
+                for j in neighbors:
+                    arg = draw(st.sampled_from([f"({c}_{j} - {c})", f"{c}_{j}", c]))
+                    parts.append(
+                        f"{_weight(draw)}*" + draw(st.sampled_from(CHAIN_TERMS)).format(d=arg)
+                    )
+                if not parts:
+                    parts.append(
+                        f"{_weight(draw)}*" + draw(st.sampled_from(CHAIN_TERMS)).format(d=c)
+                    )
+                rows.append(" + ".join(parts))
+            agent["f"] = rows
+        if draw(st.booleans()):
+            agent["lambda"] = str(
+                draw(st.fractions(min_value="1/10", max_value="9/10", max_denominator=10))
+            )
+        agents.append(agent)
+    spec["agents"] = agents
+    return spec

@@ -7,9 +7,10 @@ encloses the expressions on a whole batch of boxes and no SymPy tree is walked p
 arithmetic is arb's own (ball arithmetic with rigorous error bounds); nothing here rounds by
 hand.
 
-Domains are arb's too: a square root or logarithm of a ball that reaches below zero, a
-division by a ball that contains zero, a pole of ``tan`` inside a ball, give an
-indeterminate (non-finite) ball, and every later operation on it stays non-finite, so a box
+Monotone functions (exp, log, sqrt, tanh, atan, sinh, and cosh on each side of 0) are
+evaluated at the ball's end points, which gives their range; the others (sin, cos) by arb.
+A square root or logarithm of a ball that reaches below zero, a division by a ball that
+contains zero, a pole of ``tan`` inside a ball, give an indeterminate (non-finite) ball, and every later operation on it stays non-finite, so a box
 on which some operation leaves its domain is recognised at the outputs
 (:func:`finite_mask`). ``sign`` (the derivative of ``abs``) is enclosed by its generalised
 gradient ``[-1, 1]`` on a ball that contains zero; ``DiracDelta`` (a derivative of ``sign``)
@@ -72,26 +73,77 @@ def _delta(x: flint.arb) -> flint.arb:
 def _rational_power(p: int, q: int) -> Callable[[flint.arb], flint.arb]:
     """x ** (p/q) for x >= 0 (the real principal branch); indeterminate below zero."""
 
-    def power(x: flint.arb) -> flint.arb:
+    def fn(x: flint.arb) -> flint.arb:
         if not x >= 0:
             return flint.arb.nan()
-        root = x.sqrt() if q == 2 else x.root(q)
-        return power(root, p) if p >= 0 else 1 / power(root, -p)
+        ends = [x.lower(), x.upper()]
+        root = [e.sqrt() if q == 2 else e.root(q) for e in ends]
+        r = root[0].union(root[1])
+        return power(r, p) if p >= 0 else 1 / power(r, -p)
 
-    return power
+    return fn
+
+
+def _monotone(name: str) -> Callable[[flint.arb], flint.arb]:
+    """A monotone function by its values at the ball's end points.
+
+    arb evaluates a function on a wide ball from its midpoint and a derivative bound, which
+    for exp, tanh or cosh can be far wider than the range (tanh on [-2, 2] comes out as
+    [-52.7, 52.7]); the end points give the range itself.
+    """
+    method = operator.methodcaller(name)
+
+    def fn(x: flint.arb) -> flint.arb:
+        if not x.is_finite():
+            return flint.arb.nan()
+        return method(x.lower()).union(method(x.upper()))
+
+    return fn
+
+
+def _log(x: flint.arb) -> flint.arb:
+    if not x > 0:
+        return flint.arb.nan()
+    return x.lower().log().union(x.upper().log())
+
+
+def _sqrt(x: flint.arb) -> flint.arb:
+    if not x >= 0:
+        return flint.arb.nan()
+    return x.lower().sqrt().union(x.upper().sqrt())
+
+
+def _cosh(x: flint.arb) -> flint.arb:
+    if not x.is_finite():
+        return flint.arb.nan()
+    a, b = x.lower(), x.upper()
+    ends = a.cosh().union(b.cosh())
+    return ends.union(flint.arb(1)) if x.contains(0) else ends
+
+
+def _tan(x: flint.arb) -> flint.arb:
+    # arb's tan of the whole ball is not finite when it contains a pole; otherwise tan is
+    # increasing on the ball and its end points give the range.
+    if not x.tan().is_finite():
+        return flint.arb.nan()
+    return x.lower().tan().union(x.upper().tan())
+
+
+def _abs(x: flint.arb) -> flint.arb:
+    return abs(x).nonnegative_part()
 
 
 _UNARY: dict[type, Callable[[flint.arb], flint.arb]] = {
     sympy.sin: operator.methodcaller("sin"),
     sympy.cos: operator.methodcaller("cos"),
-    sympy.tan: operator.methodcaller("tan"),
-    sympy.exp: operator.methodcaller("exp"),
-    sympy.log: operator.methodcaller("log"),
-    sympy.tanh: operator.methodcaller("tanh"),
-    sympy.atan: operator.methodcaller("atan"),
-    sympy.sinh: operator.methodcaller("sinh"),
-    sympy.cosh: operator.methodcaller("cosh"),
-    sympy.Abs: abs,
+    sympy.tan: _tan,
+    sympy.exp: _monotone("exp"),
+    sympy.log: _log,
+    sympy.tanh: _monotone("tanh"),
+    sympy.atan: _monotone("atan"),
+    sympy.sinh: _monotone("sinh"),
+    sympy.cosh: _cosh,
+    sympy.Abs: _abs,
     sympy.sign: operator.methodcaller("sgn"),
 }
 
@@ -188,7 +240,7 @@ class ArbProgram:
             elif op == "mul":
                 value = values[args[0]]
                 for a in args[1:]:
-                    value = value * values[a]
+                    value = _multiply(value, values[a])
             else:
                 value = _apply(data, values[args[0]])
             values.append(value)
@@ -203,26 +255,41 @@ class ArbProgram:
         return out
 
 
-def power(x: flint.arb, k: int) -> flint.arb:
-    """x ** k for an integer k >= 0 by multiplication.
+def _point_power(x: flint.arb, k: int) -> flint.arb:
+    out = flint.arb(1)
+    for _ in range(k):
+        out = out * x
+    return out
 
-    python-flint's ``**`` returns an indeterminate ball for a ball whose midpoint is exactly
-    0, so powers are built from products here. An even power is taken of |x| and clipped to
-    [0, inf), so its upper end is exactly sup |x|^k up to rounding; an odd one is x times it.
+
+def power(x: flint.arb, k: int) -> flint.arb:
+    """x ** k for an integer k >= 0, from the powers of the ball's end points.
+
+    x^k is monotone on each side of 0, so its range over the ball is spanned by the end
+    points' powers (and 0 for an even power of a ball that contains 0). python-flint's own
+    ``**`` is not used: it returns an indeterminate ball when the midpoint is exactly 0.
     """
     if k == 0:
         return flint.arb(1)
-    if k % 2 == 1:
-        return x if k == 1 else x * power(x, k - 1)
-    base = abs(x)
-    out = flint.arb(1)
-    while k:
-        if k & 1:
-            out = (out * base).nonnegative_part()
-        k >>= 1
-        if k:
-            base = (base * base).nonnegative_part()
-    return out
+    if not x.is_finite():
+        return flint.arb.nan()
+    ends = _point_power(x.lower(), k).union(_point_power(x.upper(), k))
+    if k % 2 == 0:
+        ends = ends.nonnegative_part()
+        if x.contains(0):
+            ends = ends.union(flint.arb(0))
+    return ends
+
+
+def interval_product(x: flint.arb, y: flint.arb) -> flint.arb:
+    """x * y from the products of the end points (the hull of the four corners).
+
+    A ball product is m1 m2 +- (|m1| r2 + |m2| r1 + r1 r2): for wide balls its lower end
+    falls far below the true range ([1, 20] * [1, 20] gives about [-180, 400]), which would
+    make a positive denominator appear to contain 0.
+    """
+    a, b, c, d = x.lower(), x.upper(), y.lower(), y.upper()
+    return (a * c).union(a * d).union(b * c).union(b * d)
 
 
 def _power_op(k: int) -> Callable[[flint.arb], flint.arb]:
@@ -234,9 +301,23 @@ def _power_op(k: int) -> Callable[[flint.arb], flint.arb]:
 
 def _inverse_power_op(k: int) -> Callable[[flint.arb], flint.arb]:
     def fn(x: flint.arb) -> flint.arb:
-        return 1 / power(x, k)
+        p = power(x, k)
+        if p.contains(0) or not p.is_finite():
+            return flint.arb.nan()
+        # 1/p is monotone on a ball that excludes 0: its end points give the range.
+        return (1 / p.lower()).union(1 / p.upper())
 
     return fn
+
+
+def _multiply(x: Any, y: Any) -> Any:
+    """Products of balls: by a constant (a point, to working precision) arb's own product,
+    which is then as tight as it gets; of two varying balls the product of end points."""
+    if isinstance(x, np.ndarray) and isinstance(y, np.ndarray):
+        out = np.empty(x.shape, dtype=object)
+        out[:] = [interval_product(a, b) for a, b in zip(x, y, strict=True)]
+        return out
+    return x * y
 
 
 def _apply(fn: Callable[[Any], Any], value: Any) -> Any:

@@ -275,6 +275,14 @@ def _prove(
         if len(task.radii) != len(blocks) or any(r < 0 for r in task.radii):
             outcomes[t].problem = "the cover's domain radii do not match the agent's blocks."
             continue
+        key = (compiled.f(task.agent), len(agent.neighbors), task.kind)
+        if key not in programs:
+            programs[key] = compiled.programs(task.agent, task.kind)
+        if programs[key].trivial:
+            # phi is identically zero: every claim >= 0 holds without a cover.
+            if task.claim < 0:
+                outcomes[t].problem = "a norm bound is negative."
+            continue
         lo0, hi0 = root_box(centers, task.radii)
         try:
             lo, hi, pruned = leaves_of(task.tree, lo0, hi0)
@@ -293,11 +301,6 @@ def _prove(
         if outcomes[t].problem is not None:
             continue
         keep = ~pruned & selected
-        key = (compiled.f(task.agent), len(agent.neighbors), task.kind)
-        if key not in programs:
-            programs[key] = compiled.programs(task.agent, task.kind)
-        if programs[key].trivial:
-            continue
         groups.setdefault(key, []).append(
             _Leaves(
                 t,

@@ -1,0 +1,94 @@
+"""The invariant of the whole chain: every certificate that run certifies passes check.
+
+Random networks (``tests/strategies.chain_spec``) go through bounds, design, certificate
+and the independent checker. Each must either be certified and check, or be refused with
+a reason that names an agent; no warning of any library may escape. The quick profile runs
+in the default suite; ``python -m pytest -m slow`` runs the long one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import pytest
+from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import strategies as st
+
+from certify.bounds import BoundSettings
+from certify.certificate import certificate_json
+from certify.check import check_certificate
+from certify.errors import NotCertifiableError
+from certify.pipeline import certify_network
+from dynamics import load_network, network_from_mapping
+from tests.strategies import chain_spec
+
+REGRESSIONS = Path(__file__).parent / "regressions"
+
+#: Budgets drawn per example: the tiny ones exercise covers cut short by the budget.
+BUDGETS = st.sampled_from([4, 12, 40, 400, 2000])
+
+OUTCOMES: Counter[str] = Counter()
+
+
+def _chain(spec: dict[str, Any], budget: int) -> str:
+    """Run then check; returns the outcome, raising on any broken promise."""
+    network = network_from_mapping(spec, "chain")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            run = certify_network(network, BoundSettings(tol=0.01, max_boxes=budget))
+        except NotCertifiableError as exc:
+            text = str(exc)
+            assert text.startswith("Agent '"), text
+            assert "DiracDelta" not in text and "Derivative" not in text, text
+            return "refused: " + ("no reach-set enclosure" if "enclosure exists" in text else text)
+        if not run.check.ok:
+            return "design infeasible"
+        report = check_certificate(json.loads(certificate_json(run.certificate)))
+    if not report.ok and os.environ.get("CHAIN_FAILURES"):
+        folder = Path(os.environ["CHAIN_FAILURES"])
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / f"fail-{len(list(folder.iterdir()))}.json").write_text(
+            json.dumps({"spec": spec, "budget": budget})
+        )
+    assert report.ok, (json.dumps(spec), [str(f) for f in report.failures])
+    return "certified and checked"
+
+
+#: No shrinking: a failing network is printed as drawn (shrinking a chain run takes minutes).
+PHASES = [Phase.explicit, Phase.reuse, Phase.generate]
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=list(HealthCheck), phases=PHASES)
+@given(chain_spec(), BUDGETS)
+def test_every_certificate_checks(spec: dict[str, Any], budget: int) -> None:
+    _chain(spec, budget)
+
+
+@pytest.mark.slow
+@settings(max_examples=300, deadline=None, suppress_health_check=list(HealthCheck), phases=PHASES)
+@given(chain_spec(), BUDGETS)
+def test_every_certificate_checks_slow(spec: dict[str, Any], budget: int) -> None:
+    OUTCOMES[_chain(spec, budget)] += 1
+
+
+@pytest.mark.slow
+def test_slow_profile_figures() -> None:
+    """Prints the slow run's figures (run after the slow property test)."""
+    print(dict(OUTCOMES))  # noqa: T201
+
+
+@pytest.mark.parametrize("path", sorted(REGRESSIONS.glob("*.yaml")), ids=lambda p: p.stem)
+def test_regression_networks(path: Path) -> None:
+    """Networks whose certificates once failed their check."""
+    budget = 40 if "budget40" in path.stem else 20_000
+    network = load_network(str(path))
+    run = certify_network(network, BoundSettings(tol=0.01, max_boxes=budget))
+    assert run.check.ok
+    report = check_certificate(json.loads(certificate_json(run.certificate)))
+    assert report.ok, [str(f) for f in report.failures]
