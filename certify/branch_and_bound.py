@@ -172,7 +172,7 @@ def _entry_enclosures(
     e_hi = nat.hi[:, :n_entries].copy()
     # The box is invalid where an entry is; the mean-value form also needs the entries at the
     # centre and the gradients over the box (not defined at a kink of abs, say).
-    invalid = nat.output_invalid[:, :n_entries].any(axis=1)
+    invalid = np.asarray(nat.output_invalid[:, :n_entries].any(axis=1))
     ok = ~(
         invalid
         | at_c.output_invalid[:, :n_entries].any(axis=1)

@@ -127,7 +127,7 @@ class CheckerConfirmation:
                     continue
                 square = flint.arb(limit) * flint.arb(limit)
                 loose = [pos for pos, value in outcome.unproven if not value <= square]
-                for pos, value in outcome.unproven:
+                for _pos, value in outcome.unproven:
                     if value <= square:
                         kept[k] = _larger(kept[k], value)
                 trees[k], only[k] = repaired_tree(trees[k], lo0, hi0, loose)

@@ -280,7 +280,7 @@ class IntervalProgram:
         output_invalid = out_fault >= 0
         out_lo[output_invalid] = -np.inf
         out_hi[output_invalid] = np.inf
-        invalid = output_invalid.any(axis=1)
+        invalid = np.asarray(output_invalid.any(axis=1))
         first = np.argmax(output_invalid, axis=1)
         fault = np.where(invalid, out_fault[np.arange(batch), first], -1)
         return IntervalBatch(out_lo, out_hi, invalid, fault, output_invalid)

@@ -9,8 +9,8 @@ involved. Each distinct f_i is compiled once to a straight-line arb program
 in batches (:mod:`certify.check.covers`).
 
 The producer may call :func:`prove_covers`, :func:`proven_claim`, :func:`repaired_tree`,
-:func:`attained_phi` and :func:`proven_lower` before it writes a certificate, so that it states only numbers this
-checker reproduces; the checker itself never calls the producer.
+:func:`attained_phi` and :func:`proven_lower` before it writes a certificate, so that it
+states only numbers this checker reproduces; the checker itself never calls the producer.
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ from certify.check.covers import (
     repaired_tree,
     root_box,
 )
-from certify.check.quantities import AgentPrograms
 from certify.check.errors import CertificateError
+from certify.check.quantities import AgentPrograms
 from certify.check.reading import FORMAT, load_certificate
 from certify.check.report import CheckReport, Failure
 from certify.check.sections import check_sections

@@ -10,8 +10,9 @@ hand.
 Monotone functions (exp, log, sqrt, tanh, atan, sinh, and cosh on each side of 0) are
 evaluated at the ball's end points, which gives their range; the others (sin, cos) by arb.
 A square root or logarithm of a ball that reaches below zero, a division by a ball that
-contains zero, a pole of ``tan`` inside a ball, give an indeterminate (non-finite) ball, and every later operation on it stays non-finite, so a box
-on which some operation leaves its domain is recognised at the outputs
+contains zero, a pole of ``tan`` inside a ball, give an indeterminate (non-finite) ball,
+and every later operation on it stays non-finite, so a box on which some operation leaves
+its domain is recognised at the outputs
 (:func:`finite_mask`). ``sign`` (the derivative of ``abs``) is enclosed by its generalised
 gradient ``[-1, 1]`` on a ball that contains zero; ``DiracDelta`` (a derivative of ``sign``)
 is zero off its kink and non-finite on a ball that meets it, so only forms that do not need
@@ -96,7 +97,8 @@ def _monotone(name: str) -> Callable[[flint.arb], flint.arb]:
     def fn(x: flint.arb) -> flint.arb:
         if not x.is_finite():
             return flint.arb.nan()
-        return method(x.lower()).union(method(x.upper()))
+        low: flint.arb = method(x.lower())
+        return low.union(method(x.upper()))
 
     return fn
 
@@ -273,12 +275,12 @@ def power(x: flint.arb, k: int) -> flint.arb:
         return flint.arb(1)
     if not x.is_finite():
         return flint.arb.nan()
-    ends = _point_power(x.lower(), k).union(_point_power(x.upper(), k))
-    if k % 2 == 0:
-        ends = ends.nonnegative_part()
-        if x.contains(0):
-            ends = ends.union(flint.arb(0))
-    return ends
+    a, b = x.lower(), x.upper()
+    if k % 2 == 1:
+        return _point_power(a, k).union(_point_power(b, k))
+    small, large = abs(a).min(abs(b)), abs(a).max(abs(b))
+    low = flint.arb(0) if x.contains(0) else _point_power(small, k)
+    return low.union(_point_power(large, k)).nonnegative_part()
 
 
 def interval_product(x: flint.arb, y: flint.arb) -> flint.arb:

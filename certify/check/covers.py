@@ -132,7 +132,7 @@ def leaves_of(
         if token in ("L", "P"):
             los.append(lo)
             his.append(hi)
-            pruned.append(token == "P")
+            pruned.append(token == "P")  # noqa: S105 - a tree token
             continue
         d = int(match.group(1))
         if d >= m:
@@ -192,8 +192,8 @@ def repaired_tree(
     for match in _TOKEN.finditer(tree):
         token = match.group(0)
         if token in ("L", "P"):
-            if k in wanted and token == "P":
-                token = "L"
+            if k in wanted and token == "P":  # noqa: S105
+                token = "L"  # noqa: S105
                 changed.add(new)
                 new += 1
             elif k in wanted:
@@ -311,8 +311,8 @@ def _prove(
                 [_arb(r) for r in task.radii],
             )
         )
-    for key, members in groups.items():
-        _prove_group(programs[key], members, tasks, outcomes)
+    for group, members in groups.items():
+        _prove_group(programs[group], members, tasks, outcomes)
     return outcomes
 
 

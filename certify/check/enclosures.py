@@ -90,14 +90,21 @@ class BoxBatch:
         return BoxBatch(self.lo[keep], self.hi[keep], self.centers[keep], self.radii[keep])
 
 
+def _total(terms: list[ArbArray]) -> ArbArray:
+    out = terms[0]
+    for t in terms[1:]:
+        out = out + t
+    return out
+
+
 def _linear_max(g: list[ArbArray], batch: BoxBatch, n: int, blocks: int, upper: bool) -> ArbArray:
     """sum_b of max (or min) of g_b.(x_b - c_b) over box_b meet ball_b, per box."""
     total: ArbArray | None = None
     for b in range(blocks):
         idx = range(b * n, (b + 1) * n)
-        box_term = sum((g[v] * batch.dx[v] for v in idx), flint.arb(0))
-        shift = sum((g[v] * batch.offset[v] for v in idx), flint.arb(0))
-        norm = map_arb(lambda x: x.sqrt(), sum((g[v] * g[v] for v in idx), flint.arb(0)))
+        box_term: ArbArray = _total([g[v] * batch.dx[v] for v in idx])
+        shift = _total([g[v] * batch.offset[v] for v in idx])
+        norm = map_arb(lambda x: x.sqrt(), _total([g[v] * g[v] for v in idx]))
         if upper:
             ball_term = map_arb(_upper, shift + batch.radii[:, b] * norm)
             term = np.empty(box_term.shape[0], dtype=object)
@@ -111,12 +118,16 @@ def _linear_max(g: list[ArbArray], batch: BoxBatch, n: int, blocks: int, upper: 
     return total
 
 
-def _entry_ends_natural(q: QuantityPrograms, batch: BoxBatch) -> tuple[list, list]:
+def _entry_ends_natural(
+    q: QuantityPrograms, batch: BoxBatch
+) -> tuple[list[ArbArray], list[ArbArray]]:
     values = q.entries.evaluate(batch.box)
     return [map_arb(_lower, v) for v in values], [map_arb(_upper, v) for v in values]
 
 
-def _entry_ends_mean_value(q: QuantityPrograms, batch: BoxBatch) -> tuple[list, list]:
+def _entry_ends_mean_value(
+    q: QuantityPrograms, batch: BoxBatch
+) -> tuple[list[ArbArray], list[ArbArray]]:
     m = q.m
     at_c = q.entries.evaluate(batch.point)
     grads = q.gradients.evaluate(batch.box)
@@ -134,7 +145,8 @@ def _entry_ends_mean_value(q: QuantityPrograms, batch: BoxBatch) -> tuple[list, 
 
 
 def _taylor_upper(q: QuantityPrograms, batch: BoxBatch) -> ArbArray:
-    assert q.hessian is not None and q.phi_and_gradient is not None  # noqa: S101 - M only
+    if q.hessian is None or q.phi_and_gradient is None:  # pragma: no cover - M only
+        raise ValueError("The Taylor form applies to M only.")
     m = q.m
     at_c = q.phi_and_gradient.evaluate(batch.point)
     hess = q.hessian.evaluate(batch.box)
@@ -163,10 +175,7 @@ def form_upper(q: QuantityPrograms, form: str, batch: BoxBatch) -> ArbArray:
         out = _taylor_upper(q, batch)
     else:
         lows, ups = (_entry_ends_natural if form == "natural" else _entry_ends_mean_value)(q, batch)
-        if q.kind == "M":
-            out = ups[0]
-        else:
-            out = lambda_max_upper(q.n, lows, ups)
+        out = ups[0] if q.kind == "M" else lambda_max_upper(q.n, lows, ups)
     ok = finite_mask(out)
     if not ok.all():
         out = out.copy()

@@ -99,11 +99,11 @@ def lambda_max_upper(n: int, lo: Sequence[ArbArray], up: Sequence[ArbArray]) -> 
     if n == 1:
         return np.asarray(up[0])
     if n == 2:
-        a, c = up[0], up[2]
-        b = _larger_magnitude(lo[1], up[1])
-        lam = (a + c) / 2 + map_arb(
+        g00, g11 = up[0], up[2]
+        g01 = _larger_magnitude(lo[1], up[1])
+        lam = (g00 + g11) / 2 + map_arb(
             lambda v: v.nonnegative_part().sqrt(),
-            map_arb(lambda v: power(v, 2), (a - c) / 2) + b * b,
+            map_arb(lambda v: power(v, 2), (g00 - g11) / 2) + g01 * g01,
         )
         return map_arb(lambda v: v.upper(), lam)
     batch = lo[0].shape[0]
@@ -118,9 +118,9 @@ def lambda_max_upper(n: int, lo: Sequence[ArbArray], up: Sequence[ArbArray]) -> 
         for a in range(n)
     ]
     # Gershgorin on H.
-    gersh = None
+    gersh: ArbArray | None = None
     for a in range(n):
-        row = H[a][0]
+        row: ArbArray = H[a][0]
         for b in range(1, n):
             row = row + H[a][b]
         row = map_arb(lambda v: v.upper(), row)
@@ -131,9 +131,9 @@ def lambda_max_upper(n: int, lo: Sequence[ArbArray], up: Sequence[ArbArray]) -> 
     Hf = [[np.where(finite, _floats(H[a][b]), 0.0) for b in range(n)] for a in range(n)]
     x = [np.maximum(v, 2.0**-20) for v in _power_vector(Hf)]
     xa = [_arbs(v) for v in x]
-    cw = None
+    cw: ArbArray | None = None
     for a in range(n):
-        acc = H[a][0] * xa[0]
+        acc: ArbArray = H[a][0] * xa[0]
         for b in range(1, n):
             acc = acc + H[a][b] * xa[b]
         ratio = map_arb(lambda v: v.upper(), acc / xa[a])
@@ -217,7 +217,8 @@ def _positive_definite(n: int, shift: ArbArray, mid: list[list[ArbArray]]) -> np
         pivot = a[k][k]
         positive = np.fromiter((bool(p > 0) for p in pivot), dtype=bool, count=batch)
         ok &= positive
-        safe = np.where(positive, pivot, flint.arb(1))
+        safe = pivot.copy()
+        safe[~positive] = flint.arb(1)
         for r in range(k + 1, n):
             factor = a[r][k] / safe
             for c in range(k + 1, n):
@@ -233,16 +234,18 @@ def lambda_max_lower(n: int, entries: Sequence[flint.arb]) -> flint.arb:
     if n == 1:
         return entries[0].lower()
     if n == 2:
-        a, b, c = entries
-        return ((a + c) / 2 + (power((a - c) / 2, 2) + b * b).nonnegative_part().sqrt()).lower()
+        e00, e01, e11 = entries
+        radicand = power((e00 - e11) / 2, 2) + e01 * e01
+        return ((e00 + e11) / 2 + radicand.nonnegative_part().sqrt()).lower()
     G = [[entries[entry_index(n, r, c)] for c in range(n)] for r in range(n)]
     Gf = [[np.array([float(G[r][c].mid())]) for c in range(n)] for r in range(n)]
     u = [flint.arb(float(v[0])) for v in _power_vector(Gf)]
     num = flint.arb(0)
+    den = flint.arb(0)
     for r in range(n):
+        den = den + u[r] * u[r]
         for c in range(n):
             num = num + u[r] * G[r][c] * u[c]
-    den = sum((v * v for v in u), flint.arb(0))
     if not den > 0:
         return flint.arb(0)
     return (num / den).lower()

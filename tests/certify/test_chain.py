@@ -45,7 +45,8 @@ def _chain(spec: dict[str, Any], budget: int) -> str:
         except NotCertifiableError as exc:
             text = str(exc)
             assert text.startswith("Agent '"), text
-            assert "DiracDelta" not in text and "Derivative" not in text, text
+            assert "DiracDelta" not in text, text
+            assert "Derivative" not in text, text
             return "refused: " + ("no reach-set enclosure" if "enclosure exists" in text else text)
         if not run.check.ok:
             return "design infeasible"
@@ -80,13 +81,13 @@ def test_every_certificate_checks_slow(spec: dict[str, Any], budget: int) -> Non
 @pytest.mark.slow
 def test_slow_profile_figures() -> None:
     """Prints the slow run's figures (run after the slow property test)."""
-    print(dict(OUTCOMES))  # noqa: T201
+    print(dict(OUTCOMES))
 
 
 @pytest.mark.parametrize("path", sorted(REGRESSIONS.glob("*.yaml")), ids=lambda p: p.stem)
 def test_regression_networks(path: Path) -> None:
     """Networks whose certificates once failed their check."""
-    budget = 40 if "budget40" in path.stem else 20_000
+    budget = int(path.stem.rsplit("budget", 1)[1]) if "budget" in path.stem else 20_000
     network = load_network(str(path))
     run = certify_network(network, BoundSettings(tol=0.01, max_boxes=budget))
     assert run.check.ok

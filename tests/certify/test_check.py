@@ -14,11 +14,11 @@ from typing import Any
 import pytest
 
 from certify.bounds import BoundSettings
-from certify.certificate import spec_sha256
+from certify.certificate import certificate_json, spec_sha256
 from certify.check import check_certificate
 from certify.cli import main
 from certify.pipeline import certify_network
-from dynamics import load_network, parse_spec_text
+from dynamics import example_names, load_network, parse_spec_text
 
 LINE = """
 name: line3
@@ -117,6 +117,43 @@ TAMPERINGS: list[tuple[str, Callable[[dict[str, Any]], None], str]] = [
     ),
     ("cover marked pruned", lambda c: _agent(c, "b")["M"]["cover"].__setitem__("tree", "P"), "M"),
     (
+        "a box removed from a cover",
+        lambda c: _agent(c, "b")["M"]["cover"].__setitem__(
+            "tree", _agent(c, "b")["M"]["cover"]["tree"][:-1]
+        ),
+        "M upper",
+    ),
+    (
+        "a leaf of a cover marked pruned",
+        lambda c: _agent(c, "b")["L2"]["cover"].__setitem__(
+            "tree", _agent(c, "b")["L2"]["cover"]["tree"].replace("L", "P", 1)
+        ),
+        "L2 upper",
+    ),
+    (
+        "a reach step's cover over smaller balls",
+        lambda c: _agent(c, "a")["reach_steps"][0]["cover"].__setitem__(
+            "domain_radii",
+            [
+                _frac(r, Fraction(1, 2))
+                for r in _agent(c, "a")["reach_steps"][0]["cover"]["domain_radii"]
+            ],
+        ),
+        "reach step 0",
+    ),
+    (
+        "L1 witness moved out of the set",
+        lambda c: _agent(c, "b")["L1"].__setitem__(
+            "witness", [w + 10.0 for w in _agent(c, "b")["L1"]["witness"]]
+        ),
+        "L1",
+    ),
+    (
+        "M lower raised above what its witness attains",
+        lambda c: _agent(c, "b")["M"].__setitem__("lower", _agent(c, "b")["M"]["upper"]),
+        "M",
+    ),
+    (
         "slack inflated",
         lambda c: _agent(c, "a")["conditions"]["d_max_B1"].__setitem__("slack", 1.0),
         "d_max_B1",
@@ -175,3 +212,11 @@ def test_checker_imports_no_solver_and_no_producer() -> None:
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+@pytest.mark.parametrize("name", example_names())
+def test_every_example_is_certified_and_checks(name: str) -> None:
+    run = certify_network(load_network(f"example:{name}"))
+    assert run.check.ok
+    report = check_certificate(json.loads(certificate_json(run.certificate)))
+    assert report.ok, [str(f) for f in report.failures][:5]

@@ -30,6 +30,8 @@ def test_run_writes_a_certificate(
     assert code == 0
     assert "CERTIFIED" in out
     assert "paper's default" in out
+    assert "VALID" in out
+    assert "re-verified independently in" in out
     cert = json.loads((tmp_path / "certificate.json").read_text())
     for key in (
         "format",
@@ -74,6 +76,41 @@ def test_run_writes_a_certificate(
     assert Fraction(cert["dt"]) * cert["ell"] == Fraction(cert["T"])
     assert Fraction(cert["dt"]) < Fraction(cert["tau"])
     assert main(["check", str(tmp_path / "certificate.json")]) == 0
+
+
+def test_run_without_check(
+    line_spec: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = main(["run", str(line_spec), "-o", str(tmp_path), "--format", "json", "--no-check"])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "CERTIFIED" in out
+    assert "VALID" not in out
+
+
+def test_a_run_whose_certificate_does_not_check_exits_1(
+    line_spec: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import certify.check as check
+
+    real = check.check_certificate
+
+    def lowered(cert: dict[str, object]) -> check.CheckReport:
+        agents = cert["agents"]
+        assert isinstance(agents, list)
+        agents[0]["M"]["upper"] *= 0.5
+        return real(cert)
+
+    monkeypatch.setattr(check, "check_certificate", lowered)
+    code = main(["run", str(line_spec), "-o", str(tmp_path), "--format", "json"])
+    out = capsys.readouterr().out
+    assert code == 1
+    assert "CERTIFIED" not in out
+    assert "DID NOT CHECK" in out
+    assert "INVALID" in out
 
 
 def test_deterministic(line_spec: Path) -> None:
