@@ -1,6 +1,6 @@
 """The transition systems of a certificate: cells, lazy post sets, the product operator.
 
-THEORY.md, "The transition system": agent i's states are the cells of a decomposition S_i
+docs/theory.md, "The transition system": agent i's states are the cells of a decomposition S_i
 of R_i([0,T]) (see :mod:`certify.cells`); under a cell configuration (the cells of i and of
 its ordered neighbours) agent i can move in one step dt to every cell that meets the ball
 B(chi_i(dt); r_i), where chi_i solves d chi/dt = f_i(chi, x_{l_j,G}) from x_{l_i,G}

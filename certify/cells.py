@@ -1,4 +1,4 @@
-"""Cell decompositions of an agent's reach ball (THEORY.md, "The transition system").
+"""Cell decompositions of an agent's reach ball (docs/theory.md, "The transition system").
 
 The reach set R_i([0,T]) is the open ball B(c, R) and R_i([0,T-dt]) the open ball
 B(c, R') with R' < R and the same centre. The decomposition is built from the cubes of a

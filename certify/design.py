@@ -1,8 +1,8 @@
 """The coarsest admissible discretization: dt, d_max(i), mu(j, i) and lambda(i).
 
 For a fixed dt (and fixed lambda) the conditions of Theorem discretizations:for:planning,
-with mu(j, i) = d_max(j) / d_max(i), are the second-order-cone constraints of THEORY.md
-("Choosing the coarsest discretization"): for every agent i
+with mu(j, i) = d_max(j) / d_max(i), are the second-order-cone constraints of docs/theory.md
+("The convex program"): for every agent i
 
     d_i (1 + L_2 dt) + L_1 dt ||d_N(i)||  <  2 (1 - lambda) v_max dt                 (B1)
     d_i + L_1 dt ||d_N(i)||  <  2 (1 - lambda) v_max dt - 2 (L_1 M_bold + L_2 lambda v_max) dt^2
