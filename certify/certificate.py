@@ -17,6 +17,8 @@ from fractions import Fraction
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
+import flint
+
 from certify.bounds import Bound, BoundsResult
 from certify.conditions import AgentData, DesignCheck, DesignPoint
 from certify.design import DesignResult
@@ -101,13 +103,22 @@ def product_log10_states(network: Network, radii: list[Fraction], d: list[Fracti
     return total
 
 
+def _float_below(x: flint.arb) -> float:
+    """The largest binary64 number <= every point of ``x`` (``float`` of an arb rounds to
+    nearest, which at a working precision above 53 bits can land above its lower end)."""
+    man, exp = x.lower().mid().man_exp()
+    exact = Fraction(int(man)) * Fraction(2) ** int(exp)
+    f = float(exact)
+    return f if Fraction(f) <= exact else math.nextafter(f, -math.inf)
+
+
 def _conditions(check: DesignCheck, index: int) -> dict[str, Any]:
     out = {}
     for c in check.conditions[3 * index : 3 * index + 3]:
         slack = c.slack
         out[c.name] = {
-            "bound": float(c.bound.lower()) if c.bound.is_finite() else None,
-            "slack": float(slack.lower()) if slack.is_finite() else None,
+            "bound": _float_below(c.bound) if c.bound.is_finite() else None,
+            "slack": _float_below(slack) if slack.is_finite() else None,
             "holds": c.holds,
         }
     return out
@@ -191,7 +202,7 @@ def build_certificate(
             {
                 "agent": c.agent,
                 "condition": c.name,
-                "slack": float(c.slack.upper()) if c.slack.is_finite() else None,
+                "slack": -_float_below(-c.slack) if c.slack.is_finite() else None,
             }
             for c in check.failed()
         ]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import flint
 import numpy as np
 import pytest
@@ -14,6 +16,14 @@ from dynamics.expressions import parse_expression
 from tests.strategies import expression_text
 
 X, Y = sympy.Symbol("x", real=True), sympy.Symbol("y", real=True)
+
+
+@pytest.fixture(autouse=True)
+def _working_precision() -> Iterator[None]:
+    saved = flint.ctx.prec
+    flint.ctx.prec = 96
+    yield
+    flint.ctx.prec = saved
 
 
 def _ball(lo: float, hi: float) -> np.ndarray:
@@ -38,7 +48,6 @@ def test_program_encloses_sampled_points(
         program = ArbProgram([expr], [X, Y])
     except ValueError:
         assume(False)
-    flint.ctx.prec = 96
     value = program.evaluate([_ball(cx - rx, cx + rx), _ball(cy - ry, cy + ry)])[0][0]
     assume(value.is_finite())
     for u, v in samples:
