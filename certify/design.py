@@ -213,8 +213,9 @@ class DesignSearch:
         ):
             return None
         try:
-            with warnings.catch_warnings():
-                # An inaccurate solution is rejected below by its status; no need to warn.
+            with warnings.catch_warnings(), np.errstate(all="ignore"):
+                # An inaccurate solution is rejected below by its status; no need to warn
+                # (cvxpy also evaluates log(d) at a degenerate d = 0 on the way).
                 warnings.simplefilter("ignore", UserWarning)
                 self.problem.solve(solver=cp.CLARABEL)
         except cp.SolverError:

@@ -78,6 +78,9 @@ def polish(
         "ipopt.max_iter": max_iter,
         "ipopt.tol": 1e-10,
         "ipopt.sb": "yes",
+        # A NaN on the way (a singular point met while polishing) only ends the polish; the
+        # start points are kept, so CasADi need not print a warning about it.
+        "show_eval_warnings": False,
     }
     try:
         solver = casadi.nlpsol("polish", "ipopt", nlp, options)
