@@ -203,11 +203,14 @@ def test_check_cli_exit_codes(
 
 
 def test_checker_imports_no_solver_and_no_producer() -> None:
+    # The checker package imports nothing of the rest of certify (certify/__init__ brings
+    # only the error classes), and no solver or producer arithmetic.
     code = (
         "import sys, certify.check;"
-        "bad = [m for m in sys.modules if m.split('.')[0] in ('cvxpy', 'casadi', 'clarabel')"
-        " or m in ('certify.bounds', 'certify.branch_and_bound', 'certify.design',"
-        " 'certify.conditions', 'certify.reach', 'certify.interval_program', 'ival')];"
+        "bad = [m for m in sys.modules if m.split('.')[0] in"
+        " ('cvxpy', 'casadi', 'clarabel', 'ival', 'crival', 'scipy')"
+        " or (m.startswith('certify.') and not m.startswith('certify.check')"
+        " and m != 'certify.errors')];"
         "print(bad); sys.exit(1 if bad else 0)"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
