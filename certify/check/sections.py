@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
@@ -44,6 +45,19 @@ def spec_hash(spec: object) -> str:
 
 def _a(q: Fraction) -> flint.arb:
     return flint.arb(q.numerator) / q.denominator
+
+
+def _show(x: flint.arb) -> str:
+    return f"{float(x.mid()):.17g}"
+
+
+def _close(stated: object, true: flint.arb) -> bool:
+    """An informative binary64 value within 8 ulps of the true one."""
+    if isinstance(stated, bool) or not isinstance(stated, int | float):
+        return False
+    value = _a(Fraction(stated))
+    tolerance = _a(Fraction(8 * math.ulp(max(float(true.mid()), 1e-300))))
+    return bool(abs(value - true) <= tolerance)
 
 
 def _lt_sqrt_sum(x: Fraction, A: Fraction, y: Fraction, B: Fraction, C: Fraction) -> bool:
@@ -248,6 +262,11 @@ def _check_reach(
             report.fail(
                 spec_agent.name, "reach R([0,T])", "its centre differs from the agent's X_0."
             )
+        centre_inf = [exact(c, "center") for c in a["reach"]["inflated"]["center"]]
+        if centre_inf != list(spec_agent.x0):
+            report.fail(
+                spec_agent.name, "reach inflated", "its centre differs from the agent's X_0."
+            )
         if stored_R != r_T:
             report.fail(
                 spec_agent.name,
@@ -344,6 +363,9 @@ def _check_conditions(
             ),
         }
         mb, mub = _a(mb2).sqrt(), _a(mub2).sqrt()
+        for field, true in (("M_bold", mb), ("mu_bold", mub)):
+            if not _close(a.get(field), true):
+                report.fail(name, field, f"the stated {a.get(field)!r} is not {_show(true)}.")
         slack = {
             "dt_interval": (_a((1 - lm) * v) / (_a(l1) * mb + _a(l2 * lm * v)) - _a(dt))
             if (l1 > 0 and mb2 > 0) or l2 > 0
@@ -363,7 +385,23 @@ def _check_conditions(
             if not holds:
                 report.fail(name, cname, f"the strict inequality fails ({shown}).")
                 continue
-            claimed = stored.get(cname, {}).get("slack")
+            entry = stored.get(cname, {})
+            if entry.get("holds") is not True:
+                report.fail(name, cname, f"the certificate states holds = {entry.get('holds')!r}.")
+            bound = entry.get("bound")
+            true_bound = None if s is None else s + (_a(dt) if cname == "dt_interval" else _a(d[i]))
+            if (bound is None) != (true_bound is None) or (
+                bound is not None
+                and true_bound is not None
+                and (not isinstance(bound, int | float) or not _a(Fraction(bound)) <= true_bound)
+            ):
+                report.fail(
+                    name,
+                    cname,
+                    f"the stated bound {bound!r} exceeds the true bound "
+                    f"{_show(true_bound) if true_bound is not None else 'none'}.",
+                )
+            claimed = entry.get("slack")
             if (
                 claimed is not None
                 and s is not None
@@ -391,6 +429,7 @@ def _check_bounds(
                 report.fail(
                     agent.name, label, f"lower {float(lower):g} exceeds upper {float(upper):g}."
                 )
+            _check_gap(report, agent.name, label, b.get("gap"), lower, upper)
             if covers.programs.programs(k, label).trivial:
                 if upper < 0:
                     report.fail(agent.name, label, "a norm bound is negative.")
@@ -416,6 +455,27 @@ def _check_bounds(
             _check_witness(
                 report, covers.programs, k, label, lower, b.get("witness", []), centers, needed
             )
+
+
+def _check_gap(
+    report: CheckReport, agent: str, label: str, gap: object, lower: Fraction, upper: Fraction
+) -> None:
+    """The stated gap is upper / lower - 1 (0 when both are equal, none when lower <= 0)."""
+    if upper == lower:
+        true: Fraction | None = Fraction(0)
+    elif lower <= 0:
+        true = None
+    else:
+        true = upper / lower - 1
+    if true is None:
+        ok = gap is None
+    else:
+        ok = _close(gap, _a(true)) or (
+            isinstance(gap, int | float) and abs(Fraction(gap) - true) <= Fraction(1, 10**15)
+        )
+    if not ok:
+        shown = "none" if true is None else f"{float(true):.17g}"
+        report.fail(agent, label, f"the stated gap {gap!r} is not upper / lower - 1 = {shown}.")
 
 
 def _check_witness(

@@ -159,6 +159,34 @@ TAMPERINGS: list[tuple[str, Callable[[dict[str, Any]], None], str]] = [
         "d_max_B1",
     ),
     ("lambda changed", lambda c: _agent(c, "a").__setitem__("lambda", "0.9"), ""),
+    (
+        "a condition's bound doubled",
+        lambda c: _agent(c, "b")["conditions"]["d_max_B2"].__setitem__(
+            "bound", 2 * _agent(c, "b")["conditions"]["d_max_B2"]["bound"]
+        ),
+        "d_max_B2",
+    ),
+    (
+        "holds set to false",
+        lambda c: _agent(c, "b")["conditions"]["dt_interval"].__setitem__("holds", False),
+        "dt_interval",
+    ),
+    (
+        "M_bold halved",
+        lambda c: _agent(c, "b").__setitem__("M_bold", _agent(c, "b")["M_bold"] / 2),
+        "M_bold",
+    ),
+    (
+        "mu_bold halved",
+        lambda c: _agent(c, "b").__setitem__("mu_bold", _agent(c, "b")["mu_bold"] / 2),
+        "mu_bold",
+    ),
+    ("a gap changed", lambda c: _agent(c, "b")["M"].__setitem__("gap", 0.0), "gap"),
+    (
+        "the inflated set's centre moved",
+        lambda c: _agent(c, "a")["reach"]["inflated"].__setitem__("center", [5]),
+        "reach inflated",
+    ),
     ("verdict forged", lambda c: c.__setitem__("verdict", "rejected"), "verdict"),
 ]
 
