@@ -50,6 +50,10 @@ MAX_EXPONENT = 64
 #: Largest bit length of a numerator or denominator appearing in a constant.
 MAX_BITS = 4096
 
+#: Longest number literal: as many digits as a number of MAX_BITS bits has (so that the
+#: printed normal form of any accepted number, 1e-100 as 1/1000...0, loads back).
+MAX_NUMBER_DIGITS = 1300
+
 _BAD_VALUES = (sympy.zoo, sympy.nan, sympy.oo, -sympy.oo, sympy.I)
 
 
@@ -122,8 +126,10 @@ class _Parser:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.fail(f"'{self.token(node)}' is not a number.")
         text = ast.get_source_segment(self.text, node) or repr(value)
-        if len(text) > 100:
-            raise self.fail(f"the number '{self.token(node)}' is longer than 100 characters.")
+        if len(text) > MAX_NUMBER_DIGITS:
+            raise self.fail(
+                f"the number '{self.token(node)}' is longer than {MAX_NUMBER_DIGITS} characters."
+            )
         if isinstance(value, int):
             return sympy.Integer(value)
         try:

@@ -80,7 +80,7 @@ def test_accepted(text: object, expected: sympy.Expr) -> None:
         ("x =1", "cannot parse"),
         ("f'{x}'", "f'{x}'"),
         ("(-8)**(1/3)", "(-8)**(1/3)"),
-        ("9" * 200, "longer than 100"),
+        ("9" * 1400, "longer than 1300"),
         ("((2**64)**64)**64", "too large"),
         ("", "empty"),
     ],
@@ -148,3 +148,16 @@ def test_print_parse_round_trip(text: str) -> None:
 def test_arbitrary_text_never_crashes(text: str) -> None:
     with contextlib.suppress(ExpressionError):
         parse_expression(text, NAMES)
+
+
+def test_a_short_literal_with_a_long_normal_form_loads_back() -> None:
+    # 1e-100 prints as x/1000...0 (101 digits); the limit is on what the user typed.
+    import dynamics
+
+    spec = (
+        "name: tiny\nstate: [x]\nhorizon: {T: 0.5, tau: 0.2}\n"
+        'agents:\n  - {name: a, x0: [0], v_max: 1, neighbors: [], f: ["1e-100*x - 0.1*x"]}\n'
+    )
+    net = dynamics.parse_spec_text(spec)
+    again = dynamics.network_from_mapping(dynamics.network_to_mapping(net))
+    assert again.agents[0].f == net.agents[0].f
