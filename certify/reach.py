@@ -94,6 +94,18 @@ def _up(x: float) -> Fraction:
     return Fraction(math.nextafter(x, math.inf))
 
 
+def _require_finite(values: np.ndarray, faults: list[str | None], network: Network) -> None:
+    """Refuse, naming the agent and the subexpression, where a bound of |f| is not finite."""
+    bad = ~np.isfinite(np.asarray(values, dtype=float))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise NotCertifiableError(
+            f"Agent {network.agents[i].name!r}: |f| is unbounded on its reach set "
+            f"({faults[i] or 'a singular subexpression'}); shorten the horizon T or "
+            "lower v_max so the reach sets stay where f is defined."
+        )
+
+
 def _step(
     radii: list[Fraction],
     v: list[Fraction],
@@ -120,7 +132,8 @@ def _step(
     def ends(m: list[Fraction]) -> list[Fraction]:
         return [r + (mi + vi) * h for r, mi, vi in zip(radii, m, v, strict=True)]
 
-    start, _, _ = bound(list(radii))
+    start, faults, _ = bound(list(radii))
+    _require_finite(start, faults, network)
     m = [_up(float(x) * 1.1 + 1e-6) for x in start]
     verified: list[Fraction] | None = None
     verified_proofs: list[Any] = []
@@ -128,13 +141,7 @@ def _step(
     tightenings = 0
     for _ in range(40):
         values, faults, found = bound(ends(m))
-        if not np.isfinite(values).all():
-            i = int(np.argmax(~np.isfinite(values)))
-            raise NotCertifiableError(
-                f"Agent {network.agents[i].name!r}: |f| is unbounded on its reach set "
-                f"({faults[i] or 'a singular subexpression'}); shorten the horizon T or "
-                "lower v_max so the reach sets stay where f is defined."
-            )
+        _require_finite(values, faults, network)
         ok = all(Fraction(float(b)) <= mi for b, mi in zip(values, m, strict=True))
         if ok:
             # A verified post-fixed point; lower it a couple of times while that is cheap

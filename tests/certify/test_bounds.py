@@ -174,3 +174,32 @@ agents:
 """
     with pytest.raises(NotCertifiableError, match="'a'"):
         compute_bounds(parse_spec_text(spec), BoundSettings(tol=0.05, max_boxes=500, steps=2))
+
+
+@pytest.mark.parametrize(
+    ("f", "x0", "token"),
+    [
+        ("log(x)", "0", "log(x)"),
+        ("sqrt(x) + 1", "0", "sqrt(x)"),
+        ("-tan(x)", "1.5707963", "tan(x)"),
+        ("1/x_b", "1", "x_b"),
+    ],
+)
+def test_singular_inside_the_first_reach_ball_is_a_clear_refusal(
+    f: str, x0: str, token: str, tmp_path: object, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from pathlib import Path
+
+    from certify.cli import main
+
+    spec = Path(str(tmp_path)) / "sing.yaml"
+    spec.write_text(
+        "name: sing\nstate: [x]\nhorizon: {T: 0.5, tau: 0.2}\nagents:\n"
+        f'  - {{name: a, x0: [{x0}], v_max: 1, neighbors: [b], f: ["{f}"]}}\n'
+        '  - {name: b, x0: [0], v_max: 1, neighbors: [], f: ["-x"]}\n'
+    )
+    assert main(["run", str(spec), "-o", str(Path(str(tmp_path)) / "out")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: Agent 'a'")
+    assert token in err
+    assert "Traceback" not in err
