@@ -157,22 +157,35 @@ def leaves_of(
 
 
 def _misses(
-    lo: Sequence[float],
-    hi: Sequence[float],
+    lo: np.ndarray,
+    hi: np.ndarray,
     centers: Sequence[Sequence[Fraction]],
     radii: Sequence[Fraction],
     n: int,
-) -> bool:
-    """Whether the box provably misses the product of balls (exact rational arithmetic)."""
+) -> np.ndarray:
+    """Which boxes (rows of lo, hi) provably miss the product of balls, in arb.
+
+    A box misses when, for some block b, the distance from the ball's centre to the box,
+    sqrt(sum_k max(0, lo_k - c_k, c_k - hi_k)^2), exceeds the radius R_b.
+    """
+    count = lo.shape[0]
+    out = np.zeros(count, dtype=bool)
     for b, (c, r) in enumerate(zip(centers, radii, strict=True)):
-        dist2 = Fraction(0)
+        r_arb = _arb(r)
+        limit = (r_arb * r_arb).upper()
+        dist2 = [flint.arb(0)] * count
         for k in range(n):
-            low, high = Fraction(lo[b * n + k]), Fraction(hi[b * n + k])
-            gap = max(Fraction(0), low - c[k], c[k] - high)
-            dist2 += gap * gap
-        if dist2 > r * r:
-            return True
-    return False
+            ck = _arb(c[k])
+            los = lo[:, b * n + k].tolist()
+            his = hi[:, b * n + k].tolist()
+            for row in range(count):
+                below = (flint.arb(los[row]) - ck).lower()
+                above = (ck - flint.arb(his[row])).lower()
+                gap = below if below > above else above
+                if gap > 0:
+                    dist2[row] = dist2[row] + gap * gap
+        out |= np.fromiter((bool(d > limit) for d in dist2), dtype=bool, count=count)
+    return out
 
 
 def repaired_tree(
@@ -294,8 +307,10 @@ def _prove(
         if task.only is not None:
             selected[:] = False
             selected[[k for k in task.only if 0 <= k < lo.shape[0]]] = True
-        for k in np.flatnonzero(pruned & selected).tolist():
-            if not _misses(lo[k].tolist(), hi[k].tolist(), centers, task.radii, n):
+        marked = np.flatnonzero(pruned & selected)
+        if marked.shape[0]:
+            missing = _misses(lo[marked], hi[marked], centers, task.radii, n)
+            for k in marked[~missing].tolist():
                 outcomes[t].problem = "a box marked pruned meets the set."
                 outcomes[t].bad_leaves.append(k)
         if outcomes[t].problem is not None:
