@@ -288,6 +288,10 @@ def default_design(data: list[AgentData], ell: int, T: Fraction) -> DesignPoint 
     return None
 
 
+#: Most time steps a design may use (dt = T / ell with ell at most this).
+MAX_ELL = 10**9
+
+
 def design_network(
     network: Network,
     data: list[AgentData],
@@ -308,7 +312,15 @@ def design_network(
     dt_cap = min(float(tau), float(limits.min()))
     ell_min = math.floor(T / tau) + 1
     if math.isfinite(float(limits.min())):
-        ell_min = max(ell_min, math.floor(float(T) / float(limits.min())) + 1)
+        smallest = float(limits.min())
+        if not smallest > float(T) / MAX_ELL:
+            name = network.agents[int(np.argmin(limits))].name
+            raise NotCertifiableError(
+                f"Agent {name!r}: (deltat:interval) needs dt < {smallest:.3g}, more than "
+                f"{MAX_ELL:.0e} steps of the horizon T = {float(T):g}; shorten the horizon or "
+                "lower the coupling gains."
+            )
+        ell_min = max(ell_min, math.floor(float(T) / smallest) + 1)
     search = DesignSearch(data, objective, rho, network.n)
     by_ell: dict[int, float | None] = {}
     solutions: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -342,7 +354,10 @@ def design_network(
 
     top = max_ell or max(4 * ell_min, ell_min + 40)
     candidates = sorted(
-        set(list(range(ell_min, ell_min + 12)) + [round(x) for x in np.geomspace(ell_min, top, 16)])
+        set(
+            list(range(ell_min, ell_min + 12))
+            + [round(x) for x in np.geomspace(float(ell_min), float(top), 16)]
+        )
     )
     for ell in candidates:
         try_ell(ell)

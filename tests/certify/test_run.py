@@ -247,3 +247,18 @@ def test_run_usage_errors(line_spec: Path, capsys: pytest.CaptureFixture[str]) -
     assert main(["run", str(line_spec), "--rho", "-1"]) == 2
     err = capsys.readouterr().err
     assert err.count("error: ") == 3
+
+
+def test_a_time_step_below_t_over_a_billion_is_refused_clearly() -> None:
+    # The slow chain profile found a design stage that crashed (numpy geomspace on an ell
+    # beyond int64) when (deltat:interval) allowed only an astronomically small dt.
+    from certify.design import agent_data, design_network
+    from certify.errors import NotCertifiableError
+
+    net = parse_spec_text(
+        "name: stiff\nstate: [x]\nhorizon: {T: 1, tau: 0.5}\n"
+        'agents:\n  - {name: a, x0: [0], v_max: 0.1, neighbors: [], f: ["-x"]}\n'
+    )
+    data = agent_data(net, [Fraction(1)], [Fraction(0)], [Fraction(10) ** 30], [Fraction(1)])
+    with pytest.raises(NotCertifiableError, match="Agent 'a'"):
+        design_network(net, data)
