@@ -21,6 +21,7 @@ import numpy as np
 
 from certify.branch_and_bound import BallDomain, SearchSettings, attained, maximise
 from certify.confirmation import CheckerConfirmation, CoverClaim
+from certify.domain_failure import is_domain_fault, undefined_message
 from certify.errors import NotCertifiableError
 from certify.local_problem import LocalProblem, Quantity, group_agents, neighbor_blocks
 from certify.reach import ReachSets, construct_reach_sets
@@ -390,7 +391,12 @@ def _m_bounds(
 
 
 def _check_finite(network: Network, label: str, bounds: list[Bound]) -> None:
-    for agent, b in zip(network.agents, bounds, strict=True):
+    for index, (agent, b) in enumerate(zip(network.agents, bounds, strict=True)):
+        if not math.isfinite(b.upper) and is_domain_fault(b.fault):
+            where = "its reach set" if label == "M" else f"the set {label} is taken over"
+            raise NotCertifiableError(
+                undefined_message(network, index, b.radii, str(b.fault), where)
+            )
         if not math.isfinite(b.upper):
             raise NotCertifiableError(
                 f"Agent {agent.name!r}: {label} is unbounded on its reach set because "

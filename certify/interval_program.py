@@ -15,6 +15,11 @@ Derivatives of ``abs`` are ``sign``, enclosed by its generalised gradient: ``[-1
 an interval containing zero. ``DiracDelta`` (a second derivative of ``abs``) makes the
 outputs that contain it invalid on a box that meets its kink, and only those: validity is
 tracked per output, so forms that do not need the missing derivative are still used there.
+
+The domain conditions of f as written (:mod:`dynamics.domain`; SymPy may have simplified
+the operations they come from away) are compiled as guards: a box on which a guard is not
+proven makes every output invalid, with the guard's label (``sqrt(x**2 - 1) needs
+x**2 - 1 >= 0``) as the fault.
 """
 
 from __future__ import annotations
@@ -27,7 +32,18 @@ import ival
 import numpy as np
 import sympy
 
-__all__ = ["IntervalBatch", "IntervalProgram", "interval_constant"]
+from dynamics.domain import DomainCondition
+
+__all__ = ["DOMAIN_FAULT", "IntervalBatch", "IntervalProgram", "guard_label", "interval_constant"]
+
+#: The word that marks a fault label as a domain condition that was not proven.
+DOMAIN_FAULT = " needs "
+
+
+def guard_label(condition: DomainCondition) -> str:
+    """The fault label of a domain condition: ``"<operation> needs <condition>"``."""
+    return f"{condition.source or condition.expr}{DOMAIN_FAULT}{condition.text()}"
+
 
 FloatArray = np.ndarray
 
@@ -95,6 +111,8 @@ class IntervalProgram:
         The expressions (outputs), in SymPy.
     symbols
         The variables; column m of a batch is symbol m.
+    guards
+        Domain conditions that must hold on a box for any output to be valid there.
 
     Examples
     --------
@@ -106,7 +124,12 @@ class IntervalProgram:
     (-1.0, 1.0)
     """
 
-    def __init__(self, exprs: Sequence[sympy.Expr], symbols: Sequence[sympy.Symbol]) -> None:
+    def __init__(
+        self,
+        exprs: Sequence[sympy.Expr],
+        symbols: Sequence[sympy.Symbol],
+        guards: Sequence[DomainCondition] = (),
+    ) -> None:
         self.symbols = tuple(symbols)
         self._slot: dict[sympy.Basic, int] = {}
         self._ops: list[tuple[str, object, tuple[int, ...]]] = []
@@ -115,6 +138,12 @@ class IntervalProgram:
         for k, s in enumerate(self.symbols):
             self._slot[s] = self._emit("var", k, (), str(s))
         self.outputs = tuple(self._compile(e) for e in exprs)
+        #: (slot of the guarded expression, relation, index of the guard's label).
+        self._guards: list[tuple[int, str, int]] = []
+        for condition in guards:
+            slot = self._compile(condition.expr)
+            self.labels.append(guard_label(condition)[:160])
+            self._guards.append((slot, condition.relation, len(self.labels) - 1))
         self._unbounded_label = len(self.labels)
         self.labels.append("an unbounded intermediate result (a pole of tan, or overflow)")
 
@@ -171,7 +200,13 @@ class IntervalProgram:
                 return self._emit("sqrt", None, (b,), label)
             if e.is_Rational:
                 return self._emit("powq", Fraction(int(e.p), int(e.q)), (b,), label)
-            raise ValueError(f"Unsupported power {expr}: exponents must be rational constants.")
+            if e.is_number and e.is_extended_real:
+                # An irrational constant exponent: base**e = exp(e log(base)) for base > 0,
+                # with e enclosed as the constant expression it is (sqrt(2), pi).
+                log_b = self._emit("log", None, (b,), label)
+                product = self._emit("mul", None, (self._compile(e), log_b), label)
+                return self._emit("unary", ival.exp, (product,), label)
+            raise ValueError(f"Unsupported power {expr}: exponents must be real constants.")
         func = type(expr)
         if func in _UNARY:
             return self._emit("unary", _UNARY[func], (self._compile(expr.args[0]),), label)
@@ -277,6 +312,22 @@ class IntervalProgram:
                 out_fault[:, k] = f
         unbounded = ~(np.isfinite(out_lo) & np.isfinite(out_hi))
         out_fault = np.where((out_fault < 0) & unbounded, self._unbounded_label, out_fault)
+        # A guard not proven on a box: f is not known to be defined there, so no output is;
+        # the guard is named (rather than a subexpression it makes fail).
+        for slot, relation, label in reversed(self._guards):
+            v = values[slot]
+            g_lo = np.broadcast_to(np.asarray(v.lo, float), (batch,))
+            g_hi = np.broadcast_to(np.asarray(v.hi, float), (batch,))
+            if relation == ">":
+                holds = g_lo > 0
+            elif relation == ">=":
+                holds = g_lo >= 0
+            else:
+                holds = (g_lo > 0) | (g_hi < 0)
+            guard_fault = faults[slot]
+            if guard_fault is not None:
+                holds = holds & (guard_fault < 0)
+            out_fault[~holds, :] = label
         output_invalid = out_fault >= 0
         out_lo[output_invalid] = -np.inf
         out_hi[output_invalid] = np.inf

@@ -14,6 +14,10 @@ The maximised quantity phi is smooth where possible and its square root is the b
 
 For L the entries of G = A A^T (an n x n matrix) are the compiled outputs; sup of
 lambda_max(G) is the square of the supremum of the spectral norm of A.
+
+Every program carries the agents' domain conditions as guards, so no bound is stated on a
+box where f is not known to be defined. Derivatives are taken on the real domain
+(:func:`dynamics.real_diff`): ``abs(g)'`` is ``sign(g) g'`` for every g.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from enum import Enum
 import sympy
 
 from certify.interval_program import IntervalProgram
-from dynamics import Agent, Network, PairwiseCoupling
+from dynamics import Agent, DomainCondition, Network, PairwiseCoupling, real_diff, real_jacobian
 from dynamics.symbols import neighbor_symbols
 
 __all__ = ["LocalProblem", "Quantity", "canonical_symbols", "group_agents"]
@@ -62,11 +66,15 @@ def _canonical_f(agent: Agent, network: Network) -> sympy.ImmutableMatrix:
     return agent.f.xreplace(dict(zip(agent.symbols, canon, strict=True)))
 
 
-_COMPILED: dict[
-    tuple[sympy.ImmutableMatrix, int, int],
-    dict[Quantity, tuple[IntervalProgram, IntervalProgram, int]],
-] = {}
-_FLOWS: dict[tuple[sympy.ImmutableMatrix, int, int], IntervalProgram] = {}
+def _canonical_domain(agent: Agent) -> tuple[DomainCondition, ...]:
+    canon = canonical_symbols(agent.n, len(agent.neighbors))
+    mapping = dict(zip(agent.symbols, canon, strict=True))
+    return tuple(c.xreplace(mapping) for c in agent.domain)
+
+
+_Key = tuple[sympy.ImmutableMatrix, int, int, tuple[DomainCondition, ...]]
+_COMPILED: dict[_Key, dict[Quantity, tuple[IntervalProgram, IntervalProgram, int]]] = {}
+_FLOWS: dict[_Key, IntervalProgram] = {}
 
 
 @dataclass
@@ -79,12 +87,15 @@ class LocalProblem:
         f_i in canonical variables.
     agents
         Indices (in the network) of the agents with this f.
+    domain
+        Its domain conditions, in canonical variables.
     """
 
     f: sympy.ImmutableMatrix
     n: int
     degree: int
     agents: list[int] = field(default_factory=list)
+    domain: tuple[DomainCondition, ...] = ()
     _programs: dict[Quantity, tuple[IntervalProgram, IntervalProgram, int]] = field(
         default_factory=dict, repr=False
     )
@@ -92,14 +103,17 @@ class LocalProblem:
     def __post_init__(self) -> None:
         # Compiled programs are shared by every LocalProblem with the same canonical f, so
         # re-certifying a network (the next online horizon) does not compile them again.
-        self._programs = _COMPILED.setdefault((self.f, self.n, self.degree), {})
+        self._programs = _COMPILED.setdefault(self._key, {})
+
+    @property
+    def _key(self) -> _Key:
+        return (self.f, self.n, self.degree, self.domain)
 
     def flow_program(self) -> IntervalProgram:
         """The interval program of f itself (n outputs), compiled once."""
-        key = (self.f, self.n, self.degree)
-        if key not in _FLOWS:
-            _FLOWS[key] = IntervalProgram(list(self.f), self.symbols)
-        return _FLOWS[key]
+        if self._key not in _FLOWS:
+            _FLOWS[self._key] = IntervalProgram(list(self.f), self.symbols, self.domain)
+        return _FLOWS[self._key]
 
     @property
     def symbols(self) -> tuple[sympy.Symbol, ...]:
@@ -112,7 +126,7 @@ class LocalProblem:
         if quantity is Quantity.M:
             return [sum((e**2 for e in self.f), sympy.Integer(0))]
         block = syms[: self.n] if quantity is Quantity.L2 else syms[self.n :]
-        A = self.f.jacobian(list(block))
+        A = real_jacobian(self.f, list(block))
         G = A * A.T
         return [G[a, b] for a in range(self.n) for b in range(a, self.n)]
 
@@ -127,15 +141,15 @@ class LocalProblem:
         if quantity not in self._programs:
             entries = self.entries(quantity)
             syms = self.symbols
-            grads = [sympy.diff(e, s) for e in entries for s in syms]
+            grads = [real_diff(e, s) for e in entries for s in syms]
             extra_box: list[sympy.Expr] = []
             extra_point: list[sympy.Expr] = []
             if quantity is Quantity.M:
                 m = len(syms)
-                extra_box = [sympy.diff(grads[u], syms[v]) for u in range(m) for v in range(u, m)]
+                extra_box = [real_diff(grads[u], syms[v]) for u in range(m) for v in range(u, m)]
                 extra_point = grads
-            box = IntervalProgram([*entries, *grads, *extra_box], syms)
-            point = IntervalProgram([*entries, *extra_point], syms)
+            box = IntervalProgram([*entries, *grads, *extra_box], syms, self.domain)
+            point = IntervalProgram([*entries, *extra_point], syms, self.domain)
             self._programs[quantity] = (box, point, len(entries))
         return self._programs[quantity]
 
@@ -154,13 +168,17 @@ def group_agents(network: Network) -> list[LocalProblem]:
             key: object = ("template", id(agent.dynamics), len(agent.neighbors))
             if key not in groups:
                 groups[key] = LocalProblem(
-                    _canonical_f(agent, network), agent.n, len(agent.neighbors)
+                    _canonical_f(agent, network),
+                    agent.n,
+                    len(agent.neighbors),
+                    domain=_canonical_domain(agent),
                 )
         else:
             f = _canonical_f(agent, network)
-            key = ("explicit", f)
+            domain = _canonical_domain(agent)
+            key = ("explicit", f, domain)
             if key not in groups:
-                groups[key] = LocalProblem(f, agent.n, len(agent.neighbors))
+                groups[key] = LocalProblem(f, agent.n, len(agent.neighbors), domain=domain)
         groups[key].agents.append(index)
     return list(groups.values())
 

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from certify.domain_failure import is_domain_fault, undefined_message
 from certify.errors import NotCertifiableError
 from certify.sets import Ball
 from dynamics import Network
@@ -94,11 +95,23 @@ def _up(x: float) -> Fraction:
     return Fraction(math.nextafter(x, math.inf))
 
 
-def _require_finite(values: np.ndarray, faults: list[str | None], network: Network) -> None:
-    """Refuse, naming the agent and the subexpression, where a bound of |f| is not finite."""
+def _require_finite(
+    values: np.ndarray, faults: list[str | None], network: Network, radii: list[Fraction]
+) -> None:
+    """Refuse, naming the agent and the subexpression, where a bound of |f| is not finite.
+
+    ``radii`` are the agents' ball radii the bound was taken over (centres X_0).
+    """
     bad = ~np.isfinite(np.asarray(values, dtype=float))
     if bad.any():
         i = int(np.argmax(bad))
+        fault = faults[i]
+        if fault is not None and is_domain_fault(fault):
+            agent = network.agents[i]
+            blocks = [i, *(network.index(j) for j in agent.neighbors)]
+            raise NotCertifiableError(
+                undefined_message(network, i, [radii[b] for b in blocks], fault)
+            )
         raise NotCertifiableError(
             f"Agent {network.agents[i].name!r}: |f| is unbounded on its reach set "
             f"({faults[i] or 'a singular subexpression'}); shorten the horizon T or "
@@ -133,7 +146,7 @@ def _step(
         return [r + (mi + vi) * h for r, mi, vi in zip(radii, m, v, strict=True)]
 
     start, faults, _ = bound(list(radii))
-    _require_finite(start, faults, network)
+    _require_finite(start, faults, network, list(radii))
     m = [_up(float(x) * 1.1 + 1e-6) for x in start]
     verified: list[Fraction] | None = None
     verified_proofs: list[Any] = []
@@ -141,7 +154,7 @@ def _step(
     tightenings = 0
     for _ in range(40):
         values, faults, found = bound(ends(m))
-        _require_finite(values, faults, network)
+        _require_finite(values, faults, network, ends(m))
         ok = all(Fraction(float(b)) <= mi for b, mi in zip(values, m, strict=True))
         if ok:
             # A verified post-fixed point; lower it a couple of times while that is cheap
@@ -271,7 +284,7 @@ def construct_reach_sets(
         )
     if last is None:  # pragma: no cover - tries is never empty
         raise NotCertifiableError("No reach-set enclosure was attempted.")
-    if "unbounded" in str(last):
+    if "unbounded" in str(last) or "not defined" in str(last):
         raise last
     raise NotCertifiableError(
         f"{str(last).rstrip('.')} even with {tries[-1]} steps: the coupling grows faster than "

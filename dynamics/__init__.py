@@ -8,8 +8,10 @@ technical duration 0 < tau < T.
 
 from dynamics.agent import Agent
 from dynamics.coupling import Dynamics, ExplicitDynamics, PairwiseCoupling
+from dynamics.derivatives import real_diff, real_jacobian
+from dynamics.domain import DomainCondition
 from dynamics.errors import ExpressionError, ModelError, SpecError
-from dynamics.expressions import FUNCTIONS, expression_text, parse_expression
+from dynamics.expressions import FUNCTIONS, expression_text, parse_condition, parse_expression
 from dynamics.generators import pairwise_ring
 from dynamics.network import Network
 from dynamics.numbers import format_exact, to_exact
@@ -30,6 +32,7 @@ __all__ = [
     "EXAMPLE_PREFIX",
     "FUNCTIONS",
     "Agent",
+    "DomainCondition",
     "Dynamics",
     "ExplicitDynamics",
     "ExpressionError",
@@ -48,8 +51,11 @@ __all__ = [
     "network_to_mapping",
     "own_symbols",
     "pairwise_ring",
+    "parse_condition",
     "parse_expression",
     "parse_spec_text",
     "read_mapping",
+    "real_diff",
+    "real_jacobian",
     "to_exact",
 ]

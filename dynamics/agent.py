@@ -10,6 +10,7 @@ from functools import cached_property
 import sympy
 
 from dynamics.coupling import Dynamics, ExplicitDynamics, PairwiseCoupling, _check_symbols
+from dynamics.domain import DomainCondition, merge_conditions
 from dynamics.errors import ModelError
 from dynamics.numbers import is_list_like, to_exact
 from dynamics.symbols import neighbor_symbols, own_symbols
@@ -128,6 +129,7 @@ class Agent:
                 f"has {dyn.f.shape[0]} components but the state has {n} ({', '.join(self.state)}).",
             )
         _check_symbols(dyn.f, set(self.symbols), "f")
+        _check_symbols([c.expr for c in dyn.domain], set(self.symbols), "domain")
 
     @property
     def n(self) -> int:
@@ -155,6 +157,17 @@ class Agent:
         if isinstance(self.dynamics, PairwiseCoupling):
             return self.dynamics.expand(self.neighbors)
         return self.dynamics.f
+
+    @cached_property
+    def domain(self) -> tuple[DomainCondition, ...]:
+        """Where f_i is defined: every condition of :mod:`dynamics.domain` must hold.
+
+        The conditions of f_i as written (and of any stated ``domain``), including those of
+        operations SymPy simplified away.
+        """
+        if isinstance(self.dynamics, PairwiseCoupling):
+            return self.dynamics.expand_domain(self.neighbors)
+        return merge_conditions(self.dynamics.domain)
 
     @property
     def uses_template(self) -> bool:

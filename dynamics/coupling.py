@@ -17,8 +17,9 @@ from fractions import Fraction
 
 import sympy
 
+from dynamics.domain import DomainCondition, merge_conditions
 from dynamics.errors import ExpressionError, ModelError
-from dynamics.expressions import parse_expression
+from dynamics.expressions import parse_condition, parse_expression
 from dynamics.symbols import TEMPLATE_NEIGHBOR, neighbor_symbols, own_symbols
 
 __all__ = ["Dynamics", "ExplicitDynamics", "PairwiseCoupling"]
@@ -52,7 +53,9 @@ def _as_expr(value: object, what: str) -> sympy.Expr:
     raise ModelError(what, f"expected a SymPy expression, got {type(value).__name__}.")
 
 
-def _check_symbols(column: sympy.ImmutableMatrix, allowed: set[sympy.Symbol], what: str) -> None:
+def _check_symbols(
+    column: Sequence[sympy.Expr] | sympy.ImmutableMatrix, allowed: set[sympy.Symbol], what: str
+) -> None:
     for index, expr in enumerate(column):
         extra = sorted(str(s) for s in expr.free_symbols - allowed)
         if extra:
@@ -63,6 +66,19 @@ def _check_symbols(column: sympy.ImmutableMatrix, allowed: set[sympy.Symbol], wh
             )
 
 
+def _as_domain(conditions: Sequence[DomainCondition], what: str) -> tuple[DomainCondition, ...]:
+    if not isinstance(conditions, list | tuple):
+        raise ModelError(what, "expected a list of domain conditions.")
+    for k, c in enumerate(conditions):
+        if not isinstance(c, DomainCondition):
+            raise ModelError(
+                f"{what}[{k}]",
+                f"expected a DomainCondition, got {type(c).__name__}; parse text with "
+                "dynamics.parse_condition first.",
+            )
+    return merge_conditions(conditions)
+
+
 @dataclass(frozen=True)
 class ExplicitDynamics:
     """f_i written out: a column of n expressions (single:integrator).
@@ -71,12 +87,21 @@ class ExplicitDynamics:
     ----------
     f
         One SymPy expression per state component.
+    domain
+        The conditions under which f is defined (:mod:`dynamics.domain`), beyond those
+        visible in ``f`` itself; the parser records those of the text as written.
     """
 
     f: sympy.ImmutableMatrix
+    domain: tuple[DomainCondition, ...] = ()
 
-    def __init__(self, f: Sequence[sympy.Expr] | sympy.MatrixBase) -> None:
+    def __init__(
+        self,
+        f: Sequence[sympy.Expr] | sympy.MatrixBase,
+        domain: Sequence[DomainCondition] = (),
+    ) -> None:
         object.__setattr__(self, "f", _as_column(f, "f"))
+        object.__setattr__(self, "domain", _as_domain(domain, "domain"))
 
 
 @dataclass(frozen=True)
@@ -92,17 +117,22 @@ class PairwiseCoupling:
         components ``<component>_j``.
     self_term
         s as n expressions in the own components; zero when omitted.
+    domain
+        The conditions under which s and p are defined, in the template's symbols (own
+        and ``<component>_j``); each agent has them once per neighbour.
     """
 
     state: tuple[str, ...]
     pair: sympy.ImmutableMatrix
     self_term: sympy.ImmutableMatrix = field(default=None)
+    domain: tuple[DomainCondition, ...] = ()
 
     def __init__(
         self,
         state: Sequence[str],
         pair: Sequence[sympy.Expr] | sympy.MatrixBase,
         self_term: Sequence[sympy.Expr] | sympy.MatrixBase | None = None,
+        domain: Sequence[DomainCondition] = (),
     ) -> None:
         state = tuple(state)
         n = len(state)
@@ -121,6 +151,13 @@ class PairwiseCoupling:
         own = set(own_symbols(state))
         _check_symbols(pair_col, own | set(neighbor_symbols(state, TEMPLATE_NEIGHBOR)), "pair")
         _check_symbols(self_col, own, "self")
+        conditions = _as_domain(domain, "domain")
+        _check_symbols(
+            [c.expr for c in conditions],
+            own | set(neighbor_symbols(state, TEMPLATE_NEIGHBOR)),
+            "domain",
+        )
+        object.__setattr__(self, "domain", conditions)
         object.__setattr__(self, "state", state)
         object.__setattr__(self, "pair", pair_col)
         object.__setattr__(self, "self_term", self_col)
@@ -132,6 +169,7 @@ class PairwiseCoupling:
         pair: Sequence[str],
         self_term: Sequence[str] | None = None,
         parameters: Mapping[str, Fraction] | None = None,
+        domain: Sequence[str] = (),
     ) -> PairwiseCoupling:
         """Build a template from expression strings (parsed safely, never evaluated).
 
@@ -148,6 +186,7 @@ class PairwiseCoupling:
         }
         own = dict(zip(state, own_symbols(state), strict=True))
         nbr = {str(s): s for s in neighbor_symbols(state, TEMPLATE_NEIGHBOR)}
+        conditions: list[DomainCondition] = []
 
         def parse(
             texts: Sequence[str], allowed: Mapping[str, sympy.Expr], what: str
@@ -155,13 +194,17 @@ class PairwiseCoupling:
             if isinstance(texts, str) or not isinstance(texts, Sequence):
                 raise ModelError(what, "expected a list of expression strings, one per component.")
             return [
-                parse_expression(t, {**names, **allowed}, field=f"{what}[{k}]")
+                parse_expression(t, {**names, **allowed}, field=f"{what}[{k}]", domain=conditions)
                 for k, t in enumerate(texts)
             ]
 
         pair_exprs = parse(pair, {**own, **nbr}, "pair")
         self_exprs = None if self_term is None else parse(self_term, own, "self")
-        return cls(state, pair_exprs, self_exprs)
+        if isinstance(domain, str) or not isinstance(domain, Sequence):
+            raise ModelError("domain", "expected a list of conditions such as 'x - 1 > 0'.")
+        for k, text in enumerate(domain):
+            conditions.extend(parse_condition(text, {**names, **own, **nbr}, field=f"domain[{k}]"))
+        return cls(state, pair_exprs, self_exprs, conditions)
 
     def expand(self, neighbors: Sequence[str]) -> sympy.ImmutableMatrix:
         """The explicit column f_i for an agent with the given ordered neighbours."""
@@ -171,6 +214,16 @@ class PairwiseCoupling:
             mapping = dict(zip(template, neighbor_symbols(self.state, j), strict=True))
             total += self.pair.xreplace(mapping)
         return sympy.ImmutableMatrix(total)
+
+    def expand_domain(self, neighbors: Sequence[str]) -> tuple[DomainCondition, ...]:
+        """The domain conditions of f_i for an agent with the given ordered neighbours."""
+        template = neighbor_symbols(self.state, TEMPLATE_NEIGHBOR)
+        own = set(own_symbols(self.state))
+        per: list[DomainCondition] = [c for c in self.domain if c.expr.free_symbols <= own]
+        for j in neighbors:
+            mapping = dict(zip(template, neighbor_symbols(self.state, j), strict=True))
+            per.extend(c.xreplace(mapping) for c in self.domain)
+        return merge_conditions(per)
 
 
 Dynamics = ExplicitDynamics | PairwiseCoupling

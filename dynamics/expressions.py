@@ -4,6 +4,10 @@ The parser walks Python's :mod:`ast` and accepts only numbers, known names, ``+ 
 unary plus and minus, parentheses and calls of the functions in :data:`FUNCTIONS`. It builds
 SymPy objects directly; nothing in the input is ever evaluated as code (no ``eval``,
 ``sympify`` or ``parse_expr``).
+
+While it reads, the parser records the domain of every operation that is not defined
+everywhere (:mod:`dynamics.domain`), on the expression as written: SymPy's automatic
+simplification (``x/x`` to ``1``) cannot drop a condition.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from fractions import Fraction
 import sympy
 from sympy.printing.str import StrPrinter
 
+from dynamics.domain import DomainCondition, merge_conditions
 from dynamics.errors import ExpressionError
 
 __all__ = [
@@ -23,6 +28,7 @@ __all__ = [
     "MAX_EXPONENT",
     "MAX_LENGTH",
     "expression_text",
+    "parse_condition",
     "parse_expression",
 ]
 
@@ -54,6 +60,13 @@ MAX_BITS = 4096
 #: printed normal form of any accepted number, 1e-100 as 1/1000...0, loads back).
 MAX_NUMBER_DIGITS = 1300
 
+#: Functions defined only where a condition on (a function of) the argument holds.
+_RESTRICTED: Mapping[str, tuple[str, Callable[[sympy.Expr], sympy.Expr]]] = {
+    "log": (">", lambda g: g),
+    "sqrt": (">=", lambda g: g),
+    "tan": ("!=", sympy.cos),
+}
+
 _BAD_VALUES = (sympy.zoo, sympy.nan, sympy.oo, -sympy.oo, sympy.I)
 
 
@@ -69,6 +82,13 @@ class _Parser:
         self.names = names
         self.field = field
         self.explain_unknown = explain_unknown
+        #: The domain conditions of the operations read so far.
+        self.conditions: list[DomainCondition] = []
+
+    def require(self, expr: sympy.Expr, relation: str, node: ast.AST) -> None:
+        """Record that ``expr <relation> 0`` must hold for the operation at ``node``."""
+        if not expr.is_number:  # a constant is checked when it is built
+            self.conditions.append(DomainCondition(expr, relation, self.token(node)))
 
     def fail(self, message: str) -> ExpressionError:
         return ExpressionError(self.field, message)
@@ -166,6 +186,7 @@ class _Parser:
         if isinstance(op, ast.Div):
             if right == 0:
                 raise self.fail(f"division by zero in '{self.token(node)}'.")
+            self.require(right, "!=", node)
             return left / right
         # Power: the exponent must be a constant of moderate size.
         if not right.is_number:
@@ -179,6 +200,13 @@ class _Parser:
             )
         if left == 0 and bool(right <= 0):
             raise self.fail(f"'{self.token(node)}' divides by zero.")
+        if right.is_Integer:
+            if right < 0:
+                self.require(left, "!=", node)
+        elif right.is_Rational:  # a root: real for a non-negative base only
+            self.require(left, ">=" if bool(right > 0) else ">", node)
+        else:  # an irrational power, exp(a log(g)): for a positive base
+            self.require(left, ">", node)
         result = sympy.Pow(left, right)
         # SymPy folds (x**a)**b into x**(a*b); the folded exponent obeys the same limit, so
         # that every accepted expression prints back as accepted text.
@@ -201,6 +229,9 @@ class _Parser:
         if node.keywords or len(node.args) != 1 or isinstance(node.args[0], ast.Starred):
             raise self.fail(f"{func.id}() takes exactly one argument in '{self.token(node)}'.")
         argument = self.build(node.args[0], depth + 1)
+        if func.id in _RESTRICTED:
+            relation, guarded = _RESTRICTED[func.id]
+            self.require(guarded(argument), relation, node)
         return FUNCTIONS[func.id](argument)
 
 
@@ -221,6 +252,7 @@ def parse_expression(
     *,
     field: str = "",
     explain_unknown: Callable[[str], str | None] | None = None,
+    domain: list[DomainCondition] | None = None,
 ) -> sympy.Expr:
     """Parse one expression string into a SymPy expression without executing it.
 
@@ -253,6 +285,19 @@ def parse_expression(
     >>> parse_expression("2*sin(x)/3", {"x": x})
     2*sin(x)/3
     """
+    tree, stripped = _syntax_tree(text, field)
+    parser = _Parser(stripped, names, field, explain_unknown)
+    try:
+        expr = _stable(parser.build(tree, 0), field, parser.conditions)
+    except RecursionError:
+        raise ExpressionError(field, "the expression is too deeply nested to parse.") from None
+    if domain is not None:
+        domain.extend(parser.conditions)
+    return expr
+
+
+def _syntax_tree(text: object, field: str) -> tuple[ast.Expression, str]:
+    """Python's syntax tree of ``text`` (not evaluated), after the size limits."""
     if isinstance(text, bool):
         raise ExpressionError(field, f"expected an expression string, got {text!r}.")
     if isinstance(text, int | float | Fraction):
@@ -272,24 +317,70 @@ def parse_expression(
         raise ExpressionError(field, f"cannot parse {text!r}{where}: {exc.msg}.") from None
     except (RecursionError, MemoryError, ValueError):
         raise ExpressionError(field, "the expression is too deeply nested to parse.") from None
-    parser = _Parser(text.strip(), names, field, explain_unknown)
+    return tree, text.strip()
+
+
+_COMPARISONS: Mapping[type, str] = {ast.Gt: ">", ast.GtE: ">=", ast.NotEq: "!="}
+
+
+def parse_condition(
+    text: object, names: Mapping[str, sympy.Expr], *, field: str = ""
+) -> list[DomainCondition]:
+    """Parse a domain condition ``"g > 0"``, ``"g >= 0"`` or ``"g != 0"`` (never executed).
+
+    Returns the condition itself with the conditions of the operations inside ``g``.
+
+    Raises
+    ------
+    ExpressionError
+        For text that is not one such comparison with 0, or a constant ``g`` for which
+        the condition fails.
+
+    Examples
+    --------
+    >>> import sympy
+    >>> x = sympy.Symbol("x", real=True)
+    >>> sorted(c.text() for c in parse_condition("log(x) > 0", {"x": x}))
+    ['log(x) > 0', 'x > 0']
+    """
+    tree, stripped = _syntax_tree(text, field)
+    body = tree.body
+    if not (
+        isinstance(body, ast.Compare)
+        and len(body.ops) == 1
+        and type(body.ops[0]) in _COMPARISONS
+        and isinstance(body.comparators[0], ast.Constant)
+        and not isinstance(body.comparators[0].value, bool)
+        and body.comparators[0].value == 0
+    ):
+        raise ExpressionError(
+            field, f"{stripped!r} is not a domain condition; write 'g > 0', 'g >= 0' or 'g != 0'."
+        )
+    parser = _Parser(stripped, names, field, None)
     try:
-        return _stable(parser.build(tree, 0), field)
+        expr = _stable(parser.build(body.left, 1), field, parser.conditions)
     except RecursionError:
         raise ExpressionError(field, "the expression is too deeply nested to parse.") from None
+    condition = DomainCondition(expr, _COMPARISONS[type(body.ops[0])], stripped)
+    if expr.is_number and not condition.holds_at(expr):
+        raise ExpressionError(field, f"the condition {stripped!r} does not hold.")
+    return list(merge_conditions(parser.conditions, [condition]))
 
 
-def _stable(expr: sympy.Expr, field: str) -> sympy.Expr:
+def _stable(expr: sympy.Expr, field: str, conditions: list[DomainCondition]) -> sympy.Expr:
     """The form of ``expr`` that printing and parsing again leave unchanged.
 
     SymPy's automatic simplification is not idempotent through text (``-(a)*b`` may come back
     with the sign distributed), so a model keeps the fixed point of print-then-parse; then a
-    spec written from a model loads back to an equal model.
+    spec written from a model loads back to an equal model. The domain conditions of every
+    form read are added to ``conditions``.
     """
     for _ in range(4):
         text = expression_text(expr)
         names = {str(s): s for s in expr.free_symbols}
-        again = _Parser(text, names, field, None).build(ast.parse(text, mode="eval"), 0)
+        parser = _Parser(text, names, field, None)
+        again = parser.build(ast.parse(text, mode="eval"), 0)
+        conditions.extend(parser.conditions)
         if again == expr:
             return expr
         expr = again

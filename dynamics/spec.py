@@ -10,16 +10,23 @@ The schema (names are a public contract)::
     coupling:                             # optional: f_i = self + sum_j pair
       pair: ["k*sin(x_j - x)", "k*sin(y_j - y)"]
       self: ["-0.1*x", "-0.1*y"]          # optional
+      domain: ["x_j - x + 2 > 0"]         # optional: where s and p are defined
     agents:
       - name: a1
         x0: [0.0, 0.0]
         v_max: 1.0
         neighbors: [a2, a4]               # optional, ordered
         f: ["k*(x_a2 - x)", "k*(y_a2 - y)"]   # optional when coupling is given
+        domain: ["x > 0"]                 # optional, with f: where f is defined
         lambda: 0.4                       # optional
 
 Numeric literals are read exactly as written (``0.1`` is 1/10); strings such as ``"1/3"``
 are exact too. Expressions are parsed by :mod:`dynamics.expressions`, never evaluated.
+
+``domain`` lists conditions ``g > 0``, ``g >= 0`` or ``g != 0`` under which f is defined
+(:mod:`dynamics.domain`). The conditions of the operations in f as written (``log``,
+``sqrt``, division, roots, ``tan``) are always added; a written spec states those that its
+normalised f no longer shows (``x/x`` is written ``1`` with ``domain: ["x != 0"]``).
 """
 
 from __future__ import annotations
@@ -39,8 +46,9 @@ import yaml
 
 from dynamics.agent import Agent, check_identifier
 from dynamics.coupling import ExplicitDynamics, PairwiseCoupling
+from dynamics.domain import DomainCondition
 from dynamics.errors import ModelError, SpecError
-from dynamics.expressions import expression_text, parse_expression
+from dynamics.expressions import expression_text, parse_condition, parse_expression
 from dynamics.network import Network, check_state
 from dynamics.numbers import format_exact, to_exact
 from dynamics.symbols import TEMPLATE_NEIGHBOR, neighbor_symbols, own_symbols
@@ -66,7 +74,8 @@ FORMATS = {".yaml": "yaml", ".yml": "yaml", ".json": "json", ".toml": "toml"}
 MAX_SPEC_BYTES = 64 * 1024 * 1024
 
 _TOP_KEYS = ("name", "state", "horizon", "parameters", "design", "coupling", "agents")
-_AGENT_KEYS = ("name", "x0", "v_max", "neighbors", "f", "lambda")
+_AGENT_KEYS = ("name", "x0", "v_max", "neighbors", "f", "domain", "lambda")
+_COUPLING_KEYS = ("pair", "self", "domain")
 
 
 # -- reading the three formats --------------------------------------------------------
@@ -301,10 +310,14 @@ def _build(data: object) -> Network:
     param_names = {k: _rational(v) for k, v in params.items()}
     coupling = None
     if top.get("coupling") is not None:
-        raw = _mapping(top["coupling"], "coupling", ("pair", "self"), ("pair",))
+        raw = _mapping(top["coupling"], "coupling", _COUPLING_KEYS, ("pair",))
         try:
             coupling = PairwiseCoupling.from_text(
-                state, raw["pair"], raw.get("self"), parameters=params
+                state,
+                raw["pair"],
+                raw.get("self"),
+                parameters=params,
+                domain=raw.get("domain") or [],
             )
         except ModelError as exc:
             raise exc.within("coupling") from None
@@ -371,11 +384,19 @@ def _build_agent(
         for j in valid_neighbors:
             names.update({str(s): s for s in neighbor_symbols(state, j)})
         explain = _explainer(name, state, neighbors, agent_names)
+        conditions: list[DomainCondition] = []
         exprs = [
-            parse_expression(t, names, field=f"f[{c}]", explain_unknown=explain)
+            parse_expression(t, names, field=f"f[{c}]", explain_unknown=explain, domain=conditions)
             for c, t in enumerate(texts)
         ]
-        dynamics: ExplicitDynamics | PairwiseCoupling = ExplicitDynamics(exprs)
+        stated = spec.get("domain")
+        for c, t in enumerate([] if stated is None else _list(stated, "domain", "conditions")):
+            conditions.extend(parse_condition(t, names, field=f"domain[{c}]"))
+        dynamics: ExplicitDynamics | PairwiseCoupling = ExplicitDynamics(exprs, conditions)
+    elif spec.get("domain") is not None:
+        raise ModelError(
+            "domain", "applies to an explicit f; state a template's domain as coupling.domain."
+        )
     elif coupling is not None:
         dynamics = coupling
     else:
@@ -440,9 +461,13 @@ def network_to_mapping(network: Network) -> dict[str, Any]:
     if network.lam is not None:
         out["design"] = {"lambda": format_exact(network.lam)}
     if network.coupling is not None:
-        coupling: dict[str, Any] = {"pair": [expression_text(e) for e in network.coupling.pair]}
-        if any(e != 0 for e in network.coupling.self_term):
-            coupling["self"] = [expression_text(e) for e in network.coupling.self_term]
+        template = network.coupling
+        coupling: dict[str, Any] = {"pair": [expression_text(e) for e in template.pair]}
+        if any(e != 0 for e in template.self_term):
+            coupling["self"] = [expression_text(e) for e in template.self_term]
+        hidden = _hidden_conditions([*template.pair, *template.self_term], template.domain)
+        if hidden:
+            coupling["domain"] = hidden
         out["coupling"] = coupling
     agents = []
     for agent in network.agents:
@@ -454,11 +479,29 @@ def network_to_mapping(network: Network) -> dict[str, Any]:
         }
         if not (agent.uses_template and agent.dynamics == network.coupling):
             entry["f"] = [expression_text(e) for e in agent.f]
+            if isinstance(agent.dynamics, ExplicitDynamics):
+                hidden = _hidden_conditions(list(agent.f), agent.dynamics.domain)
+            else:  # a template other than the network's, written out explicitly
+                hidden = _hidden_conditions(list(agent.f), agent.domain)
+            if hidden:
+                entry["domain"] = hidden
         if agent.lam is not None:
             entry["lambda"] = format_exact(agent.lam)
         agents.append(entry)
     out["agents"] = agents
     return out
+
+
+def _hidden_conditions(
+    exprs: list[sympy.Expr], conditions: tuple[DomainCondition, ...]
+) -> list[str]:
+    """The conditions that the printed expressions no longer show, as text."""
+    shown: list[DomainCondition] = []
+    for e in exprs:
+        names = {str(s): s for s in e.free_symbols}
+        parse_expression(expression_text(e), names, domain=shown)
+    seen = {(c.expr, c.relation) for c in shown}
+    return [c.text() for c in conditions if (c.expr, c.relation) not in seen]
 
 
 def _plain_decimals(value: Any) -> Any:

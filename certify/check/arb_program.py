@@ -215,6 +215,8 @@ class ArbProgram:
                 return self._emit("unary", fn, (b,))
             if e.is_Rational:
                 return self._emit("unary", _rational_power(int(e.p), int(e.q)), (b,))
+            if e.is_number and e.is_extended_real:
+                return self._emit("rpow", None, (b, self._compile(e)))
             raise ValueError(f"The checker cannot enclose the power {expr}.")
         func = type(expr)
         if func in _UNARY and len(expr.args) == 1:
@@ -243,6 +245,8 @@ class ArbProgram:
                 value = values[args[0]]
                 for a in args[1:]:
                     value = _multiply(value, values[a])
+            elif op == "rpow":
+                value = _binary(_real_power, values[args[0]], values[args[1]])
             else:
                 value = _apply(data, values[args[0]])
             values.append(value)
@@ -320,6 +324,27 @@ def _multiply(x: Any, y: Any) -> Any:
         out[:] = [interval_product(a, b) for a, b in zip(x, y, strict=True)]
         return out
     return x * y
+
+
+def _real_power(x: flint.arb, e: flint.arb) -> flint.arb:
+    """x ** e = exp(e log x) for x > 0 (a constant, irrational e); indeterminate otherwise.
+
+    For x > 0 the power is monotone in x and in e separately, so the values at the ball's
+    end points (each with the whole ball e) span its range.
+    """
+    if not x > 0 or not e.is_finite():
+        return flint.arb.nan()
+    ends = [(e * end.log()).exp() for end in (x.lower(), x.upper())]
+    return ends[0].union(ends[1])
+
+
+def _binary(fn: Callable[[Any, Any], Any], x: Any, y: Any) -> Any:
+    if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+        xs, ys = np.broadcast_arrays(np.asarray(x, dtype=object), np.asarray(y, dtype=object))
+        out = np.empty(xs.shape, dtype=object)
+        out[:] = [fn(a, b) for a, b in zip(xs.ravel(), ys.ravel(), strict=True)]
+        return out.reshape(xs.shape)
+    return fn(x, y)
 
 
 def _apply(fn: Callable[[Any], Any], value: Any) -> Any:

@@ -288,7 +288,7 @@ def _prove(
         if len(task.radii) != len(blocks) or any(r < 0 for r in task.radii):
             outcomes[t].problem = "the cover's domain radii do not match the agent's blocks."
             continue
-        key = (compiled.f(task.agent), len(agent.neighbors), task.kind)
+        key = (*compiled.key(task.agent), task.kind)
         if key not in programs:
             programs[key] = compiled.programs(task.agent, task.kind)
         if programs[key].trivial:
@@ -327,8 +327,26 @@ def _prove(
             )
         )
     for group, members in groups.items():
-        _prove_group(programs[group], members, tasks, outcomes)
+        _prove_group(programs[group], members, tasks, outcomes, network)
     return outcomes
+
+
+def _domain_holds(q: QuantityPrograms, batch: BoxBatch) -> np.ndarray:
+    """Index of the first domain condition not proven on each box, -1 where all hold."""
+    failed = np.full(batch.lo.shape[0], -1, dtype=np.int64)
+    if q.domain is None:
+        return failed
+    values = q.domain.values.evaluate(batch.box)
+    for k, (condition, v) in enumerate(zip(q.domain.conditions, values, strict=True)):
+        if condition.relation == ">":
+            test = [bool(x > 0) for x in v]
+        elif condition.relation == ">=":
+            test = [bool(x >= 0) for x in v]
+        else:
+            test = [bool(x > 0) or bool(x < 0) for x in v]
+        bad = ~np.array(test, dtype=bool) & (failed < 0)
+        failed[bad] = k
+    return failed
 
 
 def _prove_group(
@@ -336,6 +354,7 @@ def _prove_group(
     members: list[_Leaves],
     tasks: Sequence[CoverTask],
     outcomes: list[CoverOutcome],
+    network: Network,
 ) -> None:
     owner = np.concatenate([np.full(mb.lo.shape[0], mb.task) for mb in members])
     leaf = np.concatenate([mb.rows for mb in members])
@@ -355,7 +374,20 @@ def _prove_group(
         target = np.empty(stop - start, dtype=object)
         target[:] = [target_of[t] for t in own.tolist()]
         best = np.full(stop - start, flint.arb.nan(), dtype=object)
-        open_ = np.ones(stop - start, dtype=bool)
+        # f must be defined on every box: a box where a domain condition is not proven
+        # proves nothing.
+        undefined = _domain_holds(q, batch)
+        for r in np.flatnonzero(undefined >= 0).tolist():
+            t = int(own[r])
+            out = outcomes[t]
+            if out.problem is None:
+                condition = network.agents[tasks[t].agent].domain[int(undefined[r])]
+                out.problem = (
+                    f"f is not shown to be defined on a box of the cover: "
+                    f"{condition.source} needs {condition.text()}."
+                )
+            out.bad_leaves.append(int(leaf[start + r]))
+        open_ = undefined < 0
         for form in FORMS:
             if not open_.any():
                 break

@@ -9,6 +9,10 @@ variables (own components first, then each neighbour's in order),
 
 Agents whose f_i is the same function of the canonical variables (every template agent of one
 degree) share one :class:`QuantityPrograms`, so their boxes are evaluated in one batch.
+
+f is defined only where its domain conditions hold (:mod:`dynamics.domain`, read from f as
+the user wrote it); their expressions are compiled too, and a box of a cover counts only
+if every condition is proven on it.
 """
 
 from __future__ import annotations
@@ -19,11 +23,13 @@ from functools import lru_cache
 import sympy
 
 from certify.check.arb_program import ArbProgram
-from dynamics import Agent, Network, PairwiseCoupling
+from dynamics import Agent, DomainCondition, Network, PairwiseCoupling, real_diff, real_jacobian
 
 __all__ = [
     "AgentPrograms",
+    "DomainPrograms",
     "QuantityPrograms",
+    "canonical_domain",
     "canonical_f",
     "canonical_symbols",
     "quantity_programs",
@@ -41,6 +47,29 @@ def canonical_f(agent: Agent) -> sympy.ImmutableMatrix:
     """f_i of ``agent`` in canonical variables (agents written alike give equal matrices)."""
     canon = canonical_symbols(agent.n, len(agent.neighbors))
     return sympy.ImmutableMatrix(agent.f.xreplace(dict(zip(agent.symbols, canon, strict=True))))
+
+
+def canonical_domain(agent: Agent) -> tuple[DomainCondition, ...]:
+    """The domain conditions of ``agent``'s f_i in canonical variables."""
+    canon = canonical_symbols(agent.n, len(agent.neighbors))
+    mapping = dict(zip(agent.symbols, canon, strict=True))
+    return tuple(c.xreplace(mapping) for c in agent.domain)
+
+
+@dataclass(frozen=True)
+class DomainPrograms:
+    """The domain conditions of one canonical f, compiled.
+
+    Attributes
+    ----------
+    conditions
+        The conditions, in canonical variables.
+    values
+        Their expressions' enclosures (one output per condition).
+    """
+
+    conditions: tuple[DomainCondition, ...]
+    values: ArbProgram
 
 
 @dataclass(frozen=True)
@@ -61,6 +90,8 @@ class QuantityPrograms:
         M only: the upper triangle of the Hessian of phi (m (m + 1) / 2 outputs).
     phi_and_gradient
         M only: phi and its gradient (1 + m outputs), for the Taylor form's centre.
+    domain
+        The domain conditions of f (none when f is defined everywhere).
     trivial
         phi is identically zero (L_1 without neighbours, or f constant in the block).
     """
@@ -72,6 +103,7 @@ class QuantityPrograms:
     gradients: ArbProgram
     hessian: ArbProgram | None
     phi_and_gradient: ArbProgram | None
+    domain: DomainPrograms | None
     trivial: bool
 
     @property
@@ -81,7 +113,13 @@ class QuantityPrograms:
 
 
 @lru_cache(maxsize=256)
-def quantity_programs(f: sympy.ImmutableMatrix, n: int, degree: int, kind: str) -> QuantityPrograms:
+def quantity_programs(
+    f: sympy.ImmutableMatrix,
+    n: int,
+    degree: int,
+    kind: str,
+    domain: tuple[DomainCondition, ...] = (),
+) -> QuantityPrograms:
     """Compile phi's entries and derivatives for ``kind`` of the canonical ``f``."""
     syms = canonical_symbols(n, degree)
     if kind == "M":
@@ -91,15 +129,15 @@ def quantity_programs(f: sympy.ImmutableMatrix, n: int, degree: int, kind: str) 
         if not block:
             entries = [sympy.Integer(0)] * (n * (n + 1) // 2)
         else:
-            A = f.jacobian(list(block))
+            A = real_jacobian(f, list(block))
             G = A * A.T
             entries = [G[a, b] for a in range(n) for b in range(a, n)]
-    grads = [sympy.diff(e, s) for e in entries for s in syms]
+    grads = [real_diff(e, s) for e in entries for s in syms]
     hessian = phi_grad = None
     if kind == "M":
         m = len(syms)
         hessian = ArbProgram(
-            [sympy.diff(grads[u], syms[v]) for u in range(m) for v in range(u, m)], syms
+            [real_diff(grads[u], syms[v]) for u in range(m) for v in range(u, m)], syms
         )
         phi_grad = ArbProgram([entries[0], *grads], syms)
     return QuantityPrograms(
@@ -110,8 +148,14 @@ def quantity_programs(f: sympy.ImmutableMatrix, n: int, degree: int, kind: str) 
         gradients=ArbProgram(grads, syms),
         hessian=hessian,
         phi_and_gradient=phi_grad,
+        domain=DomainPrograms(domain, ArbProgram([c.expr for c in domain], syms))
+        if domain
+        else None,
         trivial=all(e == 0 for e in entries),
     )
+
+
+_Canonical = tuple[sympy.ImmutableMatrix, tuple[DomainCondition, ...]]
 
 
 class AgentPrograms:
@@ -123,23 +167,32 @@ class AgentPrograms:
 
     def __init__(self, network: Network) -> None:
         self.network = network
-        self._f: dict[int, sympy.ImmutableMatrix] = {}
-        self._template: dict[tuple[int, int], sympy.ImmutableMatrix] = {}
+        self._f: dict[int, _Canonical] = {}
+        self._template: dict[tuple[int, int], _Canonical] = {}
 
-    def f(self, index: int) -> sympy.ImmutableMatrix:
-        """Agent ``index``'s f in canonical variables."""
+    def _canonical(self, index: int) -> _Canonical:
         if index not in self._f:
             agent = self.network.agents[index]
             if isinstance(agent.dynamics, PairwiseCoupling):
                 key = (id(agent.dynamics), len(agent.neighbors))
                 if key not in self._template:
-                    self._template[key] = canonical_f(agent)
+                    self._template[key] = (canonical_f(agent), canonical_domain(agent))
                 self._f[index] = self._template[key]
             else:
-                self._f[index] = canonical_f(agent)
+                self._f[index] = (canonical_f(agent), canonical_domain(agent))
         return self._f[index]
+
+    def f(self, index: int) -> sympy.ImmutableMatrix:
+        """Agent ``index``'s f in canonical variables."""
+        return self._canonical(index)[0]
+
+    def key(self, index: int) -> tuple[object, ...]:
+        """Agents with equal keys have the same f on the same domain (one batch)."""
+        f, domain = self._canonical(index)
+        return (f, domain, len(self.network.agents[index].neighbors))
 
     def programs(self, index: int, kind: str) -> QuantityPrograms:
         """The compiled programs of agent ``index``'s quantity ``kind``."""
+        f, domain = self._canonical(index)
         degree = len(self.network.agents[index].neighbors)
-        return quantity_programs(self.f(index), self.network.n, degree, kind)
+        return quantity_programs(f, self.network.n, degree, kind, domain)

@@ -35,6 +35,16 @@ BUDGETS = st.sampled_from([4, 12, 40, 400, 2000])
 OUTCOMES: Counter[str] = Counter()
 
 
+def _dump(spec: dict[str, Any], budget: int, what: str) -> None:
+    """Writes a failing network to $CHAIN_FAILURES (if set), to be replayed by hand."""
+    if os.environ.get("CHAIN_FAILURES"):
+        folder = Path(os.environ["CHAIN_FAILURES"])
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / f"fail-{len(list(folder.iterdir()))}.json").write_text(
+            json.dumps({"spec": spec, "budget": budget, "failure": what})
+        )
+
+
 def _chain(spec: dict[str, Any], budget: int) -> str:
     """Run then check; returns the outcome, raising on any broken promise."""
     network = network_from_mapping(spec, "chain")
@@ -51,12 +61,8 @@ def _chain(spec: dict[str, Any], budget: int) -> str:
         if not run.check.ok:
             return "design infeasible"
         report = check_certificate(json.loads(certificate_json(run.certificate)))
-    if not report.ok and os.environ.get("CHAIN_FAILURES"):
-        folder = Path(os.environ["CHAIN_FAILURES"])
-        folder.mkdir(parents=True, exist_ok=True)
-        (folder / f"fail-{len(list(folder.iterdir()))}.json").write_text(
-            json.dumps({"spec": spec, "budget": budget})
-        )
+    if not report.ok:
+        _dump(spec, budget, "check failed")
     assert report.ok, (json.dumps(spec), [str(f) for f in report.failures])
     return "certified and checked"
 
@@ -81,13 +87,21 @@ def test_every_certificate_checks(spec: dict[str, Any], budget: int) -> None:
 @settings(max_examples=300, deadline=None, suppress_health_check=list(HealthCheck), phases=PHASES)
 @given(chain_spec(), BUDGETS)
 def test_every_certificate_checks_slow(spec: dict[str, Any], budget: int) -> None:
-    OUTCOMES[_chain(spec, budget)] += 1
+    # The long profile records a broken promise and goes on, so one run gives the whole
+    # tally; test_slow_profile_figures then fails if any was recorded.
+    try:
+        OUTCOMES[_chain(spec, budget)] += 1
+    except Exception as exc:  # every failure is tallied and dumped
+        what = f"FAILED: {type(exc).__name__}: {str(exc)[:200]}"
+        _dump(spec, budget, what)
+        OUTCOMES[what] += 1
 
 
 @pytest.mark.slow
 def test_slow_profile_figures() -> None:
     """Prints the slow run's figures (run after the slow property test)."""
     print(dict(OUTCOMES))
+    assert not [k for k in OUTCOMES if k.startswith("FAILED")], dict(OUTCOMES)
 
 
 @pytest.mark.parametrize("path", sorted(REGRESSIONS.glob("*.yaml")), ids=lambda p: p.stem)
