@@ -36,6 +36,18 @@ __all__ = [
 #: The certificate format's versioned name.
 FORMAT = "certify-certificate/1"
 
+#: Fields that describe the run but state nothing about the network; the checker does not
+#: verify them (every other field is a claim it recomputes). Listed in the certificate.
+INFORMATIVE_FIELDS = (
+    "created",
+    "tool",
+    "command",
+    "bounds_settings",
+    "cycle_certificate",
+    "design_search",
+    "default_design",
+)
+
 _PACKAGES = (
     "certify",
     "sympy",
@@ -178,6 +190,7 @@ def build_certificate(
     states = product_log10_states(network, radii, list(point.d_max))
     cert: dict[str, Any] = {
         "format": FORMAT,
+        "informative": list(INFORMATIVE_FIELDS),
         "created": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "verdict": "certified" if check.ok else "rejected",
         "tool": _versions(),

@@ -257,6 +257,11 @@ def _summary(doc: Document, view: CertificateView, figs: ReportFigures) -> None:
         ("created", view.created or "–"),
         ("reproduce", (Code(view.command or "certify run SPEC -o DIR"),)),
         ("tool versions", ", ".join(f"{k} {v}" for k, v in view.tool.items())),
+        (
+            "informative only",
+            "the paper's default, the bounds settings, created, reproduce and tool versions "
+            "describe the run and are not checked; certify check re-verifies every other number",
+        ),
     ]
     doc.add(
         Table.of(

@@ -64,6 +64,8 @@ def network_summary(network: Network, max_agents: int = 20) -> Group:
         head.add_row("coupling", "f_i = s(x_i) + sum_{j in N_i} p(x_i, x_j)")
         head.add_row("  p", "[" + ", ".join(expression_text(e) for e in c.pair) + "]")
         head.add_row("  s", "[" + ", ".join(expression_text(e) for e in c.self_term) + "]")
+        if c.domain:
+            head.add_row("  where", ", ".join(d.text() for d in c.domain))
     table = Table(show_lines=False, header_style="bold")
     for col in ("agent", "x0", "v_max", "lambda", "neighbors", "f_i"):
         table.add_column(col, overflow="fold")
@@ -74,6 +76,7 @@ def network_summary(network: Network, max_agents: int = 20) -> Group:
             "template p, s"
             if agent.uses_template and agent.dynamics == network.coupling
             else "\n".join(expression_text(e) for e in agent.f)
+            + ("\nwhere " + ", ".join(d.text() for d in agent.domain) if agent.domain else "")
         )
         table.add_row(
             agent.name,

@@ -149,9 +149,62 @@ def check_sections(cert: dict[str, Any]) -> CheckReport:
     _check_conditions(report, network, agents, d, M, L1, L2, lam, mu, dt)
     _check_bounds(report, covers, network, agents, radii_R, radii_inf)
     covers.prove(report, network)
+    _check_summary(report, cert, network, d, radii_R)
     if cert.get("verdict") != "certified":
         report.fail("", "verdict", f"the certificate's verdict is {cert.get('verdict')!r}.")
     return report
+
+
+#: The fields a certificate may call informative (none of them states a property of f).
+ALLOWED_INFORMATIVE = frozenset(
+    {
+        "created",
+        "tool",
+        "command",
+        "bounds_settings",
+        "cycle_certificate",
+        "design_search",
+        "default_design",
+    }
+)
+
+
+def _log10_states(n: int, radii: list[Fraction], d: list[Fraction]) -> flint.arb:
+    """log10 of the product of per-agent cell counts, vol(R_i) / (d_i / sqrt(n))^n each."""
+    half = flint.arb(n) / 2
+    ball = flint.arb.pi() ** half / (half + 1).gamma()
+    total = flint.arb(0)
+    for r, di in zip(radii, d, strict=True):
+        cells = ball * (_a(r) * flint.arb(n).sqrt() / _a(di)) ** n
+        total += cells.log().max(flint.arb(0)) / flint.arb(10).log()
+    return total
+
+
+def _check_summary(
+    report: CheckReport,
+    cert: dict[str, Any],
+    network: Network,
+    d: list[Fraction],
+    radii_R: list[Fraction],
+) -> None:
+    """The run-level claims: no failed condition, the state count, the informative list."""
+    if cert.get("failed") != []:
+        report.fail(
+            "", "failed", f"a certified certificate lists failures: {cert.get('failed')!r}."
+        )
+    informative = cert.get("informative", [])
+    if not isinstance(informative, list) or not set(informative) <= ALLOWED_INFORMATIVE:
+        report.fail("", "informative", f"{informative!r} calls a checked field informative.")
+    if len(radii_R) == len(d):
+        true = _log10_states(network.n, radii_R, d)
+        stated = cert.get("product_log10_states")
+        if (
+            not isinstance(stated, int | float)
+            or isinstance(stated, bool)
+            or not math.isfinite(stated)
+            or not bool(abs(_a(Fraction(stated)) - true) <= 1e-9 * (1 + abs(true)))
+        ):
+            report.fail("", "product_log10_states", f"the stated {stated!r} is not {_show(true)}.")
 
 
 def _check_agents_fields(

@@ -188,6 +188,48 @@ TAMPERINGS: list[tuple[str, Callable[[dict[str, Any]], None], str]] = [
         "reach inflated",
     ),
     ("verdict forged", lambda c: c.__setitem__("verdict", "rejected"), "verdict"),
+    (
+        "state count lowered",
+        lambda c: c.__setitem__("product_log10_states", c["product_log10_states"] - 1),
+        "product_log10_states",
+    ),
+    (
+        "a failure listed",
+        lambda c: c.__setitem__("failed", [{"agent": "a", "condition": "d_max_B1", "slack": -1}]),
+        "failed",
+    ),
+    ("r changed", lambda c: _agent(c, "a").__setitem__("r", "1/1000"), "r"),
+    ("dt changed", lambda c: c.__setitem__("dt", _frac(c["dt"], Fraction(1, 2))), "dt"),
+    ("ell changed", lambda c: c.__setitem__("ell", c["ell"] + 1), "ell"),
+    (
+        "epsilon raised",
+        lambda c: c["reach_construction"].__setitem__("epsilon", "1/10"),
+        "reach",
+    ),
+    (
+        "R's centre moved",
+        lambda c: _agent(c, "b")["reach"]["R"].__setitem__("center", ["3/2"]),
+        "reach",
+    ),
+    (
+        "inflated radius shrunk",
+        lambda c: _agent(c, "a")["reach"]["inflated"].__setitem__(
+            "radius", _frac(_agent(c, "a")["reach"]["inflated"]["radius"], Fraction(1, 2))
+        ),
+        "inflated",
+    ),
+    ("neighbours edited", lambda c: _agent(c, "b").__setitem__("neighbors", ["a"]), ""),
+    ("v_max edited", lambda c: _agent(c, "c").__setitem__("v_max", "1/2"), ""),
+    (
+        "mu value lowered",
+        lambda c: c["mu"][0].__setitem__("value", _frac(c["mu"][0]["value"], Fraction(1, 2))),
+        "",
+    ),
+    (
+        "a claim called informative",
+        lambda c: c.__setitem__("informative", [*c["informative"], "M_bold"]),
+        "informative",
+    ),
 ]
 
 

@@ -203,6 +203,13 @@ BAD_CASES = [
     ("parameter is a function", _set("parameters/sin", 1), "parameters.sin", "function"),
     ("horizon not mapping", _set("horizon", [1, 0.5]), "horizon", "expected a mapping"),
     ("agents not list", _set("agents", {"a1": {}}), "agents", "expected a list"),
+    ("domain not a comparison", _set("agents/0/domain", ["x - 1"]), "agents[0].domain[0]", "g > 0"),
+    ("domain against 1", _set("agents/0/domain", ["x > 1"]), "agents[0].domain[0]", "g >= 0"),
+    ("domain chained", _set("agents/0/domain", ["0 < x > 0"]), "agents[0].domain[0]", "g != 0"),
+    ("domain constant false", _set("agents/0/domain", ["-1 > 0"]), "agents[0].domain[0]", "hold"),
+    ("domain not a list", _set("agents/0/domain", "x > 0"), "agents[0].domain", "expected a list"),
+    ("domain code", _set("agents/0/domain", ["__import__('os') > 0"]), "agents[0].domain[0]", "__"),
+    ("domain unknown symbol", _set("agents/0/domain", ["z > 0"]), "agents[0].domain[0]", "'z'"),
 ]
 
 
