@@ -60,6 +60,48 @@ def _close(stated: object, true: flint.arb) -> bool:
     return bool(abs(value - true) <= tolerance)
 
 
+@dataclass(frozen=True)
+class _Terms:
+    """The exact quantities of one agent's conditions (M_bold^2 and mu_bold^2 squared)."""
+
+    l1: Fraction
+    l2: Fraction
+    lm: Fraction
+    v: Fraction
+    dt: Fraction
+    mb2: Fraction
+    mub2: Fraction
+
+    def below_limit(self, cname: str, value: object) -> bool:
+        """``value`` <= the limit of condition ``cname`` (dt's upper limit or d_max's), exactly."""
+        if value is None:
+            return True
+        b = Fraction(value)  # type: ignore[call-overload]
+        l1, l2, lm, v, dt = self.l1, self.l2, self.lm, self.v, self.dt
+        zero = Fraction(0)
+        if cname == "dt_interval":
+            return _le_sqrt_sum(b * l1, self.mb2, zero, zero, (1 - lm) * v - b * l2 * lm * v)
+        if cname == "d_max_B1":
+            c = 2 * (1 - lm) * v * dt - b * (1 + l2 * dt)
+            return _le_sqrt_sum(b * l1 * dt, self.mub2, zero, zero, c)
+        c = 2 * (1 - lm) * v * dt - 2 * l2 * lm * v * dt * dt - b
+        return _le_sqrt_sum(b * l1 * dt, self.mub2, 2 * l1 * dt * dt, self.mb2, c)
+
+
+def _real(value: object) -> bool:
+    """A finite JSON number (not a boolean)."""
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _le_sqrt_sum(x: Fraction, A: Fraction, y: Fraction, B: Fraction, C: Fraction) -> bool:
+    """x sqrt(A) + y sqrt(B) <= C exactly, for x, y, A, B >= 0."""
+    if C < 0:
+        return False
+    xa, yb = x * x * A, y * y * B
+    remaining = C * C - xa - yb
+    return remaining >= 0 and 4 * xa * yb <= remaining * remaining
+
+
 def _lt_sqrt_sum(x: Fraction, A: Fraction, y: Fraction, B: Fraction, C: Fraction) -> bool:
     """x sqrt(A) + y sqrt(B) < C exactly, for x, y, A, B >= 0 (squared with sign checks)."""
     if C <= 0:
@@ -431,6 +473,8 @@ def _check_conditions(
             / (1 + _a(l1 * dt) * mub)
             - _a(d[i]),
         }
+
+        terms = _Terms(l1, l2, lm, v, dt, mb2, mub2)
         stored = a.get("conditions", {})
         for cname, holds in tests.items():
             s = slack[cname]
@@ -444,9 +488,7 @@ def _check_conditions(
             bound = entry.get("bound")
             true_bound = None if s is None else s + (_a(dt) if cname == "dt_interval" else _a(d[i]))
             if (bound is None) != (true_bound is None) or (
-                bound is not None
-                and true_bound is not None
-                and (not isinstance(bound, int | float) or not _a(Fraction(bound)) <= true_bound)
+                (bound is not None and not _real(bound)) or not terms.below_limit(cname, bound)
             ):
                 report.fail(
                     name,
@@ -455,10 +497,15 @@ def _check_conditions(
                     f"{_show(true_bound) if true_bound is not None else 'none'}.",
                 )
             claimed = entry.get("slack")
+            base = dt if cname == "dt_interval" else d[i]
             if (
                 claimed is not None
                 and s is not None
-                and (not claimed > 0 or _a(Fraction(claimed)) > s)
+                and (
+                    not _real(claimed)
+                    or not claimed > 0
+                    or not terms.below_limit(cname, Fraction(claimed) + base)
+                )
             ):
                 report.fail(name, cname, f"the stated slack {claimed} exceeds the true {shown}.")
 
