@@ -176,7 +176,7 @@ def group_agents(network: Network) -> list[LocalProblem]:
         else:
             f = _canonical_f(agent, network)
             domain = _canonical_domain(agent)
-            key = ("explicit", f, domain)
+            key = ("explicit", f, domain, len(agent.neighbors))
             if key not in groups:
                 groups[key] = LocalProblem(f, agent.n, len(agent.neighbors), domain=domain)
         groups[key].agents.append(index)

@@ -216,10 +216,17 @@ OUTCOMES: Counter[str] = Counter()
 )
 @given(domain_spec())
 def test_no_certificate_where_f_is_undefined_slow(spec: dict[str, Any]) -> None:
-    OUTCOMES[_outcome(spec)] += 1
+    # Tallied, not stopped at the first failure: one run gives every figure (and every
+    # failing network, printed), and test_domain_profile_figures fails if there was one.
+    try:
+        OUTCOMES[_outcome(spec)] += 1
+    except Exception as exc:  # every failure is tallied and printed
+        print("FAILED", json.dumps(spec), str(exc)[:300])
+        OUTCOMES[f"FAILED: {type(exc).__name__}"] += 1
 
 
 @pytest.mark.slow
 def test_domain_profile_figures() -> None:
     """Prints the slow run's figures (run after the slow property test)."""
     print(dict(OUTCOMES))
+    assert not [k for k in OUTCOMES if k.startswith("FAILED")], dict(OUTCOMES)
