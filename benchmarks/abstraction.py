@@ -21,10 +21,10 @@ import numpy as np
 from _rings import ring
 
 import dynamics
-from certify.abstraction import Abstraction
+from certify.abstraction.simulate import simulate
+from certify.abstraction.transition_system import Abstraction
 from certify.online import run_online
 from certify.pipeline import certify_network
-from certify.simulate import simulate
 
 LINE = """
 name: line3

@@ -18,9 +18,9 @@ import sympy
 from _rings import ring
 
 import dynamics
-from certify.bounds import BoundSettings, BoundsResult, _domain, compute_bounds
-from certify.branch_and_bound import _entry_enclosures, initial_boxes
-from certify.local_problem import Quantity, group_agents
+from certify.bounds.compute import BoundSettings, BoundsResult, _domain, compute_bounds
+from certify.bounds.search import _entry_enclosures, initial_boxes
+from certify.kernel.local_problem import Quantity, group_agents
 
 
 def summary(label: str, result: BoundsResult) -> str:
@@ -72,7 +72,7 @@ def arb_speed(network: dynamics.Network, boxes: int = 300) -> tuple[float, float
     group = groups[0]
     from fractions import Fraction
 
-    from certify.sets import Ball
+    from certify.kernel.sets import Ball
 
     balls = [Ball(a.x0, Fraction(1, 2)) for a in network.agents]
     domain = _domain(network, group, balls, None)

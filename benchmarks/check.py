@@ -17,7 +17,7 @@ import time
 from _rings import ring
 
 import dynamics
-from certify.certificate import certificate_json
+from certify.certificate.writer import certificate_json
 from certify.check import check_certificate
 from certify.pipeline import certify_network
 

@@ -21,8 +21,8 @@ from _rings import ring
 from scipy.optimize import minimize
 
 import dynamics
-from certify.conditions import AgentData
-from certify.design import design_network
+from certify.design.conditions import AgentData
+from certify.design.program import design_network
 
 
 def data_for(net: dynamics.Network, seed: int = 0) -> list[AgentData]:

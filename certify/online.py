@@ -8,7 +8,7 @@ every agent stayed inside its certified reach set, and starts the next horizon f
 states reached (rounded to exact multiples of 10^-6, which become the next spec's x0).
 
 Compiled work is shared between horizons: the interval programs of every canonical f_i
-(:mod:`certify.local_problem`) and the numeric f_i used for the plan are compiled once.
+(:mod:`certify.kernel.local_problem`) and the numeric f_i used for the plan are compiled once.
 """
 
 from __future__ import annotations
@@ -24,10 +24,10 @@ from typing import Any
 
 import numpy as np
 
-from certify.bounds import BoundSettings
-from certify.certificate import certificate_json
-from certify.flows import AgentFlows
-from certify.output import write_text_atomic
+from certify.abstraction.flows import AgentFlows
+from certify.bounds.compute import BoundSettings
+from certify.certificate.writer import certificate_json
+from certify.cli.display import write_text_atomic
 from certify.pipeline import certify_network
 from dynamics import Network
 

@@ -12,11 +12,11 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from certify.bounds import BoundSettings, BoundsResult, compute_bounds
-from certify.certificate import build_certificate
-from certify.conditions import AgentData, DesignCheck, DesignPoint, verify_design
-from certify.design import DesignResult, agent_data, design_network
-from certify.design_file import load_design
+from certify.bounds.compute import BoundSettings, BoundsResult, compute_bounds
+from certify.certificate.writer import build_certificate
+from certify.design.conditions import AgentData, DesignCheck, DesignPoint, verify_design
+from certify.design.file import load_design
+from certify.design.program import DesignResult, agent_data, design_network
 from dynamics import Network
 
 __all__ = ["Certification", "certify_network"]

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from certify.abstraction import Abstraction
-from certify.bounds import BoundSettings
-from certify.cli import main
-from certify.feedback import feedback_law
+from certify.abstraction.feedback import feedback_law
+from certify.abstraction.simulate import simulate
+from certify.abstraction.transition_system import Abstraction
+from certify.bounds.compute import BoundSettings
+from certify.cli.commands import main
 from certify.pipeline import certify_network
-from certify.simulate import simulate
 from dynamics import load_network, parse_spec_text
 from tests.certify.test_check import LINE
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import sympy
 
-from certify.bounds import BoundSettings, BoundsResult, bounds_to_json, compute_bounds
+from certify.bounds.compute import BoundSettings, BoundsResult, bounds_to_json, compute_bounds
 from dynamics import Network, load_network
 
 
@@ -190,7 +190,7 @@ def test_singular_inside_the_first_reach_ball_is_a_clear_refusal(
 ) -> None:
     from pathlib import Path
 
-    from certify.cli import main
+    from certify.cli.commands import main
 
     spec = Path(str(tmp_path)) / "sing.yaml"
     spec.write_text(

@@ -7,8 +7,8 @@ import sympy
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from certify.branch_and_bound import BallDomain, SearchSettings, maximise
-from certify.local_problem import LocalProblem, Quantity, canonical_symbols
+from certify.bounds.search import BallDomain, SearchSettings, maximise
+from certify.kernel.local_problem import LocalProblem, Quantity, canonical_symbols
 from dynamics import ExpressionError, parse_expression
 from tests.strategies import expression_text
 
@@ -130,7 +130,7 @@ def test_tree_is_a_full_binary_tree() -> None:
 def test_lambda_max_bound_is_sound_and_converges(n: int, seed: int, width: float) -> None:
     import ival
 
-    from certify.branch_and_bound import _lambda_max_upper
+    from certify.bounds.search import _lambda_max_upper
 
     rng = np.random.default_rng(seed)
     A = rng.normal(size=(n, n))
@@ -152,7 +152,7 @@ def test_lambda_max_bound_is_sound_and_converges(n: int, seed: int, width: float
 def test_rigorous_sums_bracket_the_exact_sum(values: list[float]) -> None:
     from fractions import Fraction
 
-    from certify.branch_and_bound import sum_down, sum_up
+    from certify.bounds.search import sum_down, sum_up
 
     x = np.array([values])
     exact = sum(Fraction(v) for v in values)

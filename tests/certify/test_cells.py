@@ -9,7 +9,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from certify.cells import Cell, CellDecomposition
+from certify.abstraction.cells import Cell, CellDecomposition
 
 
 @st.composite

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from certify.cli import main
+from certify.cli.commands import main
 from tests.dynamics.test_spec import BASE
 
 

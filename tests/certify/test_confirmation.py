@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 from fractions import Fraction
 
+from certify.bounds.confirmation import CheckerConfirmation, CoverClaim
 from certify.check import CoverTask, prove_covers
-from certify.confirmation import CheckerConfirmation, CoverClaim
 from dynamics import parse_spec_text
 
 SPEC = """

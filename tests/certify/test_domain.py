@@ -8,10 +8,10 @@ from typing import Any
 
 import pytest
 
-from certify.bounds import BoundSettings
-from certify.certificate import certificate_json
+from certify.bounds.compute import BoundSettings
+from certify.certificate.writer import certificate_json
 from certify.check import check_certificate
-from certify.cli import main
+from certify.cli.commands import main
 from certify.pipeline import certify_network
 from dynamics import Agent, parse_spec_text
 

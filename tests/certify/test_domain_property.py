@@ -21,8 +21,8 @@ import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from certify.bounds import BoundSettings
-from certify.certificate import certificate_json
+from certify.bounds.compute import BoundSettings
+from certify.certificate.writer import certificate_json
 from certify.check import check_certificate
 from certify.errors import NotCertifiableError
 from certify.pipeline import certify_network

@@ -11,7 +11,7 @@ import sympy
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from certify.interval_program import IntervalProgram
+from certify.kernel.interval_program import IntervalProgram
 from dynamics import ExpressionError, parse_expression
 from tests.strategies import expression_text
 

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from certify.bounds import BoundSettings
-from certify.cli import main
+from certify.bounds.compute import BoundSettings
+from certify.cli.commands import main
 from certify.pipeline import certify_network
 from dynamics import parse_spec_text
 from tests.certify.test_check import LINE
@@ -227,7 +227,7 @@ agents:
 
 
 def test_infeasibility_explanation_names_agent_and_numbers() -> None:
-    from certify.design import agent_data, explain_infeasible
+    from certify.design.program import agent_data, explain_infeasible
 
     net = parse_spec_text(LINE)
     data = agent_data(
@@ -252,7 +252,7 @@ def test_run_usage_errors(line_spec: Path, capsys: pytest.CaptureFixture[str]) -
 def test_a_time_step_below_t_over_a_billion_is_refused_clearly() -> None:
     # The slow chain profile found a design stage that crashed (numpy geomspace on an ell
     # beyond int64) when (deltat:interval) allowed only an astronomically small dt.
-    from certify.design import agent_data, design_network
+    from certify.design.program import agent_data, design_network
     from certify.errors import NotCertifiableError
 
     net = parse_spec_text(

@@ -14,8 +14,8 @@ import pypdf
 import pytest
 from matplotlib import image as mpimg
 
-from certify.bounds import BoundSettings
-from certify.cli import main
+from certify.bounds.compute import BoundSettings
+from certify.cli.commands import main
 from certify.pipeline import certify_network
 from dynamics import parse_spec_text
 from reports import CertificateFieldError, read_certificate, write_reports

@@ -19,9 +19,9 @@ from typing import Any
 
 import flint
 
-from certify.bounds import Bound, BoundsResult
-from certify.conditions import AgentData, DesignCheck, DesignPoint
-from certify.design import DesignResult
+from certify.bounds.compute import Bound, BoundsResult
+from certify.design.conditions import AgentData, DesignCheck, DesignPoint
+from certify.design.program import DesignResult
 from dynamics import Network, format_exact, network_to_mapping
 
 __all__ = [

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from certify.abstraction import Abstraction, Configuration
+from certify.abstraction.transition_system import Abstraction, Configuration
 
 __all__ = ["FeedbackLaw", "feedback_law"]
 

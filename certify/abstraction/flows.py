@@ -13,8 +13,8 @@ from fractions import Fraction
 import numpy as np
 import sympy
 
-from certify.interval_program import IntervalProgram
-from certify.local_problem import LocalProblem, group_agents, neighbor_blocks
+from certify.kernel.interval_program import IntervalProgram
+from certify.kernel.local_problem import LocalProblem, group_agents, neighbor_blocks
 from dynamics import Network
 
 __all__ = ["AgentFlows", "enclose_flow", "float_bounds"]
@@ -30,7 +30,7 @@ class AgentFlows:
     Attributes
     ----------
     groups
-        The agent groups (see :func:`certify.local_problem.group_agents`).
+        The agent groups (see :func:`certify.kernel.local_problem.group_agents`).
     blocks
         blocks[i]: agent indices of the variable blocks of f_i (i, then its neighbours).
     """

@@ -12,7 +12,7 @@ They are built once as a cvxpy problem over vectors (one sparse selection per ne
 slot, no per-agent constraint objects) whose dt-dependent coefficients are Parameters, so
 the search over dt = T / ell re-solves the same compiled problem. The solver's floats are
 only a proposal: :func:`round_design` turns them into exact rationals with margin, and
-:mod:`certify.conditions` verifies every strict inequality exactly.
+:mod:`certify.design.conditions` verifies every strict inequality exactly.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from fractions import Fraction
 import cvxpy as cp
 import numpy as np
 
-from certify.conditions import AgentData, DesignPoint, verify_design
+from certify.design.conditions import AgentData, DesignPoint, verify_design
 from certify.errors import NotCertifiableError
 from dynamics import Network
 

@@ -14,7 +14,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from certify.interval_program import DOMAIN_FAULT, IntervalProgram
+from certify.kernel.interval_program import DOMAIN_FAULT, IntervalProgram
 from dynamics import DomainCondition, Network, expression_text
 
 __all__ = ["is_domain_fault", "undefined_message"]

@@ -1,7 +1,7 @@
 """Rigorous bounds M(i), L_1(i), L_2(i) with attained lower values, and their reach sets.
 
 Each bound is reported as an interval [lower, upper]: ``upper`` from the branch and bound of
-:mod:`certify.branch_and_bound` (outward-rounded interval arithmetic over a recorded cover),
+:mod:`certify.bounds.search` (outward-rounded interval arithmetic over a recorded cover),
 ``lower`` the rigorously enclosed value at an actual point of the set (the witness).
 """
 
@@ -19,13 +19,13 @@ from typing import Any
 import ival
 import numpy as np
 
-from certify.branch_and_bound import BallDomain, SearchSettings, attained, maximise
-from certify.confirmation import CheckerConfirmation, CoverClaim
-from certify.domain_failure import is_domain_fault, undefined_message
+from certify.bounds.confirmation import CheckerConfirmation, CoverClaim
+from certify.bounds.domain_failure import is_domain_fault, undefined_message
+from certify.bounds.reach import ReachSets, construct_reach_sets
+from certify.bounds.search import BallDomain, SearchSettings, attained, maximise
 from certify.errors import NotCertifiableError
-from certify.local_problem import LocalProblem, Quantity, group_agents, neighbor_blocks
-from certify.reach import ReachSets, construct_reach_sets
-from certify.sets import Ball
+from certify.kernel.local_problem import LocalProblem, Quantity, group_agents, neighbor_blocks
+from certify.kernel.sets import Ball
 from dynamics import Network
 
 #: Most agents searched in one vectorised branch and bound.

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from fractions import Fraction
 from pathlib import Path
 
-from certify.conditions import AgentData, DesignPoint
+from certify.design.conditions import AgentData, DesignPoint
 from dynamics import ModelError, Network, SpecError, read_mapping, to_exact
 
 __all__ = ["load_design"]

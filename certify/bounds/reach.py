@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from certify.domain_failure import is_domain_fault, undefined_message
+from certify.bounds.domain_failure import is_domain_fault, undefined_message
 from certify.errors import NotCertifiableError
-from certify.sets import Ball
+from certify.kernel.sets import Ball
 from dynamics import Network
 
 __all__ = ["EPSILON", "ReachSets", "construct_reach_sets"]

@@ -28,7 +28,7 @@ from enum import Enum
 
 import sympy
 
-from certify.interval_program import IntervalProgram
+from certify.kernel.interval_program import IntervalProgram
 from dynamics import Agent, DomainCondition, Network, PairwiseCoupling, real_diff, real_jacobian
 from dynamics.symbols import neighbor_symbols
 

@@ -1,14 +1,15 @@
 """The transition systems of a certificate: cells, lazy post sets, the product operator.
 
 docs/theory.md, "The transition system": agent i's states are the cells of a decomposition S_i
-of R_i([0,T]) (see :mod:`certify.cells`); under a cell configuration (the cells of i and of
-its ordered neighbours) agent i can move in one step dt to every cell that meets the ball
-B(chi_i(dt); r_i), where chi_i solves d chi/dt = f_i(chi, x_{l_j,G}) from x_{l_i,G}
+of R_i([0,T]) (see :mod:`certify.abstraction.cells`); under a cell configuration (the cells
+of i and of its ordered neighbours) agent i can move in one step dt to every cell that
+meets the ball B(chi_i(dt); r_i), where chi_i solves d chi/dt = f_i(chi, x_{l_j,G}) from x_{l_i,G}
 (reference:trajectory), (planning:condition).
 
-chi_i(dt) is enclosed in a box by validated integration (:func:`certify.flows.enclose_flow`);
-with c the box centre and w an upper bound of its half-diagonal, every cell that meets
-B(c; r_i - w) meets B(chi_i(dt); r_i) for the true chi_i(dt), so the post set returned is
+chi_i(dt) is enclosed in a box by validated integration
+(:func:`certify.abstraction.flows.enclose_flow`); with c the box centre and w an upper
+bound of its half-diagonal, every cell that meets B(c; r_i - w) meets B(chi_i(dt); r_i)
+for the true chi_i(dt), so the post set returned is
 guaranteed.
 
 The abstraction is built from the certificate alone; it does not re-check it (that is
@@ -27,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from certify.cells import Cell, CellDecomposition
-from certify.flows import AgentFlows, enclose_flow, float_bounds
+from certify.abstraction.cells import Cell, CellDecomposition
+from certify.abstraction.flows import AgentFlows, enclose_flow, float_bounds
 from dynamics import Network, network_from_mapping
 
 __all__ = ["Abstraction", "AbstractionError"]
@@ -74,7 +75,7 @@ class Abstraction:
     lam, d_max, r
         Per agent: lambda(i), d_max(i) and r_i = lambda(i) dt v_max(i).
     cells
-        Per agent: its :class:`~certify.cells.CellDecomposition`.
+        Per agent: its :class:`~certify.abstraction.cells.CellDecomposition`.
     """
 
     network: Network
@@ -311,7 +312,7 @@ class Abstraction:
 
         The compact form (always present) gives each agent's grid: centre, side h, radii,
         d_max and r, from which every cell, reference point and post set can be recomputed
-        (see the module docstring of :mod:`certify.cells`). ``explicit`` adds every cell
+        (see the module docstring of :mod:`certify.abstraction.cells`). ``explicit`` adds every cell
         with its box and reference point and, when the configurations number at most
         ``limit``, every transition.
         """

@@ -13,8 +13,8 @@ from typing import Any
 import casadi
 import numpy as np
 
-from certify.casadi_expr import to_casadi
-from certify.local_problem import LocalProblem, Quantity
+from certify.kernel.casadi_expr import to_casadi
+from certify.kernel.local_problem import LocalProblem, Quantity
 
 __all__ = ["polish"]
 

@@ -1,7 +1,7 @@
 """Vectorised branch and bound for sup phi over a product of balls, for a group of agents.
 
 Each box of the cover is enclosed by the intersection of two interval forms of every entry
-(``certify.local_problem``): the natural interval extension and the mean-value (centred)
+(``certify.kernel.local_problem``): the natural interval extension and the mean-value (centred)
 form e(c) + sum_v de/dv(X) (X_v - c_v), whose overestimation shrinks quadratically with the
 box width. phi's upper bound on the box follows from the entry enclosures (closed forms for
 n <= 2, Weyl's inequality with a verified shift for n = 3, Gershgorin beyond). Boxes that miss
@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import ival
 import numpy as np
 
-from certify.interval_program import IntervalBatch
-from certify.local_problem import LocalProblem, Quantity
+from certify.kernel.interval_program import IntervalBatch
+from certify.kernel.local_problem import LocalProblem, Quantity
 
 __all__ = ["BallDomain", "SearchResult", "SearchSettings", "attained", "maximise"]
 
@@ -584,7 +584,7 @@ def _polish_witnesses(
     witness: np.ndarray,
     offer: Callable[[np.ndarray, np.ndarray], None],
 ) -> None:
-    from certify.polish import polish
+    from certify.bounds.polish import polish
 
     centers = 0.5 * (domain.center_lo + domain.center_hi)
     points = polish(problem, quantity, centers, domain.radius_lo, witness)

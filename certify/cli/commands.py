@@ -20,13 +20,13 @@ from rich.console import Console
 from rich.table import Table
 
 import dynamics
+from certify.cli.display import write_text_atomic
 from certify.errors import ExitCode, NotCertifiableError, UsageError
-from certify.output import write_text_atomic
 from dynamics import Network, SpecError, example_names, load_network
 from reports import network_summary
 
 if TYPE_CHECKING:  # the producer is imported only by the commands that run it
-    from certify.bounds import BoundSettings
+    from certify.bounds.compute import BoundSettings
     from certify.check import CheckReport
 
 __all__ = ["DEMO_EXAMPLE", "build_parser", "main", "main_exit"]
@@ -72,7 +72,7 @@ def _cmd_examples(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from certify.bounds import BoundSettings
+    from certify.bounds.compute import BoundSettings
 
     console = _console()
     spec = dynamics.EXAMPLE_PREFIX + DEMO_EXAMPLE
@@ -136,7 +136,7 @@ def _positive_int(text: str) -> int:
 def _cmd_bounds(args: argparse.Namespace) -> int:
     import json
 
-    from certify.bounds import BoundSettings, bounds_to_json, compute_bounds
+    from certify.bounds.compute import BoundSettings, bounds_to_json, compute_bounds
 
     network = _load(args.spec)
     if args.json is not None:
@@ -173,8 +173,8 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from certify.bounds import BoundSettings
-    from certify.design import OBJECTIVES
+    from certify.bounds.compute import BoundSettings
+    from certify.design.program import OBJECTIVES
 
     args.formats = _formats(args.format, ("json", "md", "pdf"))
     if args.objective not in OBJECTIVES:
@@ -232,7 +232,7 @@ def _certify_and_report(
 ) -> int:
     import json
 
-    from certify.certificate import certificate_json
+    from certify.certificate.writer import certificate_json
     from certify.pipeline import certify_network
 
     console = _console()
@@ -376,7 +376,7 @@ def _read_json(path: Path, what: str = "certificate") -> Any:
 
 
 def _abstraction(path: Path) -> Any:
-    from certify.abstraction import Abstraction, AbstractionError
+    from certify.abstraction.transition_system import Abstraction, AbstractionError
 
     cert = _read_json(path)
     try:
@@ -386,7 +386,7 @@ def _abstraction(path: Path) -> Any:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from certify.simulate import simulate
+    from certify.abstraction.simulate import simulate
 
     path = Path(args.certificate)
     ab = _abstraction(path)
@@ -464,8 +464,8 @@ def _cmd_abstraction(args: argparse.Namespace) -> int:
 
 
 def _cmd_online(args: argparse.Namespace) -> int:
-    from certify.bounds import BoundSettings
-    from certify.design import OBJECTIVES
+    from certify.bounds.compute import BoundSettings
+    from certify.design.program import OBJECTIVES
     from certify.online import Horizon, run_online
 
     if args.objective not in OBJECTIVES:

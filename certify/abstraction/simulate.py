@@ -2,8 +2,9 @@
 
 For each sampled transition every agent starts in a cell of R_i([0,T-dt]) at a point x_i0
 of it, and aims at a target point x in the guaranteed ball B(c; r_i - w) around its
-reference trajectory's end chi_i(dt) (see :mod:`certify.abstraction`). All agents then run
-the hybrid feedback law of Section 4 at the same time (feedback:ki1..3, vector:wi)
+reference trajectory's end chi_i(dt) (see :mod:`certify.abstraction.transition_system`).
+All agents then run the hybrid feedback law of Section 4 at the same time
+(feedback:ki1..3, vector:wi)
 
     v_i = f_i(chi_i(t), x_{l_j,G}) - f_i(x_i, x_j) + (x_{l_i,G} - x_i0)/dt + lambda(i) w_i,
     w_i = (x - chi_i(dt)) / (lambda(i) dt),
@@ -28,8 +29,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from certify.abstraction import Abstraction
-from certify.cells import Cell
+from certify.abstraction.cells import Cell
+from certify.abstraction.transition_system import Abstraction
 
 __all__ = ["Simulation", "Violation", "simulate"]
 
