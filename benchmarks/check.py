@@ -17,8 +17,8 @@ import time
 from _rings import ring
 
 import dynamics
-from certify.certificate.writer import certificate_json
 from certify.check import check_certificate
+from certify.format import certificate_json
 from certify.pipeline import certify_network
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from enum import IntEnum
 
-__all__ = ["ExitCode", "NotCertifiableError", "UsageError"]
+__all__ = ["CertificateFieldError", "ExitCode", "NotCertifiableError", "UsageError"]
 
 
 class ExitCode(IntEnum):
@@ -24,3 +24,22 @@ class UsageError(ValueError):
 
 class NotCertifiableError(RuntimeError):
     """The network cannot be certified as asked; the message says why and what would help."""
+
+
+class CertificateFieldError(ValueError):
+    """A certificate read as a record lacks a field or holds a value of the wrong kind.
+
+    Parameters
+    ----------
+    source
+        The certificate file (or ``"certificate"`` for an in-memory one).
+    field
+        The JSON path of the offending field, e.g. ``agents[3].M.upper``.
+    message
+        A full sentence saying what is wrong.
+    """
+
+    def __init__(self, source: str, field: str, message: str) -> None:
+        self.source = source
+        self.field = field
+        super().__init__(f"{source}: field {field}: {message}")

@@ -26,8 +26,9 @@ import numpy as np
 
 from certify.abstraction.flows import AgentFlows
 from certify.bounds.compute import BoundSettings
-from certify.certificate.writer import certificate_json
+from certify.certificate.record import read_certificate
 from certify.cli.display import write_text_atomic
+from certify.format import certificate_json
 from certify.pipeline import certify_network
 from dynamics import Network
 
@@ -116,6 +117,7 @@ def run_online(
         folder = out_dir / f"horizon-{k:03d}"
         folder.mkdir(exist_ok=True)
         path = write_text_atomic(folder / "certificate.json", certificate_json(run.certificate))
+        record = read_certificate(run.certificate)
         states = _plan(current, flows, run.point.ell, rng)
         centers = np.array([[float(v) for v in a.x0] for a in current.agents])
         radii = np.array([float(a.reach.radius) for a in run.bounds.agents])
@@ -123,10 +125,10 @@ def run_online(
         horizon = Horizon(
             k,
             time.perf_counter() - start,
-            run.certificate["verdict"],
+            record.verdict,
             run.point.ell,
             run.point.dt,
-            float(run.certificate["product_log10_states"]),
+            record.product_log10_states,
             path,
             ratio,
         )

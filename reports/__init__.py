@@ -4,7 +4,7 @@
 figures and ``report.pdf`` compiled with typst.
 """
 
-from reports.certificate_view import CertificateView, read_certificate
+from certify.certificate.record import CertificateRecord, read_certificate
 from reports.errors import CertificateFieldError, ReportError
 from reports.network_summary import format_number, network_summary
 from reports.write import REPORT_FORMATS, write_reports
@@ -12,7 +12,7 @@ from reports.write import REPORT_FORMATS, write_reports
 __all__ = [
     "REPORT_FORMATS",
     "CertificateFieldError",
-    "CertificateView",
+    "CertificateRecord",
     "ReportError",
     "format_number",
     "network_summary",

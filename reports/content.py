@@ -19,7 +19,8 @@ from fractions import Fraction
 import flint
 import networkx as nx
 
-from reports.certificate_view import AgentView, CertificateView
+from certify.certificate.record import AgentRecord, CertificateRecord
+from certify.numbers import to_arb
 from reports.document import (
     CellValue,
     Code,
@@ -123,34 +124,29 @@ def power10(x: float, digits: int = 3) -> Math:
     return Math(f"10^{{{e}}}", f"10^({e})")
 
 
-def _a(x: Fraction | float) -> flint.arb:
-    q = Fraction(x)
-    return flint.arb(q.numerator) / q.denominator
-
-
 def _mid(x: flint.arb) -> float:
     return float(x.mid())
 
 
-def _x0(a: AgentView) -> str:
+def _x0(a: AgentRecord) -> str:
     return "(" + ", ".join(near(v, 5) for v in a.x0) + ")"
 
 
 def _bound_cell(b: object) -> str:
-    from reports.certificate_view import BoundView
+    from certify.certificate.record import BoundRecord
 
-    assert isinstance(b, BoundView)  # noqa: S101 - internal
+    assert isinstance(b, BoundRecord)  # noqa: S101 - internal
     return f"{up(b.upper, 5)} ({percent_up(b.gap)})"
 
 
-def _slack_cell(a: AgentView, name: str) -> str:
+def _slack_cell(a: AgentRecord, name: str) -> str:
     c = a.condition(name)
     if c.slack is None:
         return "–"
     return down(c.slack, 3) if c.holds else f"FAILS ({up(c.slack, 3)})"
 
 
-def agent_rows(view: CertificateView) -> tuple[list[str], list[list[str]]]:
+def agent_rows(view: CertificateRecord) -> tuple[list[str], list[list[str]]]:
     """Header and rows of the full per-agent table (the CSV beside the report)."""
     header = [
         "agent", "x0", "v_max", "lambda", "reach_radius",
@@ -179,7 +175,7 @@ def agent_rows(view: CertificateView) -> tuple[list[str], list[list[str]]]:
     return header, rows
 
 
-def _summary(doc: Document, view: CertificateView, figs: ReportFigures) -> None:
+def _summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None:
     n_agents = len(view.agents)
     verdict = "CERTIFIED" if view.certified else "REJECTED"
     if view.certified:
@@ -306,7 +302,7 @@ def _objective_text(objective: str) -> str:
     }.get(objective, objective)
 
 
-def _failures(doc: Document, view: CertificateView) -> None:
+def _failures(doc: Document, view: CertificateRecord) -> None:
     doc.heading(1, "Failed conditions")
     _p(
         doc,
@@ -454,7 +450,7 @@ def _median_row(
     return out
 
 
-def _agent_tables(doc: Document, view: CertificateView, figs: ReportFigures) -> None:
+def _agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None:
     doc.heading(1, "Per-agent bounds and design")
     large = len(view.agents) > FULL_TABLE_LIMIT
     ranked = sorted(view.agents, key=lambda a: (a.min_relative_slack, a.index))
@@ -554,15 +550,15 @@ def _agent_tables(doc: Document, view: CertificateView, figs: ReportFigures) -> 
         doc.add(Figure(figs.gaps, "Gap of each bound to an attained value, per agent."))
 
 
-def _proof(doc: Document, view: CertificateView, agent: AgentView, tightest: bool) -> None:
+def _proof(doc: Document, view: CertificateRecord, agent: AgentRecord, tightest: bool) -> None:
     why = "the agent with the smallest relative slack" if tightest else "named by the user"
     doc.heading(2, f"Agent {agent.name} ({why})")
     nbrs = [view.agent(j) for j in agent.neighbors]
-    lam, v, dt = _a(agent.lam), _a(agent.v_max), _a(view.dt)
-    l1, l2 = _a(agent.L1.upper), _a(agent.L2.upper)
-    terms = [(_a(b.M.upper) + _a(b.v_max)) ** 2 for b in nbrs]
+    lam, v, dt = to_arb(agent.lam), to_arb(agent.v_max), to_arb(view.dt)
+    l1, l2 = to_arb(agent.L1.upper), to_arb(agent.L2.upper)
+    terms = [(to_arb(b.M.upper) + to_arb(b.v_max)) ** 2 for b in nbrs]
     m_bold = sum(terms, flint.arb(0)).sqrt()
-    mus = [_a(view.mu[(b.name, agent.name)]) for b in nbrs]
+    mus = [to_arb(view.mu[(b.name, agent.name)]) for b in nbrs]
     mu_bold = sum((m**2 for m in mus), flint.arb(0)).sqrt()
     dt_rhs = (1 - lam) * v / (l1 * m_bold + l2 * lam * v)
     b1 = 2 * (1 - lam) * v * dt / (1 + (l1 * mu_bold + l2) * dt)
@@ -689,7 +685,7 @@ def _slack_sentence(slack: float | None, holds: bool, what: str) -> str:
     return f"The {what} condition FAILS: slack at most {up(slack, 4)}."
 
 
-def _cycles(doc: Document, view: CertificateView) -> None:
+def _cycles(doc: Document, view: CertificateRecord) -> None:
     doc.heading(1, "Cycle condition")
     g = nx.DiGraph(view.edges)
     g.add_nodes_from(a.name for a in view.agents)
@@ -740,7 +736,7 @@ def _cycles(doc: Document, view: CertificateView) -> None:
     )
 
 
-def _not_claimed(doc: Document, view: CertificateView) -> None:
+def _not_claimed(doc: Document, view: CertificateRecord) -> None:
     doc.heading(1, "What this certificate does not claim")
     items = [
         "It holds only for the dynamics in the embedded spec (hash above). A change to any "
@@ -763,7 +759,7 @@ def _not_claimed(doc: Document, view: CertificateView) -> None:
 
 
 def build_document(
-    view: CertificateView, figs: ReportFigures, agents: Sequence[str] = ()
+    view: CertificateRecord, figs: ReportFigures, agents: Sequence[str] = ()
 ) -> Document:
     """The whole report for ``view``; ``agents`` adds proof data for those agents."""
     doc = Document(f"Certificate report: {view.name}")

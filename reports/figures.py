@@ -1,6 +1,6 @@
 """The report's figures, drawn with matplotlib from the certificate alone and saved as PNG.
 
-Each function takes the :class:`~reports.certificate_view.CertificateView` and a target
+Each function takes the :class:`~certify.certificate.record.CertificateRecord` and a target
 path, and returns the path or None when the figure does not apply (no design search in
 check mode, a state space of dimension above 3 for the reach-set plot).
 """
@@ -23,7 +23,8 @@ from matplotlib.collections import LineCollection, PatchCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
-from reports.certificate_view import CONDITIONS, AgentView, CertificateView
+from certify.certificate.record import AgentRecord, CertificateRecord
+from certify.format import CONDITIONS
 
 __all__ = [
     "CONDITION_LABELS",
@@ -51,7 +52,7 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
-def spotlight_agents(view: CertificateView, extra: Sequence[str] = ()) -> list[AgentView]:
+def spotlight_agents(view: CertificateRecord, extra: Sequence[str] = ()) -> list[AgentRecord]:
     """The agents a report details: the tightest (smallest relative slack) and ``extra``."""
     tightest = min(view.agents, key=lambda a: (a.min_relative_slack, a.index))
     out = [tightest]
@@ -62,7 +63,7 @@ def spotlight_agents(view: CertificateView, extra: Sequence[str] = ()) -> list[A
     return out
 
 
-def _positions(view: CertificateView) -> dict[str, tuple[float, float]]:
+def _positions(view: CertificateRecord) -> dict[str, tuple[float, float]]:
     pts = {a.name: tuple(float(v) for v in a.x0) for a in view.agents}
     if view.n >= 2 and len({p[:2] for p in pts.values()}) == len(pts):
         return {k: (p[0], p[1]) for k, p in pts.items()}
@@ -72,7 +73,7 @@ def _positions(view: CertificateView) -> dict[str, tuple[float, float]]:
     return {k: (float(v[0]), float(v[1])) for k, v in layout.items()}
 
 
-def graph_figure(view: CertificateView, path: Path) -> Path:
+def graph_figure(view: CertificateRecord, path: Path) -> Path:
     """The communication graph: an arrow j -> i for every edge (agent i reads agent j)."""
     pos = _positions(view)
     large = len(view.agents) > 60
@@ -114,12 +115,12 @@ def graph_figure(view: CertificateView, path: Path) -> Path:
     return _save(fig, path)
 
 
-def _uses_states(view: CertificateView, pos: dict[str, tuple[float, float]]) -> bool:
+def _uses_states(view: CertificateRecord, pos: dict[str, tuple[float, float]]) -> bool:
     a = view.agents[0]
     return view.n >= 2 and pos[a.name] == (float(a.x0[0]), float(a.x0[1]))
 
 
-def _cells_2d(ax: Axes, a: AgentView, colour: str) -> None:
+def _cells_2d(ax: Axes, a: AgentRecord, colour: str) -> None:
     """Square cells of diameter d_max (side d_max / sqrt 2) that meet the reach disc."""
     side = a.d_max / math.sqrt(2)
     r = float(a.reach_radius)
@@ -139,7 +140,7 @@ def _cells_2d(ax: Axes, a: AgentView, colour: str) -> None:
     )
 
 
-def reach_figure(view: CertificateView, path: Path, extra: Sequence[str] = ()) -> Path | None:
+def reach_figure(view: CertificateRecord, path: Path, extra: Sequence[str] = ()) -> Path | None:
     """Reach sets R_i([0,T]) with each x0, and cells at d_max for the spotlighted agents.
 
     2-D states are drawn in the plane, 3-D states projected onto the first two components,
@@ -192,7 +193,9 @@ def reach_figure(view: CertificateView, path: Path, extra: Sequence[str] = ()) -
     return _save(fig, path)
 
 
-def _reach_1d(view: CertificateView, path: Path, spot: list[AgentView], colours: list[str]) -> Path:
+def _reach_1d(
+    view: CertificateRecord, path: Path, spot: list[AgentRecord], colours: list[str]
+) -> Path:
     agents = view.agents if len(view.agents) <= 40 else tuple(spot)
     fig, ax = plt.subplots(figsize=(6.5, 0.35 * len(agents) + 1.2))
     for row, a in enumerate(agents):
@@ -211,7 +214,7 @@ def _reach_1d(view: CertificateView, path: Path, spot: list[AgentView], colours:
     return _save(fig, path)
 
 
-def _per_agent_axes(ax: Axes, view: CertificateView, ylabel: str, title: str) -> None:
+def _per_agent_axes(ax: Axes, view: CertificateRecord, ylabel: str, title: str) -> None:
     """Log-scale y, agents along x (named when there are at most 40), grid and title."""
     ax.set_yscale("log")
     ax.set_ylabel(ylabel)
@@ -228,7 +231,7 @@ def _per_agent_axes(ax: Axes, view: CertificateView, ylabel: str, title: str) ->
     ax.grid(True, which="major", alpha=0.3)
 
 
-def slack_figure(view: CertificateView, path: Path) -> Path:
+def slack_figure(view: CertificateRecord, path: Path) -> Path:
     """Relative slack (slack / right-hand side) of every condition, per agent."""
     fig, ax = plt.subplots(figsize=(6.5, 3.4))
     idx = np.arange(len(view.agents))
@@ -274,7 +277,7 @@ def slack_figure(view: CertificateView, path: Path) -> Path:
     return _save(fig, path)
 
 
-def objective_figure(view: CertificateView, path: Path) -> Path | None:
+def objective_figure(view: CertificateRecord, path: Path) -> Path | None:
     """The design objective against ell (dt = T / ell) from the design search."""
     if not view.by_ell:
         return None
@@ -315,7 +318,7 @@ def objective_figure(view: CertificateView, path: Path) -> Path | None:
     return _save(fig, path)
 
 
-def bound_gaps_figure(view: CertificateView, path: Path) -> Path:
+def bound_gaps_figure(view: CertificateRecord, path: Path) -> Path:
     """Relative gap upper/lower - 1 of M, L_1, L_2 per agent, with the target tolerance."""
     fig, ax = plt.subplots(figsize=(6.5, 3.2))
     idx = np.arange(len(view.agents))

@@ -13,7 +13,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from reports.certificate_view import CertificateView, read_certificate
+from certify.certificate.record import CertificateRecord, read_certificate
 from reports.content import ReportFigures, agent_rows, build_document
 from reports.document import Document
 from reports.errors import CertificateFieldError, ReportError
@@ -35,7 +35,7 @@ REPORT_FORMATS = ("md", "pdf")
 _FIGURES = "figures"
 
 
-def _draw(view: CertificateView, folder: Path, agents: Sequence[str]) -> ReportFigures:
+def _draw(view: CertificateRecord, folder: Path, agents: Sequence[str]) -> ReportFigures:
     (folder / _FIGURES).mkdir()
 
     def rel(p: Path | None) -> str | None:
@@ -52,7 +52,7 @@ def _draw(view: CertificateView, folder: Path, agents: Sequence[str]) -> ReportF
     )
 
 
-def _write_csv(view: CertificateView, path: Path) -> None:
+def _write_csv(view: CertificateRecord, path: Path) -> None:
     header, rows = agent_rows(view)
     with path.open("w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh)

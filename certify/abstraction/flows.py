@@ -14,10 +14,11 @@ import numpy as np
 import sympy
 
 from certify.kernel.interval_program import IntervalProgram
-from certify.kernel.local_problem import LocalProblem, group_agents, neighbor_blocks
+from certify.kernel.local_problem import LocalProblem, group_agents
+from certify.numbers import binary64_enclosure, next_down, next_up
 from dynamics import Network
 
-__all__ = ["AgentFlows", "enclose_flow", "float_bounds"]
+__all__ = ["AgentFlows", "enclose_flow"]
 
 FloatArray = np.ndarray
 
@@ -40,9 +41,8 @@ class AgentFlows:
         self.n = network.n
         self.groups: list[LocalProblem] = group_agents(network)
         self.group_of: dict[int, LocalProblem] = {i: g for g in self.groups for i in g.agents}
-        self.blocks: list[list[int]] = [
-            list(neighbor_blocks(network, i)) for i in range(len(network.agents))
-        ]
+        blocks = {i: g.blocks[i] for g in self.groups for i in g.agents}
+        self.blocks: list[list[int]] = [list(blocks[i]) for i in range(len(network.agents))]
 
     def _numeric(self, group: LocalProblem) -> Callable[..., list[object]]:
         # SymPy prints the (whitelisted, parsed) expressions as NumPy code; no spec text is
@@ -86,24 +86,6 @@ class AgentFlows:
         return self.group_of[i].flow_program()
 
 
-def _down(x: FloatArray) -> FloatArray:
-    out: FloatArray = np.nextafter(x, -np.inf)
-    return out
-
-
-def _up(x: FloatArray) -> FloatArray:
-    out: FloatArray = np.nextafter(x, np.inf)
-    return out
-
-
-def float_bounds(q: Fraction) -> tuple[float, float]:
-    """The binary64 numbers just below and above ``q`` (both ``float(q)`` when exact)."""
-    f = float(q)
-    lo = f if Fraction(f) <= q else float(np.nextafter(f, -np.inf))
-    hi = f if Fraction(f) >= q else float(np.nextafter(f, np.inf))
-    return lo, hi
-
-
 def enclose_flow(
     program: IntervalProgram,
     x_lo: FloatArray,
@@ -143,7 +125,7 @@ def enclose_flow(
     ArithmeticError
         When f is undefined on an a-priori box or no a-priori box is found.
     """
-    h_lo, h_hi = float_bounds(duration / steps)
+    h_lo, h_hi = binary64_enclosure(duration / steps)
     X_lo, X_hi = np.array(x_lo, dtype=float), np.array(x_hi, dtype=float)
 
     def f(lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -155,14 +137,14 @@ def enclose_flow(
 
     for _ in range(steps):
         F_lo, F_hi = f(X_lo, X_hi)
-        A_lo = _down(X_lo + np.minimum(0.0, _down(h_hi * F_lo)))
-        A_hi = _up(X_hi + np.maximum(0.0, _up(h_hi * F_hi)))
+        A_lo = next_down(X_lo + np.minimum(0.0, next_down(h_hi * F_lo)))
+        A_hi = next_up(X_hi + np.maximum(0.0, next_up(h_hi * F_hi)))
         pad = 0.5 * (A_hi - A_lo) + 1e-12 * (1.0 + np.abs(A_lo) + np.abs(A_hi))
         B_lo, B_hi = A_lo - pad, A_hi + pad
         for _attempt in range(30):
             G_lo, G_hi = f(B_lo, B_hi)
-            C_lo = _down(X_lo + np.minimum(0.0, _down(h_hi * G_lo)))
-            C_hi = _up(X_hi + np.maximum(0.0, _up(h_hi * G_hi)))
+            C_lo = next_down(X_lo + np.minimum(0.0, next_down(h_hi * G_lo)))
+            C_hi = next_up(X_hi + np.maximum(0.0, next_up(h_hi * G_hi)))
             ok = (C_lo >= B_lo) & (C_hi <= B_hi)
             if ok.all():
                 break
@@ -172,8 +154,8 @@ def enclose_flow(
         else:
             raise ArithmeticError("No a-priori enclosure found; the step is too long for f.")
         # chi(t + h) = chi(t) + integral of f over the step, in X + [h_lo, h_hi] * F(B).
-        P_lo = np.minimum(_down(h_lo * G_lo), _down(h_hi * G_lo))
-        P_hi = np.maximum(_up(h_lo * G_hi), _up(h_hi * G_hi))
-        X_lo = np.maximum(_down(X_lo + P_lo), B_lo)
-        X_hi = np.minimum(_up(X_hi + P_hi), B_hi)
+        P_lo = np.minimum(next_down(h_lo * G_lo), next_down(h_hi * G_lo))
+        P_hi = np.maximum(next_up(h_lo * G_hi), next_up(h_hi * G_hi))
+        X_lo = np.maximum(next_down(X_lo + P_lo), B_lo)
+        X_hi = np.minimum(next_up(X_hi + P_hi), B_hi)
     return X_lo, X_hi

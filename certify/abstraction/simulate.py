@@ -164,26 +164,12 @@ def simulate(
     return result
 
 
-def _batch(
-    ab: Abstraction,
-    S: int,
-    done: int,
-    rng: np.random.Generator,
-    adversarial: float,
-    steps: int,
-    result: Simulation,
-    boxes: _Boxes,
-) -> None:
-    """Sample, integrate and check S transitions (numbered from ``done``) into ``result``."""
-    net = ab.network
-    N, n = len(net.agents), net.n
-    v_max = np.array([float(a.v_max) for a in net.agents])
+def _sample_starts(
+    ab: Abstraction, S: int, rng: np.random.Generator, hard: np.ndarray, boxes: _Boxes
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Each transition's start points x_i0 and reference points (with boxes)."""
+    N, n = len(ab.network.agents), ab.network.n
     centers = np.array([[float(x) for x in d.center] for d in ab.cells])
-    outer = np.array([float(d.outer) for d in ab.cells])
-    dt = float(ab.dt)
-    hard = rng.random(S) < adversarial
-    result.adversarial += int(hard.sum())
-    cells: list[list[Cell]] = [[] for _ in range(N)]
     X0 = np.empty((S, N, n))
     REF = np.empty((S, N, n))
     REF_LO = np.empty((S, N, n))
@@ -197,11 +183,26 @@ def _batch(
             cell = d.locate_float(tuple(float(x) for x in pts[s])) or home
             if cell.layer != 0:
                 cell = home
-            cells[i].append(cell)
             X0[s, i] = _point_in_cell(ab, i, cell, rng, bool(hard[s]), boxes)
             _, _, REF[s, i], REF_LO[s, i], REF_HI[s, i] = _cell_box(ab, i, cell, boxes)
+    return X0, REF, REF_LO, REF_HI
+
+
+def _sample_targets(
+    ab: Abstraction,
+    S: int,
+    done: int,
+    rng: np.random.Generator,
+    hard: np.ndarray,
+    LO: np.ndarray,
+    HI: np.ndarray,
+    result: Simulation,
+) -> tuple[np.ndarray, list[list[Cell | None]]]:
+    """Each transition's target points in the guaranteed balls, and their cells."""
+    net = ab.network
+    N, n = len(net.agents), net.n
+    centers = np.array([[float(x) for x in d.center] for d in ab.cells])
     TARGET = np.empty((S, N, n))
-    LO, HI = ab.enclose_all(REF_LO, REF_HI)
     target_cells: list[list[Cell | None]] = [[None] * S for _ in range(N)]
     for i in range(N):
         lo, hi = LO[:, i], HI[:, i]
@@ -222,6 +223,31 @@ def _batch(
                     Violation(done + s, net.agents[i].name, "target outside R_i([0,T])",
                               float(np.linalg.norm(TARGET[s, i] - centers[i])),
                               "the guaranteed ball leaves the reach set"))  # fmt: skip
+    return TARGET, target_cells
+
+
+def _batch(
+    ab: Abstraction,
+    S: int,
+    done: int,
+    rng: np.random.Generator,
+    adversarial: float,
+    steps: int,
+    result: Simulation,
+    boxes: _Boxes,
+) -> None:
+    """Sample, integrate and check S transitions (numbered from ``done``) into ``result``."""
+    net = ab.network
+    N = len(net.agents)
+    v_max = np.array([float(a.v_max) for a in net.agents])
+    centers = np.array([[float(x) for x in d.center] for d in ab.cells])
+    outer = np.array([float(d.outer) for d in ab.cells])
+    dt = float(ab.dt)
+    hard = rng.random(S) < adversarial
+    result.adversarial += int(hard.sum())
+    X0, REF, REF_LO, REF_HI = _sample_starts(ab, S, rng, hard, boxes)
+    LO, HI = ab.enclose_all(REF_LO, REF_HI)
+    TARGET, target_cells = _sample_targets(ab, S, done, rng, hard, LO, HI, result)
     # Pass 1: the reference trajectories chi_i (neighbours frozen at their references).
     nodes = np.linspace(0.0, dt, steps + 1)
 

@@ -29,8 +29,11 @@ from typing import Any
 import numpy as np
 
 from certify.abstraction.cells import Cell, CellDecomposition
-from certify.abstraction.flows import AgentFlows, enclose_flow, float_bounds
-from dynamics import Network, network_from_mapping
+from certify.abstraction.flows import AgentFlows, enclose_flow
+from certify.certificate.record import CertificateRecord, read_certificate
+from certify.errors import CertificateFieldError
+from certify.numbers import binary64_enclosure
+from dynamics import Network
 
 __all__ = ["Abstraction", "AbstractionError"]
 
@@ -40,26 +43,6 @@ Configuration = tuple[Cell, ...]
 
 class AbstractionError(ValueError):
     """The certificate cannot be turned into an abstraction (a field is missing or wrong)."""
-
-
-def _q(value: object, where: str) -> Fraction:
-    if isinstance(value, bool) or not isinstance(value, int | float | str):
-        raise AbstractionError(f"certificate field {where}: expected a number, got {value!r}.")
-    try:
-        return Fraction(value)
-    except (ValueError, ZeroDivisionError):
-        raise AbstractionError(f"certificate field {where}: {value!r} is not a number.") from None
-
-
-def _radius_at(steps: Sequence[Mapping[str, Any]], v_max: Fraction, T: Fraction, t: Fraction,
-               where: str) -> Fraction:  # fmt: skip
-    """Growth-ball radius at time t from the certificate's reach steps."""
-    count = len(steps)
-    h = T / count
-    k = min(int(t / h), count - 1)
-    start = _q(steps[k].get("radius_start"), f"{where}.reach_steps[{k}].radius_start")
-    rate = _q(steps[k].get("rate"), f"{where}.reach_steps[{k}].rate")
-    return start + (rate + v_max) * (t - k * h)
 
 
 @dataclass
@@ -90,8 +73,8 @@ class Abstraction:
     _refs: list[dict[Cell, Point]] = field(default_factory=list, repr=False)
 
     @classmethod
-    def from_certificate(cls, cert: Mapping[str, Any]) -> Abstraction:
-        """Build the abstraction that ``cert`` describes.
+    def from_certificate(cls, cert: Mapping[str, Any] | CertificateRecord) -> Abstraction:
+        """Build the abstraction that ``cert`` (a certificate or its record) describes.
 
         Raises
         ------
@@ -99,33 +82,31 @@ class Abstraction:
             When a field the abstraction needs is missing or malformed.
         """
         try:
-            spec = cert["spec"]
-            records = cert["agents"]
-        except (KeyError, TypeError):
-            raise AbstractionError("The certificate has no 'spec' or 'agents' field.") from None
-        network = network_from_mapping(spec, "certificate spec")
-        if len(records) != len(network.agents):
+            record = cert if isinstance(cert, CertificateRecord) else read_certificate(cert)
+            network = record.network()
+        except CertificateFieldError as exc:
+            raise AbstractionError(f"The certificate cannot be read: {exc}") from None
+        if len(record.agents) != len(network.agents):
             raise AbstractionError(
-                f"The certificate lists {len(records)} agents; its spec has {len(network.agents)}."
+                f"The certificate lists {len(record.agents)} agents; its spec has "
+                f"{len(network.agents)}."
             )
-        dt = _q(cert.get("dt"), "dt")
-        T = network.T
+        dt, T = record.dt, network.T
         lam, d_max, r, cells = [], [], [], []
-        for k, (agent, rec) in enumerate(zip(network.agents, records, strict=True)):
-            where = f"agents[{k}]"
-            if rec.get("name") != agent.name:
-                raise AbstractionError(f"certificate field {where}.name: expected {agent.name!r}.")
-            reach = rec.get("reach", {}).get("R", {})
-            center = tuple(_q(v, f"{where}.reach.R.center") for v in reach.get("center", []))
-            outer = _q(reach.get("radius"), f"{where}.reach.R.radius")
-            steps = rec.get("reach_steps") or []
-            if not steps:
-                raise AbstractionError(f"certificate field {where}.reach_steps is missing.")
-            inner = _radius_at(steps, agent.v_max, T, T - dt, where)
-            lam.append(_q(rec.get("lambda"), f"{where}.lambda"))
-            d_max.append(_q(rec.get("d_max"), f"{where}.d_max"))
-            r.append(lam[-1] * agent.v_max * dt)
-            cells.append(CellDecomposition(center, outer, min(inner, outer), d_max[-1]))
+        for k, (agent, rec) in enumerate(zip(network.agents, record.agents, strict=True)):
+            if rec.name != agent.name:
+                raise AbstractionError(
+                    f"certificate field agents[{k}].name: expected {agent.name!r}."
+                )
+            inner = rec.radius_at(T - dt, T)
+            lam.append(rec.lam)
+            d_max.append(Fraction(rec.d_max))
+            r.append(rec.lam * agent.v_max * dt)
+            cells.append(
+                CellDecomposition(
+                    rec.reach_center, rec.reach_radius, min(inner, rec.reach_radius), d_max[-1]
+                )
+            )
         return cls(
             network,
             dt,
@@ -134,7 +115,7 @@ class Abstraction:
             tuple(r),
             tuple(cells),
             AgentFlows(network),
-            verdict=str(cert.get("verdict", "")),
+            verdict=record.verdict,
             _refs=[{} for _ in network.agents],
         )
 
@@ -183,7 +164,7 @@ class Abstraction:
 
     def reference_box(self, agent: str | int, cell: Cell) -> tuple[list[float], list[float]]:
         """The reference point of ``cell`` as a binary64 box [lo, hi] (outward rounded)."""
-        bounds = [float_bounds(x) for x in self.reference(agent, cell)]
+        bounds = [binary64_enclosure(x) for x in self.reference(agent, cell)]
         return [lo for lo, _ in bounds], [hi for _, hi in bounds]
 
     def enclose_all(self, ref_lo: np.ndarray, ref_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

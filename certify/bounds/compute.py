@@ -7,7 +7,6 @@ Each bound is reported as an interval [lower, upper]: ``upper`` from the branch 
 
 from __future__ import annotations
 
-import functools
 import math
 import re
 import time
@@ -24,8 +23,9 @@ from certify.bounds.domain_failure import is_domain_fault, undefined_message
 from certify.bounds.reach import ReachSets, construct_reach_sets
 from certify.bounds.search import BallDomain, SearchSettings, attained, maximise
 from certify.errors import NotCertifiableError
-from certify.kernel.local_problem import LocalProblem, Quantity, group_agents, neighbor_blocks
+from certify.kernel.local_problem import LocalProblem, Quantity, group_agents
 from certify.kernel.sets import Ball
+from certify.numbers import binary64_above, binary64_enclosure
 from dynamics import Network
 
 #: Most agents searched in one vectorised branch and bound.
@@ -120,21 +120,6 @@ def _sqrt_down(x: np.ndarray) -> np.ndarray:
     return np.where(x > 0, np.asarray(ival.sqrt(ival.Interval(np.maximum(x, 0.0))).lo), 0.0)
 
 
-def _up_float(q: Fraction) -> float:
-    """The smallest binary64 number >= ``q``."""
-    return _enclose(q)[1]
-
-
-@functools.lru_cache(maxsize=1 << 16)
-def _enclose(q: Fraction) -> tuple[float, float]:
-    """The binary64 numbers just below and above ``q`` (equal when q is one)."""
-    f = float(q)  # correctly rounded to nearest
-    exact = Fraction(f)
-    if exact == q:
-        return f, f
-    return (f, math.nextafter(f, math.inf)) if exact < q else (math.nextafter(f, -math.inf), f)
-
-
 def _domain(
     network: Network,
     group: LocalProblem,
@@ -152,11 +137,11 @@ def _domain(
     r_lo = np.empty((a, blocks))
     r_hi = np.empty((a, blocks))
     for row, index in enumerate(rows):
-        for b, j in enumerate(neighbor_blocks(network, index)):
+        for b, j in enumerate(group.blocks[index]):
             ball = own[index] if (own is not None and b == 0) else balls[j]
             for d, value in enumerate(ball.center):
-                c_lo[row, b, d], c_hi[row, b, d] = _enclose(value)
-            r_lo[row, b], r_hi[row, b] = _enclose(ball.radius)
+                c_lo[row, b, d], c_hi[row, b, d] = binary64_enclosure(value)
+            r_lo[row, b], r_hi[row, b] = binary64_enclosure(ball.radius)
     return BallDomain(c_lo, c_hi, r_lo, r_hi)
 
 
@@ -186,17 +171,16 @@ def _bound_all(
     """Every agent's bound of ``quantity``; with ``confirm``, as the checker confirms it."""
     out: list[Bound | None] = [None] * len(network)
 
-    def radii_of(index: int) -> tuple[Fraction, ...]:
-        blocks = neighbor_blocks(network, index)
+    def radii_of(group: LocalProblem, index: int) -> tuple[Fraction, ...]:
         return tuple(
             (own[index] if own is not None and b == 0 else balls[j]).radius
-            for b, j in enumerate(blocks)
+            for b, j in enumerate(group.blocks[index])
         )
 
     for group in groups:
         if group.is_trivial(quantity):
             for index in group.agents:
-                out[index] = Bound(0.0, 0.0, (), 0, "", None, radii_of(index))
+                out[index] = Bound(0.0, 0.0, (), 0, "", None, radii_of(group, index))
             if progress:
                 progress(len(group.agents))
             continue
@@ -219,7 +203,7 @@ def _bound_all(
                     _agent_names(network, index, full.labels[f])
                     if (f := result.fault[row]) >= 0
                     else None,
-                    radii_of(index),
+                    radii_of(group, index),
                 )
                 for row, index in enumerate(rows)
             ]
@@ -309,7 +293,7 @@ def compute_bounds(
         agents: list[int], proofs: list[Any], rates: list[Fraction]
     ) -> list[tuple[float, Any]]:
         claims = [
-            CoverClaim(i, "M", p.radii, p.tree, float(_up_float(r)))
+            CoverClaim(i, "M", p.radii, p.tree, float(binary64_above(r)))
             for i, p, r in zip(agents, proofs, rates, strict=True)
         ]
         out = []

@@ -21,6 +21,7 @@ import numpy as np
 from certify.bounds.domain_failure import is_domain_fault, undefined_message
 from certify.errors import NotCertifiableError
 from certify.kernel.sets import Ball
+from certify.numbers import fraction_above
 from dynamics import Network
 
 __all__ = ["EPSILON", "ReachSets", "construct_reach_sets"]
@@ -90,11 +91,6 @@ class ReachSets:
         return Ball(self.centers[i], self.radius_at(i, self.T - tau) + (m + self.v_max[i]) * tau)
 
 
-def _up(x: float) -> Fraction:
-    """The binary64 number just above ``x``, exactly."""
-    return Fraction(math.nextafter(x, math.inf))
-
-
 def _require_finite(
     values: np.ndarray, faults: list[str | None], network: Network, radii: list[Fraction]
 ) -> None:
@@ -147,7 +143,7 @@ def _step(
 
     start, faults, _ = bound(list(radii))
     _require_finite(start, faults, network, list(radii))
-    m = [_up(float(x) * 1.1 + 1e-6) for x in start]
+    m = [fraction_above(float(x) * 1.1 + 1e-6) for x in start]
     verified: list[Fraction] | None = None
     verified_proofs: list[Any] = []
     worst: tuple[int, float] = (0, 0.0)
@@ -160,7 +156,7 @@ def _step(
             # A verified post-fixed point; lower it a couple of times while that is cheap
             # (the tight bound refines it afterwards, so the loose one need not converge).
             verified, verified_proofs = m, list(found)
-            tighter = [_up(float(b) * (1 + 1e-6)) for b in values]
+            tighter = [fraction_above(float(b) * (1 + 1e-6)) for b in values]
             tightenings += 1
             if tightenings > 2 or all(
                 t >= mi * Fraction(99, 100) for t, mi in zip(tighter, m, strict=True)
@@ -176,7 +172,7 @@ def _step(
         # Raise the rates of the agents whose bound exceeded their rate (their neighbours
         # follow on the next round if their sets grew too much).
         m = [
-            _up(max(float(mi), float(b)) * 1.2) if Fraction(float(b)) > mi else mi
+            fraction_above(max(float(mi), float(b)) * 1.2) if Fraction(float(b)) > mi else mi
             for b, mi in zip(values, m, strict=True)
         ]
         if max(float(x) for x in m) > 1e12:

@@ -431,6 +431,92 @@ def _phi_lower_at(problem: LocalProblem, quantity: Quantity, points: np.ndarray)
     return np.where(undefined, -np.inf, np.maximum(lower, np.asarray(q.lo)))
 
 
+def _select(mask: np.ndarray, *arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The rows of every array that ``mask`` selects."""
+    return tuple(a[mask] for a in arrays)
+
+
+def _best_first(upper: np.ndarray, target: np.ndarray, chunk: int) -> np.ndarray:
+    """The boxes to split this round: those farthest above their agent's target.
+
+    At least ``chunk`` and at least half of the open boxes (at most 8 chunks), so that the
+    number of rounds (each of which copies the open boxes) stays logarithmic in large groups.
+    """
+    excess = np.where(np.isfinite(upper), upper - target, np.inf)
+    count = upper.shape[0]
+    take = max(chunk, min(8 * chunk, count // 2))
+    chosen = np.ones(count, dtype=bool)
+    if count > take:
+        chosen[:] = False
+        chosen[np.argpartition(-excess, take)[:take]] = True
+    return chosen
+
+
+def _halves(lo: np.ndarray, hi: np.ndarray, dim: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Both halves of each box split at the midpoint of side ``dim``: left ones first."""
+    rows = np.arange(lo.shape[0])
+    mid = 0.5 * (lo[rows, dim] + hi[rows, dim])
+    left_hi = hi.copy()
+    left_hi[rows, dim] = mid
+    right_lo = lo.copy()
+    right_lo[rows, dim] = mid
+    return np.concatenate([lo, right_lo]), np.concatenate([left_hi, hi])
+
+
+class _Search:
+    """The state of one search: per agent its best lower end, witness, counts and tree."""
+
+    def __init__(
+        self, problem: LocalProblem, quantity: Quantity, domain: BallDomain, witness: np.ndarray
+    ) -> None:
+        self.problem, self.quantity, self.domain = problem, quantity, domain
+        self.n_agents = domain.center_lo.shape[0]
+        self.phi_lower = np.full(self.n_agents, -np.inf)
+        self.witness = witness
+        self.leaf_upper = np.full(self.n_agents, -np.inf)
+        self.boxes = np.zeros(self.n_agents, dtype=np.int64)
+        self.fault = np.full(self.n_agents, -1, dtype=np.int64)
+        self.tree = _Tree(self.n_agents)
+
+    def evaluate(
+        self, lo: np.ndarray, hi: np.ndarray, owner: np.ndarray, node: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Prune, enclose and sample a batch; returns the surviving boxes with uppers."""
+        np.add.at(self.boxes, owner, 1)
+        missed = _misses(lo, hi, owner, self.domain)
+        self.tree.mark(node[missed], _PRUNED)
+        keep = ~missed
+        lo, hi, owner, node = lo[keep], hi[keep], owner[keep], node[keep]
+        if not lo.shape[0]:
+            return lo, hi, owner, node, np.empty(0), np.empty((0, lo.shape[1]))
+        entries, invalid, box_fault, smear = _entry_enclosures(
+            self.problem, self.quantity, lo, hi, owner, self.domain
+        )
+        upper = np.where(invalid, np.inf, _phi_upper(self.problem, self.quantity, entries))
+        bad = invalid & (self.fault[owner] < 0)
+        self.fault[owner[bad]] = box_fault[bad]
+        cand = _project(0.5 * (lo + hi), owner, self.domain)
+        self.offer(cand, owner)
+        return lo, hi, owner, node, upper, smear
+
+    def offer(self, cand: np.ndarray, owner: np.ndarray) -> None:
+        """Candidate points: each agent keeps the best phi value attained inside its set."""
+        inside = _inside(cand, owner, self.domain)
+        if not inside.any():
+            return
+        cand, owner = cand[inside], owner[inside]
+        values = _phi_lower_at(self.problem, self.quantity, cand)
+        order = np.argsort(values)
+        best_of = np.full(self.n_agents, -1)
+        best_of[owner[order]] = order
+        has = best_of >= 0
+        idx = best_of[has]
+        better = values[idx] > self.phi_lower[has]
+        agents = np.flatnonzero(has)[better]
+        self.phi_lower[agents] = values[idx[better]]
+        self.witness[agents] = cand[idx[better]]
+
+
 def maximise(
     problem: LocalProblem,
     quantity: Quantity,
@@ -450,54 +536,17 @@ def maximise(
     preorder: ``L`` a leaf, ``P`` a pruned box, ``<d>.`` a split of variable d at the
     midpoint (left half first).
     """
-    n_agents = domain.center_lo.shape[0]
     lo0, hi0 = initial_boxes(domain)
     ratio = (1.0 + settings.tol) ** 2
-    phi_lower = np.full(n_agents, -np.inf)
-    witness = 0.5 * (lo0 + hi0)
-    leaf_upper = np.full(n_agents, -np.inf)
-    boxes = np.zeros(n_agents, dtype=np.int64)
-    fault = np.full(n_agents, -1, dtype=np.int64)
-    tree = _Tree(n_agents)
-
-    def evaluate(
-        lo: np.ndarray, hi: np.ndarray, owner: np.ndarray, node: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Prune, enclose and sample a batch; returns the surviving boxes with uppers."""
-        np.add.at(boxes, owner, 1)
-        missed = _misses(lo, hi, owner, domain)
-        tree.mark(node[missed], _PRUNED)
-        keep = ~missed
-        lo, hi, owner, node = lo[keep], hi[keep], owner[keep], node[keep]
-        if not lo.shape[0]:
-            return lo, hi, owner, node, np.empty(0), np.empty((0, lo.shape[1]))
-        entries, invalid, box_fault, smear = _entry_enclosures(
-            problem, quantity, lo, hi, owner, domain
-        )
-        upper = np.where(invalid, np.inf, _phi_upper(problem, quantity, entries))
-        bad = invalid & (fault[owner] < 0)
-        fault[owner[bad]] = box_fault[bad]
-        cand = _project(0.5 * (lo + hi), owner, domain)
-        offer(cand, owner)
-        return lo, hi, owner, node, upper, smear
-
-    def offer(cand: np.ndarray, owner: np.ndarray) -> None:
-        inside = _inside(cand, owner, domain)
-        if not inside.any():
-            return
-        cand, owner = cand[inside], owner[inside]
-        values = _phi_lower_at(problem, quantity, cand)
-        order = np.argsort(values)
-        best_of = np.full(n_agents, -1)
-        best_of[owner[order]] = order
-        has = best_of >= 0
-        idx = best_of[has]
-        better = values[idx] > phi_lower[has]
-        agents = np.flatnonzero(has)[better]
-        phi_lower[agents] = values[idx[better]]
-        witness[agents] = cand[idx[better]]
-
-    lo, hi, owner, node, upper, smear = evaluate(lo0, hi0, np.arange(n_agents), tree.roots)
+    search = _Search(problem, quantity, domain, 0.5 * (lo0 + hi0))
+    phi_lower, leaf_upper, boxes, tree = (
+        search.phi_lower,
+        search.leaf_upper,
+        search.boxes,
+        search.tree,
+    )
+    evaluate, offer = search.evaluate, search.offer
+    lo, hi, owner, node, upper, smear = evaluate(lo0, hi0, np.arange(search.n_agents), tree.roots)
     polished = False
     rounds = 0
     while lo.shape[0]:
@@ -507,47 +556,21 @@ def maximise(
         if done.any():
             tree.mark(node[done], _LEAF)
             np.maximum.at(leaf_upper, owner[done], upper[done])
-            keep = ~done
-            lo, hi, owner, node, upper, target, smear = (
-                lo[keep],
-                hi[keep],
-                owner[keep],
-                node[keep],
-                upper[keep],
-                target[keep],
-                smear[keep],
+            lo, hi, owner, node, upper, target, smear = _select(
+                ~done, lo, hi, owner, node, upper, target, smear
             )
         if not lo.shape[0]:
             break
         if not polished and (rounds >= 4 or lo.shape[0] > settings.chunk):
             polished = True
-            _polish_witnesses(problem, quantity, domain, witness, offer)
+            _polish_witnesses(problem, quantity, domain, search.witness, offer)
             continue
-        # Best first: the boxes farthest above their target, at most `chunk` per round.
-        excess = np.where(np.isfinite(upper), upper - target, np.inf)
-        # At least `chunk`, and at least half of the open boxes, so that the number of rounds
-        # (each of which copies the open boxes) stays logarithmic in large groups.
-        chunk = max(settings.chunk, min(8 * settings.chunk, lo.shape[0] // 2))
-        if lo.shape[0] > chunk:
-            pick = np.argpartition(-excess, chunk)[:chunk]
-            chosen = np.zeros(lo.shape[0], dtype=bool)
-            chosen[pick] = True
-        else:
-            chosen = np.ones(lo.shape[0], dtype=bool)
-        slo, shi, sown, snode = lo[chosen], hi[chosen], owner[chosen], node[chosen]
+        chosen = _best_first(upper, target, settings.chunk)
+        slo, shi, sown, snode = _select(chosen, lo, hi, owner, node)
         dim = np.argmax(smear[chosen], axis=1)
-        rest = ~chosen
-        lo, hi, owner, node, upper = lo[rest], hi[rest], owner[rest], node[rest], upper[rest]
-        smear = smear[rest]
-        rows = np.arange(slo.shape[0])
-        mid = 0.5 * (slo[rows, dim] + shi[rows, dim])
-        left_hi = shi.copy()
-        left_hi[rows, dim] = mid
-        right_lo = slo.copy()
-        right_lo[rows, dim] = mid
+        lo, hi, owner, node, upper, smear = _select(~chosen, lo, hi, owner, node, upper, smear)
         first = tree.split(snode, dim)
-        c_lo = np.concatenate([slo, right_lo])
-        c_hi = np.concatenate([left_hi, shi])
+        c_lo, c_hi = _halves(slo, shi, dim)
         c_own = np.concatenate([sown, sown])
         c_node = np.concatenate([first, first + 1])
         c_lo, c_hi, c_own, c_node, c_up, c_smear = evaluate(c_lo, c_hi, c_own, c_node)
@@ -557,7 +580,9 @@ def maximise(
         node = np.concatenate([node, c_node])
         upper = np.concatenate([upper, c_up])
         smear = np.concatenate([smear, c_smear])
-    return SearchResult(phi_lower, leaf_upper, witness, boxes, tree.encode(), fault.tolist())
+    return SearchResult(
+        phi_lower, leaf_upper, search.witness, boxes, tree.encode(), search.fault.tolist()
+    )
 
 
 def attained(

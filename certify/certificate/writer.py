@@ -8,8 +8,6 @@ apart from the ``created`` timestamp.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 import platform
 from datetime import UTC, datetime
@@ -17,36 +15,15 @@ from fractions import Fraction
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
-import flint
-
-from certify.bounds.compute import Bound, BoundsResult
-from certify.design.conditions import AgentData, DesignCheck, DesignPoint
+from certify.bounds.compute import AgentBounds, Bound, BoundsResult
+from certify.bounds.reach import ReachSets
+from certify.design.conditions import AgentData, DesignCheck, DesignPoint, m_bold_float
 from certify.design.program import DesignResult
-from dynamics import Network, format_exact, network_to_mapping
+from certify.format import CONDITIONS, FORMAT, INFORMATIVE_FIELDS, spec_sha256
+from certify.numbers import binary64_below
+from dynamics import Agent, Network, format_exact, network_to_mapping
 
-__all__ = [
-    "FORMAT",
-    "build_certificate",
-    "canonical_json",
-    "certificate_json",
-    "product_log10_states",
-    "spec_sha256",
-]
-
-#: The certificate format's versioned name.
-FORMAT = "certify-certificate/1"
-
-#: Fields that describe the run but state nothing about the network; the checker does not
-#: verify them (every other field is a claim it recomputes). Listed in the certificate.
-INFORMATIVE_FIELDS = (
-    "created",
-    "tool",
-    "command",
-    "bounds_settings",
-    "cycle_certificate",
-    "design_search",
-    "default_design",
-)
+__all__ = ["build_certificate", "product_log10_states"]
 
 _PACKAGES = (
     "certify",
@@ -59,16 +36,6 @@ _PACKAGES = (
     "crival",
     "networkx",
 )
-
-
-def canonical_json(data: object) -> str:
-    """Canonical JSON text (sorted keys, no spaces) used for hashing."""
-    return json.dumps(data, sort_keys=True, separators=(",", ":"), ensure_ascii=True)
-
-
-def spec_sha256(spec: object) -> str:
-    """SHA-256 of the canonical JSON of the normalised spec."""
-    return hashlib.sha256(canonical_json(spec).encode("ascii")).hexdigest()
 
 
 def _versions() -> dict[str, str]:
@@ -115,25 +82,59 @@ def product_log10_states(network: Network, radii: list[Fraction], d: list[Fracti
     return total
 
 
-def _float_below(x: flint.arb) -> float:
-    """The largest binary64 number <= every point of ``x`` (``float`` of an arb rounds to
-    nearest, which at a working precision above 53 bits can land above its lower end)."""
-    man, exp = x.lower().mid().man_exp()
-    exact = Fraction(int(man)) * Fraction(2) ** int(exp)
-    f = float(exact)
-    return f if Fraction(f) <= exact else math.nextafter(f, -math.inf)
-
-
-def _conditions(check: DesignCheck, index: int) -> dict[str, Any]:
+def _conditions(check: DesignCheck, agent: str) -> dict[str, Any]:
     out = {}
-    for c in check.conditions[3 * index : 3 * index + 3]:
+    by_name = check.of_agent(agent)
+    for name in CONDITIONS:
+        c = by_name[name]
         slack = c.slack
         out[c.name] = {
-            "bound": _float_below(c.bound) if c.bound.is_finite() else None,
-            "slack": _float_below(slack) if slack.is_finite() else None,
+            "bound": binary64_below(c.bound) if c.bound.is_finite() else None,
+            "slack": binary64_below(slack) if slack.is_finite() else None,
             "holds": c.holds,
         }
     return out
+
+
+def _agent_record(
+    i: int,
+    agent: Agent,
+    ab: AgentBounds,
+    data: list[AgentData],
+    point: DesignPoint,
+    check: DesignCheck,
+    reach: ReachSets,
+) -> dict[str, Any]:
+    """Agent i's part of the certificate."""
+    a = data[i]
+    mb = m_bold_float(data, i)
+    mub = math.sqrt(sum(float(point.mu[(j, i)]) ** 2 for j in a.neighbors))
+    steps = [
+        {
+            "radius_start": _exact(reach.radii[i][k]),
+            "rate": _exact(reach.rates[i][k]),
+            "proof_radius": _exact(reach.proof_radii[i][k]),
+            "cover": _cover(reach.proofs[i][k]) if reach.proofs[i][k] is not None else None,
+        }
+        for k in range(reach.steps)
+    ]
+    return {
+        "name": agent.name,
+        "x0": [_exact(v) for v in agent.x0],
+        "v_max": _exact(agent.v_max),
+        "lambda": _exact(point.lam[i]),
+        "neighbors": list(agent.neighbors),
+        "d_max": float(point.d_max[i]),
+        "r": _exact(point.lam[i] * agent.v_max * point.dt),
+        "reach": {"R": ab.reach.to_json(), "inflated": ab.inflated.to_json()},
+        "reach_steps": steps,
+        "M": _bound(ab.M),
+        "L1": _bound(ab.L1),
+        "L2": _bound(ab.L2),
+        "M_bold": mb,
+        "mu_bold": mub,
+        "conditions": _conditions(check, agent.name),
+    }
 
 
 def build_certificate(
@@ -150,38 +151,10 @@ def build_certificate(
     spec = network_to_mapping(network)
     reach = bounds.reach
     T, tau = network.T, network.tau
-    agents = []
-    for i, (agent, ab, a) in enumerate(zip(network.agents, bounds.agents, data, strict=True)):
-        mb = math.sqrt(sum(float(data[j].M + data[j].v_max) ** 2 for j in a.neighbors))
-        mub = math.sqrt(sum(float(point.mu[(j, i)]) ** 2 for j in a.neighbors))
-        steps = [
-            {
-                "radius_start": _exact(reach.radii[i][k]),
-                "rate": _exact(reach.rates[i][k]),
-                "proof_radius": _exact(reach.proof_radii[i][k]),
-                "cover": _cover(reach.proofs[i][k]) if reach.proofs[i][k] is not None else None,
-            }
-            for k in range(reach.steps)
-        ]
-        agents.append(
-            {
-                "name": agent.name,
-                "x0": [_exact(v) for v in agent.x0],
-                "v_max": _exact(agent.v_max),
-                "lambda": _exact(point.lam[i]),
-                "neighbors": list(agent.neighbors),
-                "d_max": float(point.d_max[i]),
-                "r": _exact(point.lam[i] * agent.v_max * point.dt),
-                "reach": {"R": ab.reach.to_json(), "inflated": ab.inflated.to_json()},
-                "reach_steps": steps,
-                "M": _bound(ab.M),
-                "L1": _bound(ab.L1),
-                "L2": _bound(ab.L2),
-                "M_bold": mb,
-                "mu_bold": mub,
-                "conditions": _conditions(check, i),
-            }
-        )
+    agents = [
+        _agent_record(i, agent, ab, data, point, check, reach)
+        for i, (agent, ab) in enumerate(zip(network.agents, bounds.agents, strict=True))
+    ]
     mu = [
         {"from": network.agents[j].name, "to": network.agents[i].name, "value": _exact(value)}
         for (j, i), value in sorted(point.mu.items(), key=lambda kv: (kv[0][1], kv[0][0]))
@@ -215,7 +188,7 @@ def build_certificate(
             {
                 "agent": c.agent,
                 "condition": c.name,
-                "slack": -_float_below(-c.slack) if c.slack.is_finite() else None,
+                "slack": -binary64_below(-c.slack) if c.slack.is_finite() else None,
             }
             for c in check.failed()
         ]
@@ -238,8 +211,3 @@ def build_certificate(
             }
     cert["spec"] = spec
     return cert
-
-
-def certificate_json(cert: dict[str, Any]) -> str:
-    """The certificate as JSON text (stable key order, one trailing newline)."""
-    return json.dumps(cert, indent=1) + "\n"

@@ -27,6 +27,7 @@ import numpy as np
 
 from certify.check.enclosures import FORMS, BoxBatch, form_upper
 from certify.check.quantities import AgentPrograms, QuantityPrograms
+from certify.check.reading import ball
 from certify.check.spectral import smaller
 from dynamics import Network
 
@@ -171,11 +172,11 @@ def _misses(
     count = lo.shape[0]
     out = np.zeros(count, dtype=bool)
     for b, (c, r) in enumerate(zip(centers, radii, strict=True)):
-        r_arb = _arb(r)
+        r_arb = ball(r)
         limit = (r_arb * r_arb).upper()
         dist2 = [flint.arb(0)] * count
         for k in range(n):
-            ck = _arb(c[k])
+            ck = ball(c[k])
             los = lo[:, b * n + k].tolist()
             his = hi[:, b * n + k].tolist()
             for row in range(count):
@@ -254,10 +255,6 @@ class _Leaves:
     radii: list[flint.arb]
 
 
-def _arb(q: Fraction) -> flint.arb:
-    return flint.arb(q.numerator) / q.denominator
-
-
 def prove_covers(
     network: Network, tasks: Sequence[CoverTask], programs: AgentPrograms | None = None
 ) -> list[CoverOutcome]:
@@ -322,8 +319,8 @@ def _prove(
                 np.flatnonzero(keep),
                 lo[keep],
                 hi[keep],
-                [_arb(x) for c in centers for x in c],
-                [_arb(r) for r in task.radii],
+                [ball(x) for c in centers for x in c],
+                [ball(r) for r in task.radii],
             )
         )
     for group, members in groups.items():
@@ -361,7 +358,7 @@ def _prove_group(
     lo = np.concatenate([mb.lo for mb in members])
     hi = np.concatenate([mb.hi for mb in members])
     index = {mb.task: mb for mb in members}
-    target_of = {mb.task: _arb(tasks[mb.task].claim) * _arb(tasks[mb.task].claim) for mb in members}
+    target_of = {mb.task: ball(tasks[mb.task].claim) * ball(tasks[mb.task].claim) for mb in members}
     for start in range(0, lo.shape[0], CHUNK):
         stop = min(start + CHUNK, lo.shape[0])
         own = owner[start:stop]

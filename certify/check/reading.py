@@ -8,9 +8,11 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
+import flint
+
 from certify.check.errors import CertificateError
 
-__all__ = ["FORMAT", "exact", "load_certificate"]
+__all__ = ["FORMAT", "ball", "exact", "load_certificate"]
 
 #: The format this checker reads (the checker's own copy: it shares no code with the writer).
 FORMAT = "certify-certificate/1"
@@ -50,3 +52,8 @@ def exact(value: object, where: str) -> Fraction:
         except (ValueError, ZeroDivisionError):
             raise CertificateError(f"{where}: {value!r} is not a number.") from None
     raise CertificateError(f"{where}: expected a number, got {type(value).__name__}.")
+
+
+def ball(q: Fraction) -> flint.arb:
+    """The arb ball of an exact rational (exact when q is dyadic, else 1 ulp at 96 bits)."""
+    return flint.arb(q.numerator) / q.denominator

@@ -29,7 +29,7 @@ import flint
 
 from certify.check.covers import CoverTask, prove_covers
 from certify.check.quantities import AgentPrograms
-from certify.check.reading import exact
+from certify.check.reading import ball, exact
 from certify.check.report import CheckReport
 from certify.check.witness import attained_phi
 from dynamics import Network, SpecError, network_from_mapping
@@ -43,10 +43,6 @@ def spec_hash(spec: object) -> str:
     return hashlib.sha256(text.encode("ascii")).hexdigest()
 
 
-def _a(q: Fraction) -> flint.arb:
-    return flint.arb(q.numerator) / q.denominator
-
-
 def _show(x: flint.arb) -> str:
     return f"{float(x.mid()):.17g}"
 
@@ -55,8 +51,8 @@ def _close(stated: object, true: flint.arb) -> bool:
     """An informative binary64 value within 8 ulps of the true one."""
     if isinstance(stated, bool) or not isinstance(stated, int | float):
         return False
-    value = _a(Fraction(stated))
-    tolerance = _a(Fraction(8 * math.ulp(max(float(true.mid()), 1e-300))))
+    value = ball(Fraction(stated))
+    tolerance = ball(Fraction(8 * math.ulp(max(float(true.mid()), 1e-300))))
     return bool(abs(value - true) <= tolerance)
 
 
@@ -143,7 +139,9 @@ class _Covers:
             for c in self.claims[key]:
                 if outcome.problem is not None:
                     report.fail(c.agent, c.label, outcome.problem)
-                elif outcome.worst is not None and not outcome.worst <= _a(c.claim) * _a(c.claim):
+                elif outcome.worst is not None and not outcome.worst <= ball(c.claim) * ball(
+                    c.claim
+                ):
                     shown = outcome.worst.sqrt().upper()
                     report.fail(
                         c.agent,
@@ -211,13 +209,17 @@ ALLOWED_INFORMATIVE = frozenset(
 )
 
 
+def _square(q: Fraction) -> flint.arb:
+    return ball(q) * ball(q)
+
+
 def _log10_states(n: int, radii: list[Fraction], d: list[Fraction]) -> flint.arb:
     """log10 of the product of per-agent cell counts, vol(R_i) / (d_i / sqrt(n))^n each."""
     half = flint.arb(n) / 2
-    ball = flint.arb.pi() ** half / (half + 1).gamma()
+    unit = flint.arb.pi() ** half / (half + 1).gamma()  # the volume of the unit ball
     total = flint.arb(0)
     for r, di in zip(radii, d, strict=True):
-        cells = ball * (_a(r) * flint.arb(n).sqrt() / _a(di)) ** n
+        cells = unit * (ball(r) * flint.arb(n).sqrt() / ball(di)) ** n
         total += cells.log().max(flint.arb(0)) / flint.arb(10).log()
     return total
 
@@ -244,7 +246,7 @@ def _check_summary(
             not isinstance(stated, int | float)
             or isinstance(stated, bool)
             or not math.isfinite(stated)
-            or not bool(abs(_a(Fraction(stated)) - true) <= 1e-9 * (1 + abs(true)))
+            or not bool(abs(ball(Fraction(stated)) - true) <= 1e-9 * (1 + abs(true)))
         ):
             report.fail("", "product_log10_states", f"the stated {stated!r} is not {_show(true)}.")
 
@@ -457,21 +459,22 @@ def _check_conditions(
                 2 * (1 - lm) * v * dt - 2 * l2 * lm * v * dt * dt - d[i],
             ),
         }
-        mb, mub = _a(mb2).sqrt(), _a(mub2).sqrt()
+        mb, mub = ball(mb2).sqrt(), ball(mub2).sqrt()
         for field, true in (("M_bold", mb), ("mu_bold", mub)):
             if not _close(a.get(field), true):
                 report.fail(name, field, f"the stated {a.get(field)!r} is not {_show(true)}.")
         slack = {
-            "dt_interval": (_a((1 - lm) * v) / (_a(l1) * mb + _a(l2 * lm * v)) - _a(dt))
+            "dt_interval": (ball((1 - lm) * v) / (ball(l1) * mb + ball(l2 * lm * v)) - ball(dt))
             if (l1 > 0 and mb2 > 0) or l2 > 0
             else None,
-            "d_max_B1": _a(2 * (1 - lm) * v * dt) / (1 + (_a(l1) * mub + _a(l2)) * _a(dt))
-            - _a(d[i]),
+            "d_max_B1": ball(2 * (1 - lm) * v * dt) / (1 + (ball(l1) * mub + ball(l2)) * ball(dt))
+            - ball(d[i]),
             "d_max_B2": (
-                _a(2 * (1 - lm) * v * dt) - 2 * (_a(l1) * mb + _a(l2 * lm * v)) * _a(dt * dt)
+                ball(2 * (1 - lm) * v * dt)
+                - 2 * (ball(l1) * mb + ball(l2 * lm * v)) * ball(dt * dt)
             )
-            / (1 + _a(l1 * dt) * mub)
-            - _a(d[i]),
+            / (1 + ball(l1 * dt) * mub)
+            - ball(d[i]),
         }
 
         terms = _Terms(l1, l2, lm, v, dt, mb2, mub2)
@@ -486,7 +489,9 @@ def _check_conditions(
             if entry.get("holds") is not True:
                 report.fail(name, cname, f"the certificate states holds = {entry.get('holds')!r}.")
             bound = entry.get("bound")
-            true_bound = None if s is None else s + (_a(dt) if cname == "dt_interval" else _a(d[i]))
+            true_bound = (
+                None if s is None else s + (ball(dt) if cname == "dt_interval" else ball(d[i]))
+            )
             if (bound is None) != (true_bound is None) or (
                 (bound is not None and not _real(bound)) or not terms.below_limit(cname, bound)
             ):
@@ -570,7 +575,7 @@ def _check_gap(
     if true is None:
         ok = gap is None
     else:
-        ok = _close(gap, _a(true)) or (
+        ok = _close(gap, ball(true)) or (
             isinstance(gap, int | float) and abs(Fraction(gap) - true) <= Fraction(1, 10**15)
         )
     if not ok:
@@ -606,7 +611,7 @@ def _check_witness(
     if phi is None:
         report.fail(agent, label, "the quantity is undefined at the witness.")
         return
-    if not phi >= _a(lower) * _a(lower):
+    if not phi >= ball(lower) * ball(lower):
         report.fail(
             agent, label, f"the lower bound {float(lower):.17g} is not attained at its witness."
         )

@@ -1,4 +1,4 @@
-"""The ``certify`` command line.
+"""The ``certify`` command line: one handler per verb, and :func:`main`.
 
 Exit codes, for every command: 0 success, 1 the network is not certifiable or a check
 failed, 2 bad input or usage. Errors are one line on stderr starting with ``error:``;
@@ -8,43 +8,32 @@ failed, 2 bad input or usage. Errors are one line on stderr starting with ``erro
 from __future__ import annotations
 
 import argparse
-import contextlib
 import sys
 import traceback
-from collections.abc import Callable, Iterator, Sequence
-from fractions import Fraction
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
-from rich.console import Console
 from rich.table import Table
 
 import dynamics
-from certify.cli.display import write_text_atomic
+from certify.cli.display import (
+    gap_text,
+    print_check,
+    print_run,
+    progress_bar,
+    terminal,
+    write_text_atomic,
+)
+from certify.cli.parser import DEMO_EXAMPLE, build_parser
 from certify.errors import ExitCode, NotCertifiableError, UsageError
 from dynamics import Network, SpecError, example_names, load_network
 from reports import network_summary
 
 if TYPE_CHECKING:  # the producer is imported only by the commands that run it
     from certify.bounds.compute import BoundSettings
-    from certify.check import CheckReport
 
-__all__ = ["DEMO_EXAMPLE", "build_parser", "main", "main_exit"]
-
-#: The example ``certify demo`` runs.
-DEMO_EXAMPLE = "consensus"
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse that reports usage errors as one ``error:`` line with exit code 2."""
-
-    def error(self, message: str) -> NoReturn:
-        raise UsageError(f"{message} (see '{self.prog} --help').")
-
-
-def _console() -> Console:
-    # Piped output (logs, CI) gets a fixed width wide enough for the tables.
-    return Console(highlight=False, soft_wrap=False, width=None if sys.stdout.isatty() else 120)
+__all__ = ["HANDLERS", "main", "main_exit"]
 
 
 def _load(spec: str) -> Network:
@@ -53,7 +42,7 @@ def _load(spec: str) -> Network:
 
 def _cmd_show(args: argparse.Namespace) -> int:
     network = _load(args.spec)
-    _console().print(network_summary(network, max_agents=0 if args.all else 20))
+    terminal().print(network_summary(network, max_agents=0 if args.all else 20))
     return ExitCode.OK
 
 
@@ -67,14 +56,14 @@ def _cmd_examples(args: argparse.Namespace) -> int:
         comment = " ".join(ln[1:].strip() for ln in text.splitlines()[:6] if ln.startswith("#"))
         first = comment.split(". ")[0].rstrip(".") + "." if comment else ""
         table.add_row(f"example:{name}", str(len(net)), str(net.n), str(len(net.edges)), first)
-    _console().print(table)
+    terminal().print(table)
     return ExitCode.OK
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     from certify.bounds.compute import BoundSettings
 
-    console = _console()
+    console = terminal()
     spec = dynamics.EXAMPLE_PREFIX + DEMO_EXAMPLE
     console.print(f"[bold]certify demo[/bold]: the built-in network {spec}\n")
     network = _load(spec)
@@ -97,42 +86,6 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return next((c for c in (code, checked, simulated) if c != ExitCode.OK), ExitCode.OK)
 
 
-@contextlib.contextmanager
-def _progress_bar() -> Iterator[Callable[[str, int, int], None]]:
-    """A progress bar on stderr (only on a terminal); yields the callback the stages call."""
-    from rich.progress import Progress
-
-    with Progress(
-        console=Console(stderr=True), transient=True, disable=not sys.stderr.isatty()
-    ) as bar:
-        task = bar.add_task("reach sets", total=None)
-
-        def progress(label: str, done: int, total: int) -> None:
-            bar.update(task, description=f"bound {label}", completed=done, total=total)
-
-        yield progress
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (value > 0 and value < float("inf")):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
-    return value
-
-
 def _cmd_bounds(args: argparse.Namespace) -> int:
     import json
 
@@ -144,8 +97,8 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
         if target.parent and not target.parent.exists():
             raise UsageError(f"--json {target}: the folder {target.parent} does not exist.")
     settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes, steps=args.steps)
-    console = _console()
-    with _progress_bar() as progress:
+    console = terminal()
+    with progress_bar() as progress:
         result = compute_bounds(network, settings, progress)
     table = Table(header_style="bold", title=f"{network.name}: bounds at tol {args.tol:g}")
     table.add_column("agent", no_wrap=True)
@@ -156,7 +109,7 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
     for a in rows:
         cells = [a.name, f"{float(a.reach.radius):.4g}"]
         for b in (a.M, a.L1, a.L2):
-            cells.append(f"{b.lower:.4g} .. {b.upper:.4g} ({_gap_text(b.gap)})")
+            cells.append(f"{b.lower:.4g} .. {b.upper:.4g} ({gap_text(b.gap)})")
         table.add_row(*cells)
     console.print(table)
     if len(rows) < len(result.agents):
@@ -164,7 +117,7 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
     gaps = [b.gap for a in result.agents for b in (a.M, a.L1, a.L2)]
     console.print(
         f"reach sets: {result.reach.steps} step(s); {int(result.stats['boxes'])} boxes; "
-        f"largest gap {_gap_text(max(gaps))}; {result.seconds:.2f} s"
+        f"largest gap {gap_text(max(gaps))}; {result.seconds:.2f} s"
     )
     if args.json is not None:
         write_text_atomic(args.json, json.dumps(bounds_to_json(result), indent=1) + "\n")
@@ -221,7 +174,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise UsageError(f"-o {out}: exists and is not a folder.")
     written = _write_reports(cert, out, formats, args.agent or [], str(path))
-    console = _console()
+    console = terminal()
     for item in written:
         console.print(f"wrote {item}")
     return ExitCode.OK
@@ -232,11 +185,11 @@ def _certify_and_report(
 ) -> int:
     import json
 
-    from certify.certificate.writer import certificate_json
+    from certify.format import certificate_json
     from certify.pipeline import certify_network
 
-    console = _console()
-    with _progress_bar() as progress:
+    console = terminal()
+    with progress_bar() as progress:
         run = certify_network(
             network,
             settings,
@@ -259,7 +212,7 @@ def _certify_and_report(
 
         # The written text, read back: the check sees exactly what was filed.
         checked = check_certificate(json.loads(text))
-    _print_run(console, run, path if "json" in formats else None, checked)
+    print_run(console, run, path if "json" in formats else None, checked)
     written = _write_reports(run.certificate, target, formats, [], str(path))
     for item in written:
         if item.name in ("report.md", "report.pdf"):
@@ -267,89 +220,6 @@ def _certify_and_report(
     if checked is not None and not checked.ok:
         return ExitCode.NOT_CERTIFIED
     return ExitCode.OK if run.check.ok else ExitCode.NOT_CERTIFIED
-
-
-def _print_run(
-    console: Console, run: object, path: Path | None, checked: CheckReport | None = None
-) -> None:
-    from certify.pipeline import Certification
-
-    assert isinstance(run, Certification)  # noqa: S101 - internal
-    cert = run.certificate
-    net = run.network
-    verdict = cert["verdict"]
-    if checked is not None and not checked.ok:
-        verdict = "did not check"
-    style = "bold green" if verdict == "certified" else "bold red"
-    console.print(
-        f"[{style}]{verdict.upper()}[/{style}]  {net.name}: {len(net)} agents, "
-        f"T = {float(net.T):g}, tau = {float(net.tau):g}"
-    )
-    console.print(
-        f"dt = T/{run.point.ell} = {float(run.point.dt):.6g}   objective: "
-        f"{cert['objective']}   product states ~ 10^{cert['product_log10_states']:.1f}"
-    )
-    table = Table(header_style="bold")
-    for col in ("agent", "M", "L_1", "L_2", "lambda", "d_max", "r", "min slack"):
-        table.add_column(col, justify="right" if col != "agent" else "left", no_wrap=True)
-    rows = cert["agents"][:20]
-    for a in rows:
-        slacks = [c["slack"] for c in a["conditions"].values() if c["slack"] is not None]
-        table.add_row(
-            a["name"],
-            f"{a['M']['upper']:.4g}",
-            f"{a['L1']['upper']:.4g}",
-            f"{a['L2']['upper']:.4g}",
-            f"{float(Fraction(a['lambda'])):.3g}",
-            f"{a['d_max']:.5g}",
-            f"{float(Fraction(a['r'])):.4g}",
-            f"{min(slacks):.3g}" if slacks else "-",
-        )
-    console.print(table)
-    if len(cert["agents"]) > len(rows):
-        n_more = len(cert["agents"]) - len(rows)
-        console.print(f"... {n_more} more agents in {path or 'the report'}")
-    search = cert.get("design_search")
-    if search:
-        tried = [(int(k), v) for k, v in search["by_ell"].items()]
-        shown = ", ".join(
-            f"{k}: {'infeasible' if v is None else format(v, '.4g')}" for k, v in tried[:8]
-        )
-        more = f", ... ({len(tried)} ell tried, {search['solves']} convex solves)"
-        console.print(f"objective by ell: {shown}{more if len(tried) > 8 else ''}")
-    default = cert.get("default_design")
-    if default:
-        ratio = default["log10_ratio"]
-        compare = (
-            f"10^{ratio:.1f} times more than this design"
-            if ratio >= 0
-            else f"10^{-ratio:.1f} times fewer than this design (which meets --rho)"
-        )
-        console.print(
-            f"paper's default (mu = 1, common d_max = {default['d_max']:.5g}): product states "
-            f"~ 10^{default['product_log10_states']:.1f}, {compare}"
-        )
-    for f in cert["failed"]:
-        console.print(f"[red]failed[/red] {f['agent']} {f['condition']} (slack {f['slack']})")
-    if path is not None:
-        console.print(f"wrote {path}")
-    if checked is not None:
-        _print_check(console, checked, str(path or "the certificate"), len(net))
-
-
-def _print_check(console: Console, report: CheckReport, name: str, agents: int) -> None:
-    for failure in report.failures:
-        console.print(str(failure))
-    if report.ok:
-        console.print(
-            f"[bold green]VALID[/bold green]: {name} re-verified independently in "
-            f"{report.seconds:.1f} s ({agents} agents, {report.boxes} boxes)"
-        )
-    else:
-        console.print(
-            f"[bold red]INVALID[/bold red]: {name}: {len(report.failures)} failed check(s); "
-            "the certificate did not check, so nothing is certified"
-        )
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
@@ -360,7 +230,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
         report = check_certificate(cert)
     except CertificateError as exc:
         raise UsageError(str(exc)) from None
-    _print_check(_console(), report, str(args.certificate), len(cert["agents"]))
+    print_check(terminal(), report, str(args.certificate), len(cert["agents"]))
     return ExitCode.OK if report.ok else ExitCode.NOT_CERTIFIED
 
 
@@ -390,7 +260,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     path = Path(args.certificate)
     ab = _abstraction(path)
-    console = _console()
+    console = terminal()
     verdict = ab.verdict
     if verdict != "certified":
         console.print(
@@ -441,7 +311,7 @@ def _cmd_abstraction(args: argparse.Namespace) -> int:
         raise UsageError(f"-o {out}: the folder {out.parent} does not exist.")
     data = ab.to_json(explicit=args.explicit, limit=args.limit)
     write_text_atomic(out, json.dumps(data, indent=None if args.explicit else 1) + "\n")
-    console = _console()
+    console = terminal()
     agents = data["agents"]
     for a in agents[:20]:
         if "cells" in a:
@@ -474,7 +344,7 @@ def _cmd_online(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if out.exists() and not out.is_dir():
         raise UsageError(f"-o {out}: exists and is not a folder.")
-    console = _console()
+    console = terminal()
     settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes)
 
     def show(h: Horizon) -> None:
@@ -496,176 +366,6 @@ def _cmd_online(args: argparse.Namespace) -> int:
     return ExitCode.OK if ok else ExitCode.NOT_CERTIFIED
 
 
-def _gap_text(gap: float) -> str:
-    return "inf" if gap == float("inf") else f"{100 * gap:.1f}%"
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ``certify`` command."""
-    parser = _Parser(
-        prog="certify",
-        description="Certify networks of interacting agents: rigorous bounds, the coarsest "
-        "admissible space-time discretization, and an independent checker.",
-        epilog="SPEC is a .yaml, .yml, .json or .toml spec file, or example:NAME for a built-in "
-        "network. Exit codes: 0 success, 1 not certifiable or check failed, 2 bad input.",
-    )
-    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
-    parser.add_argument("--version", action="version", version=f"certify {_version()}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    show = sub.add_parser("show", help="summarise a network spec")
-    show.add_argument("spec", metavar="SPEC", help="spec file or example:NAME")
-    show.add_argument("--all", action="store_true", help="list every agent")
-    show.set_defaults(run=_cmd_show)
-    examples = sub.add_parser("examples", help="list the built-in example networks")
-    examples.set_defaults(run=_cmd_examples)
-    bounds = sub.add_parser("bounds", help="reach sets and rigorous bounds M, L_1, L_2")
-    bounds.add_argument("spec", metavar="SPEC", help="spec file or example:NAME")
-    bounds.add_argument(
-        "--tol",
-        type=_positive_float,
-        default=0.01,
-        help="target relative gap upper/lower - 1 (default 0.01)",
-    )
-    bounds.add_argument("--json", metavar="FILE", help="also write the bounds as JSON")
-    bounds.add_argument(
-        "--max-boxes",
-        type=_positive_int,
-        default=20_000,
-        help="branch-and-bound budget per agent and bound (default 20000)",
-    )
-    bounds.add_argument(
-        "--steps",
-        type=_positive_int,
-        default=None,
-        help="steps of [0, T] for the reach sets (default: fewest that work)",
-    )
-    bounds.add_argument("--all", action="store_true", help="list every agent")
-    bounds.set_defaults(run=_cmd_bounds)
-    run = sub.add_parser("run", help="bounds, the coarsest design, the certificate and its reports")
-    run.add_argument("spec", metavar="SPEC", help="spec file or example:NAME")
-    run.add_argument(
-        "-o",
-        "--output",
-        default="certify-out",
-        metavar="DIR",
-        help="folder for certificate.json and the reports (default certify-out)",
-    )
-    run.add_argument(
-        "--format",
-        default="json,md,pdf",
-        help="comma list of outputs: json (certificate.json), md (report.md), pdf "
-        "(report.pdf); default json,md,pdf",
-    )
-    run.add_argument("--objective", default="product", help="product (default), cells or minmax")
-    run.add_argument(
-        "--rho",
-        type=_positive_float,
-        default=None,
-        help="optimise lambda for a reach ball of at least RHO cells",
-    )
-    run.add_argument(
-        "--design",
-        metavar="FILE",
-        default=None,
-        help="verify this design (dt or ell, d_max, lambda, mu) instead of optimising",
-    )
-    run.add_argument("--tol", type=_positive_float, default=0.01, help="bounds' target gap")
-    run.add_argument(
-        "--max-boxes",
-        type=_positive_int,
-        default=20_000,
-        help="branch-and-bound budget per agent and bound",
-    )
-    run.add_argument("--steps", type=_positive_int, default=None, help="reach-set steps")
-    run.add_argument(
-        "--no-check",
-        action="store_true",
-        help="do not re-verify the written certificate with the independent checker",
-    )
-    run.set_defaults(run=_cmd_run)
-    check = sub.add_parser("check", help="independently re-verify a certificate")
-    check.add_argument("certificate", metavar="CERT.json")
-    check.set_defaults(run=_cmd_check)
-    report = sub.add_parser(
-        "report", help="render a stored certificate as Markdown and PDF (no recomputation)"
-    )
-    report.add_argument("certificate", metavar="CERT.json")
-    report.add_argument(
-        "-o", "--output", default=".", metavar="DIR", help="folder for the report (default .)"
-    )
-    report.add_argument("--format", default="md,pdf", help="comma list: md, pdf (default both)")
-    report.add_argument(
-        "--agent",
-        action="append",
-        metavar="NAME",
-        help="also give the proof data of this agent (repeatable)",
-    )
-    report.set_defaults(run=_cmd_report)
-    sim = sub.add_parser(
-        "simulate", help="closed-loop validation: integrate the feedback law on sampled transitions"
-    )
-    sim.add_argument("certificate", metavar="CERT.json")
-    sim.add_argument(
-        "--transitions", type=_positive_int, default=1000, help="transitions (default 1000)"
-    )
-    sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    sim.set_defaults(run=_cmd_simulate)
-    online = sub.add_parser(
-        "online", help="re-certify over consecutive horizons along a simulated trajectory"
-    )
-    online.add_argument("spec", metavar="SPEC", help="spec file or example:NAME")
-    online.add_argument(
-        "--horizons", type=_positive_int, default=3, help="number of horizons (default 3)"
-    )
-    online.add_argument(
-        "-o", "--output", default="certify-online", metavar="DIR",
-        help="folder for horizon-NNN/certificate.json and summary.json",
-    )  # fmt: skip
-    online.add_argument("--seed", type=int, default=0, help="seed of the random plan")
-    online.add_argument("--objective", default="product", help="as for run")
-    online.add_argument("--tol", type=_positive_float, default=0.01, help="bounds' target gap")
-    online.add_argument(
-        "--max-boxes", type=_positive_int, default=20_000, help="branch-and-bound budget"
-    )
-    online.set_defaults(run=_cmd_online)
-    abst = sub.add_parser("abstraction", help="export the cells and transition systems as JSON")
-    abst.add_argument("certificate", metavar="CERT.json")
-    abst.add_argument("-o", "--output", default="abstraction.json", metavar="FILE")
-    abst.add_argument(
-        "--explicit",
-        action="store_true",
-        help="list every cell and, for small networks, every transition",
-    )
-    abst.add_argument(
-        "--limit",
-        type=_positive_int,
-        default=100_000,
-        help="most configurations per agent enumerated with --explicit (default 100000)",
-    )
-    abst.set_defaults(run=_cmd_abstraction)
-    demo = sub.add_parser(
-        "demo", help=f"certify the built-in example:{DEMO_EXAMPLE}, report, check and simulate it"
-    )
-    demo.add_argument(
-        "-o",
-        "--output",
-        default="certify-demo",
-        metavar="DIR",
-        help="folder for the demo's certificate.json (default certify-demo)",
-    )
-    demo.set_defaults(run=_cmd_demo)
-    return parser
-
-
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("certify")
-    except PackageNotFoundError:
-        return "unknown"
-
-
 def _fail(message: str, code: int, debug: bool) -> int:
     if debug:
         traceback.print_exc()
@@ -674,11 +374,26 @@ def _fail(message: str, code: int, debug: bool) -> int:
     return code
 
 
+#: The handler of each verb (the parser is built in :mod:`certify.cli.parser`).
+HANDLERS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "show": _cmd_show,
+    "examples": _cmd_examples,
+    "bounds": _cmd_bounds,
+    "run": _cmd_run,
+    "check": _cmd_check,
+    "report": _cmd_report,
+    "simulate": _cmd_simulate,
+    "online": _cmd_online,
+    "abstraction": _cmd_abstraction,
+    "demo": _cmd_demo,
+}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``certify`` command with ``argv`` and return its exit code."""
     args_list = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args_list
-    parser = build_parser()
+    parser = build_parser(HANDLERS)
     try:
         args = parser.parse_args(args_list)
         run: Callable[[argparse.Namespace], int] | None = getattr(args, "run", None)

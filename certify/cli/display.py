@@ -1,10 +1,30 @@
-"""Writing output files so that a reader never sees a half-written one."""
+"""Terminal display of the commands (rich tables, progress) and atomic file writes.
+
+Output files are written so that a reader never sees a half-written one.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import sys
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-__all__ = ["write_text_atomic"]
+from rich.console import Console
+from rich.table import Table
+
+if TYPE_CHECKING:
+    from certify.check import CheckReport
+
+__all__ = [
+    "gap_text",
+    "print_check",
+    "print_run",
+    "progress_bar",
+    "terminal",
+    "write_text_atomic",
+]
 
 
 def write_text_atomic(path: str | Path, text: str) -> Path:
@@ -14,3 +34,110 @@ def write_text_atomic(path: str | Path, text: str) -> Path:
     tmp.write_text(text, "utf-8")
     tmp.replace(target)
     return target
+
+
+def terminal() -> Console:
+    # Piped output (logs, CI) gets a fixed width wide enough for the tables.
+    return Console(highlight=False, soft_wrap=False, width=None if sys.stdout.isatty() else 120)
+
+
+@contextlib.contextmanager
+def progress_bar() -> Iterator[Callable[[str, int, int], None]]:
+    """A progress bar on stderr (only on a terminal); yields the callback the stages call."""
+    from rich.progress import Progress
+
+    with Progress(
+        console=Console(stderr=True), transient=True, disable=not sys.stderr.isatty()
+    ) as bar:
+        task = bar.add_task("reach sets", total=None)
+
+        def progress(label: str, done: int, total: int) -> None:
+            bar.update(task, description=f"bound {label}", completed=done, total=total)
+
+        yield progress
+
+
+def print_run(
+    console: Console, run: object, path: Path | None, checked: CheckReport | None = None
+) -> None:
+    from certify.certificate.record import read_certificate
+    from certify.pipeline import Certification
+
+    assert isinstance(run, Certification)  # noqa: S101 - internal
+    record = read_certificate(run.certificate)
+    net = run.network
+    verdict = record.verdict
+    if checked is not None and not checked.ok:
+        verdict = "did not check"
+    style = "bold green" if verdict == "certified" else "bold red"
+    console.print(
+        f"[{style}]{verdict.upper()}[/{style}]  {net.name}: {len(net)} agents, "
+        f"T = {float(net.T):g}, tau = {float(net.tau):g}"
+    )
+    console.print(
+        f"dt = T/{run.point.ell} = {float(run.point.dt):.6g}   objective: "
+        f"{record.objective}   product states ~ 10^{record.product_log10_states:.1f}"
+    )
+    table = Table(header_style="bold")
+    for col in ("agent", "M", "L_1", "L_2", "lambda", "d_max", "r", "min slack"):
+        table.add_column(col, justify="right" if col != "agent" else "left", no_wrap=True)
+    rows = record.agents[:20]
+    for a in rows:
+        slacks = [c.slack for c in a.conditions if c.slack is not None]
+        table.add_row(
+            a.name,
+            f"{a.M.upper:.4g}",
+            f"{a.L1.upper:.4g}",
+            f"{a.L2.upper:.4g}",
+            f"{float(a.lam):.3g}",
+            f"{a.d_max:.5g}",
+            f"{float(a.r):.4g}",
+            f"{min(slacks):.3g}" if slacks else "-",
+        )
+    console.print(table)
+    if len(record.agents) > len(rows):
+        n_more = len(record.agents) - len(rows)
+        console.print(f"... {n_more} more agents in {path or 'the report'}")
+    if record.by_ell:
+        tried = list(record.by_ell.items())
+        shown = ", ".join(
+            f"{k}: {'infeasible' if v is None else format(v, '.4g')}" for k, v in tried[:8]
+        )
+        more = f", ... ({len(tried)} ell tried, {record.solves} convex solves)"
+        console.print(f"objective by ell: {shown}{more if len(tried) > 8 else ''}")
+    if record.default_d_max is not None and record.default_log10_states is not None:
+        ratio = record.default_log10_ratio or 0.0
+        compare = (
+            f"10^{ratio:.1f} times more than this design"
+            if ratio >= 0
+            else f"10^{-ratio:.1f} times fewer than this design (which meets --rho)"
+        )
+        console.print(
+            f"paper's default (mu = 1, common d_max = {record.default_d_max:.5g}): product "
+            f"states ~ 10^{record.default_log10_states:.1f}, {compare}"
+        )
+    for f in record.failed:
+        console.print(f"[red]failed[/red] {f.agent} {f.condition} (slack {f.slack})")
+    if path is not None:
+        console.print(f"wrote {path}")
+    if checked is not None:
+        print_check(console, checked, str(path or "the certificate"), len(net))
+
+
+def print_check(console: Console, report: CheckReport, name: str, agents: int) -> None:
+    for failure in report.failures:
+        console.print(str(failure))
+    if report.ok:
+        console.print(
+            f"[bold green]VALID[/bold green]: {name} re-verified independently in "
+            f"{report.seconds:.1f} s ({agents} agents, {report.boxes} boxes)"
+        )
+    else:
+        console.print(
+            f"[bold red]INVALID[/bold red]: {name}: {len(report.failures)} failed check(s); "
+            "the certificate did not check, so nothing is certified"
+        )
+
+
+def gap_text(gap: float) -> str:
+    return "inf" if gap == float("inf") else f"{100 * gap:.1f}%"

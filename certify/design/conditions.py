@@ -9,17 +9,22 @@ rigorous lower end of the slack.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 
 import flint
 
+from certify.format import D_MAX_B1, D_MAX_B2, DT_INTERVAL
+from certify.numbers import to_arb
+
 __all__ = [
     "AgentData",
     "ConditionCheck",
     "DesignCheck",
     "DesignPoint",
+    "m_bold_float",
     "sum_sqrt_less",
     "verify_design",
 ]
@@ -37,6 +42,12 @@ class AgentData:
     L2: Fraction
     neighbors: tuple[int, ...]
     radius: Fraction
+
+
+def m_bold_float(data: Sequence[AgentData], i: int) -> float:
+    """M_bold(i) = |(M(j) + v_max(j))_{j in N_i}| in binary64 (informative and for the
+    solver; the conditions use its exact square)."""
+    return math.sqrt(sum(float(data[j].M + data[j].v_max) ** 2 for j in data[i].neighbors))
 
 
 @dataclass(frozen=True)
@@ -109,6 +120,10 @@ class DesignCheck:
         """The conditions that do not hold."""
         return [c for c in self.conditions if not c.holds]
 
+    def of_agent(self, name: str) -> dict[str, ConditionCheck]:
+        """Agent ``name``'s conditions by condition name (:data:`certify.format.CONDITIONS`)."""
+        return {c.name: c for c in self.conditions if c.agent == name}
+
 
 def sum_sqrt_less(x: Fraction, A: Fraction, y: Fraction, B: Fraction, C: Fraction) -> bool:
     """Exactly decide x sqrt(A) + y sqrt(B) < C for x, y, A, B >= 0."""
@@ -119,10 +134,6 @@ def sum_sqrt_less(x: Fraction, A: Fraction, y: Fraction, B: Fraction, C: Fractio
     if rest <= 0:
         return False
     return 4 * u * w < rest * rest
-
-
-def _arb(q: Fraction) -> flint.arb:
-    return flint.arb(q.numerator) / q.denominator
 
 
 def verify_design(
@@ -144,20 +155,20 @@ def verify_design(
         d = point.d_max[i]
         mb2 = sum(((data[j].M + data[j].v_max) ** 2 for j in a.neighbors), Fraction(0))
         mub2 = sum((point.mu.get((j, i), Fraction(0)) ** 2 for j in a.neighbors), Fraction(0))
-        mb, mub = _arb(mb2).sqrt(), _arb(mub2).sqrt()
+        mb, mub = to_arb(mb2).sqrt(), to_arb(mub2).sqrt()
         # (deltat:interval): dt (L1 Mb + L2 lam v) < (1 - lam) v
         holds = 0 < lam < 1 and sum_sqrt_less(
             l1 * dt, mb2, Fraction(0), Fraction(0), (1 - lam) * v - l2 * lam * v * dt
         )
-        den = _arb(l1) * mb + _arb(l2 * lam * v)
-        bound = _arb((1 - lam) * v) / den if den > 0 else flint.arb("inf")
-        checks.append(ConditionCheck(a.name, "dt_interval", holds and dt > 0, _arb(dt), bound))
+        den = to_arb(l1) * mb + to_arb(l2 * lam * v)
+        bound = to_arb((1 - lam) * v) / den if den > 0 else flint.arb("inf")
+        checks.append(ConditionCheck(a.name, DT_INTERVAL, holds and dt > 0, to_arb(dt), bound))
         # (dmax:interval) B1: d (1 + L2 dt) + L1 dt mub d < 2 (1 - lam) v dt
         holds = sum_sqrt_less(
             l1 * dt * d, mub2, Fraction(0), Fraction(0), 2 * (1 - lam) * v * dt - d * (1 + l2 * dt)
         )
-        b1 = _arb(2 * (1 - lam) * v * dt) / (1 + (_arb(l1) * mub + _arb(l2)) * _arb(dt))
-        checks.append(ConditionCheck(a.name, "d_max_B1", holds and d > 0, _arb(d), b1))
+        b1 = to_arb(2 * (1 - lam) * v * dt) / (1 + (to_arb(l1) * mub + to_arb(l2)) * to_arb(dt))
+        checks.append(ConditionCheck(a.name, D_MAX_B1, holds and d > 0, to_arb(d), b1))
         # (dmax:interval) B2: d + L1 dt mub d + 2 L1 Mb dt^2 < 2 (1 - lam) v dt - 2 L2 lam v dt^2
         holds = sum_sqrt_less(
             l1 * dt * d,
@@ -166,10 +177,9 @@ def verify_design(
             mb2,
             2 * (1 - lam) * v * dt - 2 * l2 * lam * v * dt * dt - d,
         )
-        num = _arb(2 * (1 - lam) * v * dt) - 2 * (_arb(l1) * mb + _arb(l2 * lam * v)) * _arb(
-            dt * dt
-        )
-        b2 = num / (1 + _arb(l1 * dt) * mub)
-        checks.append(ConditionCheck(a.name, "d_max_B2", holds and d > 0, _arb(d), b2))
+        rate = to_arb(l1) * mb + to_arb(l2 * lam * v)
+        num = to_arb(2 * (1 - lam) * v * dt) - 2 * rate * to_arb(dt * dt)
+        b2 = num / (1 + to_arb(l1 * dt) * mub)
+        checks.append(ConditionCheck(a.name, D_MAX_B2, holds and d > 0, to_arb(d), b2))
     dt_ok = dt > 0 and (tau is None or dt < tau)
     return DesignCheck(checks, edges_ok, dt_ok)

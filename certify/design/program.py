@@ -27,7 +27,7 @@ from fractions import Fraction
 import cvxpy as cp
 import numpy as np
 
-from certify.design.conditions import AgentData, DesignPoint, verify_design
+from certify.design.conditions import AgentData, DesignPoint, m_bold_float, verify_design
 from certify.errors import NotCertifiableError
 from dynamics import Network
 
@@ -104,9 +104,7 @@ def agent_data(
 
 
 def _m_bold(data: list[AgentData]) -> np.ndarray:
-    return np.array(
-        [math.sqrt(sum(float(data[j].M + data[j].v_max) ** 2 for j in a.neighbors)) for a in data]
-    )
+    return np.array([m_bold_float(data, i) for i in range(len(data))])
 
 
 def dt_limits(data: list[AgentData]) -> np.ndarray:
@@ -270,9 +268,9 @@ def default_design(data: list[AgentData], ell: int, T: Fraction) -> DesignPoint 
     """
     dt = float(T / ell)
     caps = []
-    for a in data:
+    for i, a in enumerate(data):
         mub = math.sqrt(len(a.neighbors))
-        mb = math.sqrt(sum(float(data[j].M + data[j].v_max) ** 2 for j in a.neighbors))
+        mb = m_bold_float(data, i)
         l1, l2, v, lam = float(a.L1), float(a.L2), float(a.v_max), float(a.lam)
         b1 = 2 * (1 - lam) * v * dt / (1 + (l1 * mub + l2) * dt)
         b2 = (2 * (1 - lam) * v * dt - 2 * (l1 * mb + l2 * lam * v) * dt**2) / (1 + l1 * mub * dt)
@@ -290,6 +288,52 @@ def default_design(data: list[AgentData], ell: int, T: Fraction) -> DesignPoint 
 
 #: Most time steps a design may use (dt = T / ell with ell at most this).
 MAX_ELL = 10**9
+
+
+def _smallest_ell(network: Network, limits: np.ndarray) -> int:
+    """The smallest ell with dt = T/ell < tau and below every agent's (deltat:interval) limit.
+
+    Raises
+    ------
+    NotCertifiableError
+        When that would take more than MAX_ELL steps (the agent and its limit named).
+    """
+    T = network.T
+    ell_min = math.floor(T / network.tau) + 1
+    if math.isfinite(float(limits.min())):
+        smallest = float(limits.min())
+        if not smallest > float(T) / MAX_ELL:
+            name = network.agents[int(np.argmin(limits))].name
+            raise NotCertifiableError(
+                f"Agent {name!r}: (deltat:interval) needs dt < {smallest:.3g}, more than "
+                f"{MAX_ELL:.0e} steps of the horizon T = {float(T):g}; shorten the horizon or "
+                "lower the coupling gains."
+            )
+        ell_min = max(ell_min, math.floor(float(T) / smallest) + 1)
+    return ell_min
+
+
+def _first_verified(
+    network: Network,
+    data: list[AgentData],
+    ranked: list[int],
+    solutions: dict[int, tuple[np.ndarray, np.ndarray]],
+    by_ell: dict[int, float | None],
+    objective: str,
+    lam_fixed: bool,
+) -> tuple[float, DesignPoint] | None:
+    """The best ranked solution that, rounded to exact numbers, passes the exact check.
+
+    Only the winner is rounded and verified; if its exact check fails (a margin lost), the
+    next best is tried, and the failed ell is marked infeasible in ``by_ell``.
+    """
+    for ell in ranked:
+        d, lam = solutions[ell]
+        point = round_design(data, ell, network.T, d, lam, lam_fixed)
+        if point is not None:
+            return (_objective_value(objective, point.d_max, data, network.n), point)
+        by_ell[ell] = None
+    return None
 
 
 def design_network(
@@ -310,17 +354,7 @@ def design_network(
     T, tau = network.T, network.tau
     limits = dt_limits(data)
     dt_cap = min(float(tau), float(limits.min()))
-    ell_min = math.floor(T / tau) + 1
-    if math.isfinite(float(limits.min())):
-        smallest = float(limits.min())
-        if not smallest > float(T) / MAX_ELL:
-            name = network.agents[int(np.argmin(limits))].name
-            raise NotCertifiableError(
-                f"Agent {name!r}: (deltat:interval) needs dt < {smallest:.3g}, more than "
-                f"{MAX_ELL:.0e} steps of the horizon T = {float(T):g}; shorten the horizon or "
-                "lower the coupling gains."
-            )
-        ell_min = max(ell_min, math.floor(float(T) / smallest) + 1)
+    ell_min = _smallest_ell(network, limits)
     search = DesignSearch(data, objective, rho, network.n)
     by_ell: dict[int, float | None] = {}
     solutions: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -368,20 +402,11 @@ def design_network(
             break
         for ell in range(max(ell_min, centre - 6), centre + 7):
             try_ell(ell)
-    # Only the winner is rounded into exact numbers and verified; if its exact check fails
-    # (a margin lost), the next best is tried.
     ranked = sorted(
         (e for e, v in by_ell.items() if v is not None),
         key=lambda e: (-score(by_ell[e] or 0.0), e),
     )
-    best: tuple[float, DesignPoint] | None = None
-    for ell in ranked:
-        d, lam = solutions[ell]
-        point = round_design(data, ell, T, d, lam, rho is None)
-        if point is not None:
-            best = (_objective_value(objective, point.d_max, data, network.n), point)
-            break
-        by_ell[ell] = None
+    best = _first_verified(network, data, ranked, solutions, by_ell, objective, rho is None)
     if best is None:
         raise NotCertifiableError(explain_infeasible(network, data, limits))
     value, point = best

@@ -89,6 +89,9 @@ class LocalProblem:
         Indices (in the network) of the agents with this f.
     domain
         Its domain conditions, in canonical variables.
+    blocks
+        For each agent, the network indices of its variable blocks (itself, then its
+        neighbours in order), computed once here for every later stage.
     """
 
     f: sympy.ImmutableMatrix
@@ -96,6 +99,7 @@ class LocalProblem:
     degree: int
     agents: list[int] = field(default_factory=list)
     domain: tuple[DomainCondition, ...] = ()
+    blocks: dict[int, tuple[int, ...]] = field(default_factory=dict)
     _programs: dict[Quantity, tuple[IntervalProgram, IntervalProgram, int]] = field(
         default_factory=dict, repr=False
     )
@@ -176,10 +180,11 @@ def group_agents(network: Network) -> list[LocalProblem]:
         else:
             f = _canonical_f(agent, network)
             domain = _canonical_domain(agent)
-            key = ("explicit", f, domain)
+            key = ("explicit", f, domain, len(agent.neighbors))
             if key not in groups:
                 groups[key] = LocalProblem(f, agent.n, len(agent.neighbors), domain=domain)
         groups[key].agents.append(index)
+        groups[key].blocks[index] = tuple(neighbor_blocks(network, index))
     return list(groups.values())
 
 

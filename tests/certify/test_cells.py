@@ -1,4 +1,4 @@
-"""Cell decompositions: every property THEORY.md lists, on random balls in 1-3 dimensions."""
+"""Cell decompositions: every property docs/theory.md lists, on random balls in 1-3 dimensions."""
 
 from __future__ import annotations
 

@@ -20,9 +20,9 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from certify.bounds.compute import BoundSettings
-from certify.certificate.writer import certificate_json
 from certify.check import check_certificate
 from certify.errors import NotCertifiableError
+from certify.format import certificate_json
 from certify.pipeline import certify_network
 from dynamics import load_network, network_from_mapping
 from tests.strategies import chain_spec

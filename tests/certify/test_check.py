@@ -14,9 +14,9 @@ from typing import Any
 import pytest
 
 from certify.bounds.compute import BoundSettings
-from certify.certificate.writer import certificate_json, spec_sha256
 from certify.check import check_certificate
 from certify.cli.commands import main
+from certify.format import certificate_json, spec_sha256
 from certify.pipeline import certify_network
 from dynamics import example_names, load_network, parse_spec_text
 

@@ -9,9 +9,9 @@ from typing import Any
 import pytest
 
 from certify.bounds.compute import BoundSettings
-from certify.certificate.writer import certificate_json
 from certify.check import check_certificate
 from certify.cli.commands import main
+from certify.format import certificate_json
 from certify.pipeline import certify_network
 from dynamics import Agent, parse_spec_text
 

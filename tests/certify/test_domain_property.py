@@ -22,9 +22,9 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from certify.bounds.compute import BoundSettings
-from certify.certificate.writer import certificate_json
 from certify.check import check_certificate
 from certify.errors import NotCertifiableError
+from certify.format import certificate_json
 from certify.pipeline import certify_network
 from dynamics import network_from_mapping
 

@@ -1,8 +1,11 @@
-"""A validated, typed reading of a certificate, which is all a report is generated from.
+"""The typed certificate record: a validated reading of a ``certify-certificate/1`` file.
 
-The report never recomputes bounds or designs: every number it prints is read from the
-certificate (the same file :mod:`certify.check` re-verifies), or derived from those numbers
-by the displayed formula.
+Every consumer of a certificate except the checker reads it through :func:`read_certificate`
+(the reports, the transition systems, the command line), never by key: frozen dataclasses,
+exact numbers where the certificate spells them exactly, condition names from
+:mod:`certify.format`. The checker keeps its own minimal reader on purpose (it shares no
+code with the producer). A report never recomputes bounds or designs: every number it
+prints is read here, or derived from these numbers by the displayed formula.
 """
 
 from __future__ import annotations
@@ -13,26 +16,23 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
-from reports.errors import CertificateFieldError
+from certify.errors import CertificateFieldError
+from certify.format import CONDITIONS, FORMAT
+from dynamics import Network, network_from_mapping
 
 __all__ = [
-    "AgentView",
-    "BoundView",
-    "CertificateView",
-    "ConditionView",
-    "FailureView",
+    "AgentRecord",
+    "BoundRecord",
+    "CertificateRecord",
+    "ConditionRecord",
+    "FailureRecord",
+    "ReachStepRecord",
     "read_certificate",
 ]
 
-#: The certificate format the report reads.
-FORMAT = "certify-certificate/1"
-
-#: Names of the per-agent conditions in a certificate, in the order of the theorem.
-CONDITIONS = ("dt_interval", "d_max_B1", "d_max_B2")
-
 
 @dataclass(frozen=True)
-class BoundView:
+class BoundRecord:
     """One bound: the rigorous ``upper``, the attained ``lower`` and their relative gap."""
 
     lower: float
@@ -42,7 +42,7 @@ class BoundView:
 
 
 @dataclass(frozen=True)
-class ConditionView:
+class ConditionRecord:
     """One strict inequality of an agent: its right-hand side and rigorous slack."""
 
     name: str
@@ -59,7 +59,15 @@ class ConditionView:
 
 
 @dataclass(frozen=True)
-class AgentView:
+class ReachStepRecord:
+    """One growth-ball step: the radius at its start and the proven speed bound (rate)."""
+
+    radius_start: Fraction
+    rate: Fraction
+
+
+@dataclass(frozen=True)
+class AgentRecord:
     """Everything the certificate states about one agent."""
 
     index: int
@@ -70,13 +78,17 @@ class AgentView:
     neighbors: tuple[str, ...]
     d_max: float
     r: Fraction
+    reach_center: tuple[Fraction, ...]
     reach_radius: Fraction
-    M: BoundView
-    L1: BoundView
-    L2: BoundView
+    inflated_center: tuple[Fraction, ...]
+    inflated_radius: Fraction
+    reach_steps: tuple[ReachStepRecord, ...]
+    M: BoundRecord
+    L1: BoundRecord
+    L2: BoundRecord
     M_bold: float
     mu_bold: float
-    conditions: tuple[ConditionView, ...]
+    conditions: tuple[ConditionRecord, ...]
 
     @property
     def min_relative_slack(self) -> float:
@@ -84,7 +96,15 @@ class AgentView:
         values = [c.relative_slack for c in self.conditions]
         return min((v if v is not None else -math.inf) for v in values) if values else math.inf
 
-    def condition(self, name: str) -> ConditionView:
+    def radius_at(self, t: Fraction, T: Fraction) -> Fraction:
+        """r_i(t) of the growth balls, exactly (piecewise linear in t over the steps)."""
+        count = len(self.reach_steps)
+        h = T / count
+        k = min(int(t / h), count - 1)
+        step = self.reach_steps[k]
+        return step.radius_start + (step.rate + self.v_max) * (t - k * h)
+
+    def condition(self, name: str) -> ConditionRecord:
         """The condition called ``name``."""
         for c in self.conditions:
             if c.name == name:
@@ -93,7 +113,7 @@ class AgentView:
 
 
 @dataclass(frozen=True)
-class FailureView:
+class FailureRecord:
     """A condition a rejected certificate records as failing."""
 
     agent: str
@@ -102,7 +122,7 @@ class FailureView:
 
 
 @dataclass(frozen=True)
-class CertificateView:
+class CertificateRecord:
     """The certificate's content in typed form (see :func:`read_certificate`)."""
 
     source: str
@@ -124,9 +144,9 @@ class CertificateView:
     tol: float
     max_boxes: int
     product_log10_states: float
-    agents: tuple[AgentView, ...]
+    agents: tuple[AgentRecord, ...]
     mu: dict[tuple[str, str], Fraction]
-    failed: tuple[FailureView, ...]
+    failed: tuple[FailureRecord, ...]
     by_ell: dict[int, float | None]
     solves: int
     default_ell: int | None
@@ -149,14 +169,23 @@ class CertificateView:
         """Edges (j, i): agent i reads agent j."""
         return [(j, a.name) for a in self.agents for j in a.neighbors]
 
-    def agent(self, name: str) -> AgentView:
+    @property
+    def spec(self) -> Mapping[str, Any]:
+        """The embedded normalised spec (as the certificate spells it)."""
+        return self.raw["spec"]  # type: ignore[no-any-return]
+
+    def network(self) -> Network:
+        """The network the certificate is about, parsed from the embedded spec."""
+        return network_from_mapping(self.spec, f"{self.source} spec")
+
+    def agent(self, name: str) -> AgentRecord:
         """The agent called ``name``."""
         for a in self.agents:
             if a.name == name:
                 return a
         raise KeyError(name)
 
-    def log10_cells(self, agent: AgentView, d_max: float | None = None) -> float:
+    def log10_cells(self, agent: AgentRecord, d_max: float | None = None) -> float:
         """log10 of agent's cell count: vol(R_i) / (d_max / sqrt(n))^n (as in the product).
 
         ``d_max`` replaces the agent's own (for the paper's default design).
@@ -220,22 +249,25 @@ class _Reader:
             raise self.fail(field, f"expected an integer, got {value!r}.")
         return value
 
+    def point(self, value: Any, field: str) -> tuple[Fraction, ...]:
+        return tuple(self.exact(v, f"{field}[{k}]") for k, v in enumerate(self.items(value, field)))
+
     def items(self, value: Any, field: str) -> Sequence[Any]:
         if not isinstance(value, list):
             raise self.fail(field, f"expected a list, got {type(value).__name__}.")
         return value
 
 
-def _bound(rd: _Reader, obj: Any, where: str) -> BoundView:
+def _bound(rd: _Reader, obj: Any, where: str) -> BoundRecord:
     upper = rd.real(rd.get(obj, "upper", where), f"{where}.upper")
     lower = rd.real(rd.get(obj, "lower", where), f"{where}.lower")
     gap_raw = obj.get("gap") if isinstance(obj, Mapping) else None
     gap = math.inf if gap_raw is None else rd.real(gap_raw, f"{where}.gap")
     boxes = obj.get("boxes", 0) if isinstance(obj, Mapping) else 0
-    return BoundView(lower, upper, gap, boxes if isinstance(boxes, int) else 0)
+    return BoundRecord(lower, upper, gap, boxes if isinstance(boxes, int) else 0)
 
 
-def _agent(rd: _Reader, index: int, obj: Any) -> AgentView:
+def _agent(rd: _Reader, index: int, obj: Any) -> AgentRecord:
     where = f"agents[{index}]"
     g = rd.get
     conditions = []
@@ -246,15 +278,28 @@ def _agent(rd: _Reader, index: int, obj: Any) -> AgentView:
         bound = g(c, "bound", cw)
         slack = g(c, "slack", cw)
         conditions.append(
-            ConditionView(
+            ConditionRecord(
                 name,
                 None if bound is None else rd.real(bound, f"{cw}.bound"),
                 None if slack is None else rd.real(slack, f"{cw}.slack"),
                 bool(g(c, "holds", cw)),
             )
         )
-    reach = g(g(obj, "reach", where), "R", f"{where}.reach")
-    return AgentView(
+    reach_sets = g(obj, "reach", where)
+    reach = g(reach_sets, "R", f"{where}.reach")
+    inflated = g(reach_sets, "inflated", f"{where}.reach")
+    steps = []
+    for k, step in enumerate(rd.items(g(obj, "reach_steps", where), f"{where}.reach_steps")):
+        sw = f"{where}.reach_steps[{k}]"
+        steps.append(
+            ReachStepRecord(
+                rd.exact(g(step, "radius_start", sw), f"{sw}.radius_start"),
+                rd.exact(g(step, "rate", sw), f"{sw}.rate"),
+            )
+        )
+    if not steps:
+        raise rd.fail(f"{where}.reach_steps", "lists no step.")
+    return AgentRecord(
         index=index,
         name=rd.text(g(obj, "name", where), f"{where}.name"),
         x0=tuple(
@@ -269,7 +314,15 @@ def _agent(rd: _Reader, index: int, obj: Any) -> AgentView:
         ),
         d_max=rd.real(g(obj, "d_max", where), f"{where}.d_max"),
         r=rd.exact(g(obj, "r", where), f"{where}.r"),
+        reach_center=rd.point(g(reach, "center", f"{where}.reach.R"), f"{where}.reach.R.center"),
         reach_radius=rd.exact(g(reach, "radius", f"{where}.reach.R"), f"{where}.reach.R.radius"),
+        inflated_center=rd.point(
+            g(inflated, "center", f"{where}.reach.inflated"), f"{where}.reach.inflated.center"
+        ),
+        inflated_radius=rd.exact(
+            g(inflated, "radius", f"{where}.reach.inflated"), f"{where}.reach.inflated.radius"
+        ),
+        reach_steps=tuple(steps),
         M=_bound(rd, g(obj, "M", where), f"{where}.M"),
         L1=_bound(rd, g(obj, "L1", where), f"{where}.L1"),
         L2=_bound(rd, g(obj, "L2", where), f"{where}.L2"),
@@ -279,7 +332,7 @@ def _agent(rd: _Reader, index: int, obj: Any) -> AgentView:
     )
 
 
-def read_certificate(cert: Mapping[str, Any], source: str = "certificate") -> CertificateView:
+def read_certificate(cert: Mapping[str, Any], source: str = "certificate") -> CertificateRecord:
     """Validate ``cert`` for rendering and return its typed view.
 
     Raises
@@ -310,7 +363,7 @@ def read_certificate(cert: Mapping[str, Any], source: str = "certificate") -> Ce
             raise rd.fail(where, f"names an agent that is not in the certificate: {j!r} -> {i!r}.")
         mu[(j, i)] = rd.exact(g(m, "value", where), f"{where}.value")
     failed = tuple(
-        FailureView(
+        FailureRecord(
             str(f.get("agent", "")) if isinstance(f, Mapping) else "",
             rd.text(g(f, "condition", f"failed[{k}]"), f"failed[{k}].condition"),
             None
@@ -331,7 +384,7 @@ def read_certificate(cert: Mapping[str, Any], source: str = "certificate") -> Ce
     reach = g(cert, "reach_construction", "")
     settings = g(cert, "bounds_settings", "")
     tool = g(cert, "tool", "")
-    return CertificateView(
+    return CertificateRecord(
         source=source,
         raw=cert,
         name=rd.text(g(spec, "name", "spec"), "spec.name"),

@@ -1,0 +1,253 @@
+"""The argument parser of the ``certify`` command, one function per verb.
+
+The verbs, flags and their defaults are a public contract (users' scripts call them).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Mapping
+from typing import Any, NoReturn
+
+from certify.errors import UsageError
+
+__all__ = ["DEMO_EXAMPLE", "Handler", "build_parser"]
+
+#: The example ``certify demo`` runs.
+DEMO_EXAMPLE = "consensus"
+
+#: A verb's handler: the parsed arguments to an exit code.
+Handler = Callable[[argparse.Namespace], int]
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports usage errors as one ``error:`` line with exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{message} (see '{self.prog} --help').")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
+    return value
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("certify")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
+    """The argument parser of the ``certify`` command; ``handlers`` maps verbs to handlers."""
+    parser = _Parser(
+        prog="certify",
+        description="Certify networks of interacting agents: rigorous bounds, the coarsest "
+        "admissible space-time discretization, and an independent checker.",
+        epilog="SPEC is a .yaml, .yml, .json or .toml spec file, or example:NAME for a built-in "
+        "network. Exit codes: 0 success, 1 not certifiable or check failed, 2 bad input.",
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    parser.add_argument("--version", action="version", version=f"certify {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    _add_show(sub, handlers)
+    _add_examples(sub, handlers)
+    _add_bounds(sub, handlers)
+    _add_run(sub, handlers)
+    _add_check(sub, handlers)
+    _add_report(sub, handlers)
+    _add_simulate(sub, handlers)
+    _add_online(sub, handlers)
+    _add_abstraction(sub, handlers)
+    _add_demo(sub, handlers)
+    return parser
+
+
+def _add_show(sub: Any, handlers: Mapping[str, Handler]) -> None:
+    show = sub.add_parser("show", help="summarise a network spec")
+    show.add_argument("spec", metavar="SPEC", help="spec file or example:NAME")
+    show.add_argument("--all", action="store_true", help="list every agent")
+    show.set_defaults(run=handlers["show"])
+
+
+def _add_examples(sub: Any, handlers: Mapping[str, Handler]) -> None:
+    examples = sub.add_parser("examples", help="list the built-in example networks")
+    examples.set_defaults(run=handlers["examples"])
+
+
+def _add_bounds(sub: Any, handlers: Mapping[str, Handler]) -> None:
+    bounds = sub.add_parser("bounds", help="reach sets and rigorous bounds M, L_1, L_2")
+    bounds.add_argument("spec", metavar="SPEC", help="spec file or example:NAME")
+    bounds.add_argument(
+        "--tol",
+        type=_positive_float,
+        default=0.01,
+        help="target relative gap upper/lower - 1 (default 0.01)",
+    )
+    bounds.add_argument("--json", metavar="FILE", help="also write the bounds as JSON")
+    bounds.add_argument(
+        "--max-boxes",
+        type=_positive_int,
+        default=20_000,
+        help="branch-and-bound budget per agent and bound (default 20000)",
+    )
+    bounds.add_argument(
+        "--steps",
+        type=_positive_int,
+        default=None,
+        help="steps of [0, T] for the reach sets (default: fewest that work)",
+    )
+    bounds.add_argument("--all", action="store_true", help="list every agent")
+    bounds.set_defaults(run=handlers["bounds"])
+
+
+def _add_run(sub: Any, handlers: Mapping[str, Handler]) -> None:
+    run = sub.add_parser("run", help="bounds, the coarsest design, the certificate and its reports")
+    run.add_argument("spec", metavar="SPEC", help="spec file or example:NAME")
+    run.add_argument(
+        "-o",
+        "--output",
+        default="certify-out",
+        metavar="DIR",
+        help="folder for certificate.json and the reports (default certify-out)",
+    )
+    run.add_argument(
+        "--format",
+        default="json,md,pdf",
+        help="comma list of outputs: json (certificate.json), md (report.md), pdf "
+        "(report.pdf); default json,md,pdf",
+    )
+    run.add_argument("--objective", default="product", help="product (default), cells or minmax")
+    run.add_argument(
+        "--rho",
+        type=_positive_float,
+        default=None,
+        help="optimise lambda for a reach ball of at least RHO cells",
+    )
+    run.add_argument(
+        "--design",
+        metavar="FILE",
+        default=None,
+        help="verify this design (dt or ell, d_max, lambda, mu) instead of optimising",
+    )
+    run.add_argument("--tol", type=_positive_float, default=0.01, help="bounds' target gap")
+    run.add_argument(
+        "--max-boxes",
+        type=_positive_int,
+        default=20_000,
+        help="branch-and-bound budget per agent and bound",
+    )
+    run.add_argument("--steps", type=_positive_int, default=None, help="reach-set steps")
+    run.add_argument(
+        "--no-check",
+        action="store_true",
+        help="do not re-verify the written certificate with the independent checker",
+    )
+    run.set_defaults(run=handlers["run"])
+
+
+def _add_check(sub: Any, handlers: Mapping[str, Handler]) -> None:
+    check = sub.add_parser("check", help="independently re-verify a certificate")
+    check.add_argument("certificate", metavar="CERT.json")
+    check.set_defaults(run=handlers["check"])
+
+
+def _add_report(sub: Any, handlers: Mapping[str, Handler]) -> None:
+    report = sub.add_parser(
+        "report", help="render a stored certificate as Markdown and PDF (no recomputation)"
+    )
+    report.add_argument("certificate", metavar="CERT.json")
+    report.add_argument(
+        "-o", "--output", default=".", metavar="DIR", help="folder for the report (default .)"
+    )
+    report.add_argument("--format", default="md,pdf", help="comma list: md, pdf (default both)")
+    report.add_argument(
+        "--agent",
+        action="append",
+        metavar="NAME",
+        help="also give the proof data of this agent (repeatable)",
+    )
+    report.set_defaults(run=handlers["report"])
+
+
+def _add_simulate(sub: Any, handlers: Mapping[str, Handler]) -> None:
+    sim = sub.add_parser(
+        "simulate", help="closed-loop validation: integrate the feedback law on sampled transitions"
+    )
+    sim.add_argument("certificate", metavar="CERT.json")
+    sim.add_argument(
+        "--transitions", type=_positive_int, default=1000, help="transitions (default 1000)"
+    )
+    sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    sim.set_defaults(run=handlers["simulate"])
+
+
+def _add_online(sub: Any, handlers: Mapping[str, Handler]) -> None:
+    online = sub.add_parser(
+        "online", help="re-certify over consecutive horizons along a simulated trajectory"
+    )
+    online.add_argument("spec", metavar="SPEC", help="spec file or example:NAME")
+    online.add_argument(
+        "--horizons", type=_positive_int, default=3, help="number of horizons (default 3)"
+    )
+    online.add_argument(
+        "-o", "--output", default="certify-online", metavar="DIR",
+        help="folder for horizon-NNN/certificate.json and summary.json",
+    )  # fmt: skip
+    online.add_argument("--seed", type=int, default=0, help="seed of the random plan")
+    online.add_argument("--objective", default="product", help="as for run")
+    online.add_argument("--tol", type=_positive_float, default=0.01, help="bounds' target gap")
+    online.add_argument(
+        "--max-boxes", type=_positive_int, default=20_000, help="branch-and-bound budget"
+    )
+    online.set_defaults(run=handlers["online"])
+
+
+def _add_abstraction(sub: Any, handlers: Mapping[str, Handler]) -> None:
+    abst = sub.add_parser("abstraction", help="export the cells and transition systems as JSON")
+    abst.add_argument("certificate", metavar="CERT.json")
+    abst.add_argument("-o", "--output", default="abstraction.json", metavar="FILE")
+    abst.add_argument(
+        "--explicit",
+        action="store_true",
+        help="list every cell and, for small networks, every transition",
+    )
+    abst.add_argument(
+        "--limit",
+        type=_positive_int,
+        default=100_000,
+        help="most configurations per agent enumerated with --explicit (default 100000)",
+    )
+    abst.set_defaults(run=handlers["abstraction"])
+
+
+def _add_demo(sub: Any, handlers: Mapping[str, Handler]) -> None:
+    demo = sub.add_parser(
+        "demo", help=f"certify the built-in example:{DEMO_EXAMPLE}, report, check and simulate it"
+    )
+    demo.add_argument(
+        "-o",
+        "--output",
+        default="certify-demo",
+        metavar="DIR",
+        help="folder for the demo's certificate.json (default certify-demo)",
+    )
+    demo.set_defaults(run=handlers["demo"])
