@@ -27,7 +27,7 @@ import numpy as np
 from certify.abstraction.flows import AgentFlows
 from certify.bounds.compute import BoundSettings
 from certify.certificate.record import read_certificate
-from certify.cli.display import write_text_atomic
+from certify.files import write_text_atomic
 from certify.format import certificate_json
 from certify.pipeline import certify_network
 from dynamics import Network

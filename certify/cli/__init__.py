@@ -2,7 +2,7 @@
 
 - :mod:`~certify.cli.parser`: the argument parser, one function per verb;
 - :mod:`~certify.cli.commands`: one handler per verb, and :func:`main`;
-- :mod:`~certify.cli.display`: terminal output and atomic file writes.
+- :mod:`~certify.cli.display`: terminal tables, progress and the run and check summaries.
 """
 
 from certify.cli.commands import HANDLERS, main, main_exit

@@ -23,10 +23,10 @@ from certify.cli.display import (
     print_run,
     progress_bar,
     terminal,
-    write_text_atomic,
 )
 from certify.cli.parser import DEMO_EXAMPLE, build_parser
 from certify.errors import ExitCode, NotCertifiableError, UsageError
+from certify.files import write_text_atomic
 from dynamics import Network, SpecError, example_names, load_network
 from reports import network_summary
 

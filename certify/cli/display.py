@@ -1,7 +1,4 @@
-"""Terminal display of the commands (rich tables, progress) and atomic file writes.
-
-Output files are written so that a reader never sees a half-written one.
-"""
+"""Terminal display of the commands: rich tables, progress bars, the run and check summaries."""
 
 from __future__ import annotations
 
@@ -23,17 +20,7 @@ __all__ = [
     "print_run",
     "progress_bar",
     "terminal",
-    "write_text_atomic",
 ]
-
-
-def write_text_atomic(path: str | Path, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` through a temporary file beside it, then rename."""
-    target = Path(path)
-    tmp = target.with_name(target.name + ".tmp")
-    tmp.write_text(text, "utf-8")
-    tmp.replace(target)
-    return target
 
 
 def terminal() -> Console:
