@@ -1,0 +1,1 @@
+"""The report's sections, one module each (composed by :mod:`reports.content`)."""

@@ -1,0 +1,145 @@
+"""The per-agent tables: bounds, design and slacks (every agent, or the tightest ones)."""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections.abc import Callable, Sequence
+
+from certify.certificate.record import CertificateRecord
+from reports.document import (
+    CellValue,
+    Code,
+    Document,
+    Figure,
+    Math,
+    Table,
+)
+from reports.rounding import down, exact_text, near, up
+from reports.sections.common import (
+    FULL_TABLE_LIMIT,
+    TIGHTEST_SHOWN,
+    ReportFigures,
+    bound_cell,
+    paragraph,
+    power10,
+    rich,
+    slack_cell,
+    x0_text,
+)
+
+__all__ = ["agent_tables", "median_row"]
+
+
+def median_row(
+    label: str, agg: Callable[[Sequence[float]], float], cols: list[list[float]], fmt: list[str]
+) -> list[str]:
+    out = [label]
+    for values, f in zip(cols, fmt, strict=True):
+        finite = [v for v in values if math.isfinite(v)]
+        if not finite:
+            out.append("–")
+            continue
+        v = agg(finite)
+        out.append({"up": up, "down": down, "near": near}[f](v, 4))
+    return out
+
+
+def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None:
+    doc.heading(1, "Per-agent bounds and design")
+    large = len(view.agents) > FULL_TABLE_LIMIT
+    ranked = sorted(view.agents, key=lambda a: (a.min_relative_slack, a.index))
+    shown = ranked[:TIGHTEST_SHOWN] if large else list(view.agents)
+    if large:
+        paragraph(
+            doc,
+            f"The {len(shown)} agents with the smallest relative slack are listed in full, "
+            f"tightest first; the min / median / max rows summarise all {len(view.agents)} "
+            "agents. The full table is in ",
+            Code(figs.csv or "agents.csv"),
+            " beside this report.",
+        )
+    paragraph(
+        doc,
+        "Upper bounds are rounded up and slacks down, so every printed number is still a valid "
+        "claim; the percentage after a bound is its gap to a value attained at a point of the "
+        "set (how tight it is). R is the radius of the reach ball R_i([0,T]) around x0.",
+    )
+    if view.objective != "given":
+        paragraph(
+            doc,
+            "The design is optimal, so for every agent one inequality is nearly tight by "
+            "construction: d_max is as large as the conditions allow, less a rounding margin "
+            "of about one part in a million. A small slack here is expected, not a warning.",
+        )
+    bounds_rows: list[list[CellValue]] = [
+        [
+            a.name, x0_text(a), exact_text(a.v_max, 4), exact_text(a.lam, 4),
+            up(a.reach_radius, 5), bound_cell(a.M), bound_cell(a.L1), bound_cell(a.L2),
+        ]
+        for a in shown
+    ]  # fmt: skip
+    design_rows: list[list[CellValue]] = [
+        [
+            a.name, up(a.M_bold, 5), up(a.mu_bold, 5), down(a.d_max, 6),
+            near(a.r, 4), power10(view.log10_cells(a)),
+            slack_cell(a, "dt_interval"), slack_cell(a, "d_max_B1"),
+            slack_cell(a, "d_max_B2"),
+        ]
+        for a in shown
+    ]  # fmt: skip
+    if large:
+        everyone = view.agents
+        bcols = [
+            [float(a.reach_radius) for a in everyone],
+            [a.M.upper for a in everyone],
+            [a.L1.upper for a in everyone],
+            [a.L2.upper for a in everyone],
+        ]
+        dcols = [
+            [a.M_bold for a in everyone],
+            [a.mu_bold for a in everyone],
+            [a.d_max for a in everyone],
+            [float(a.r) for a in everyone],
+            [view.log10_cells(a) for a in everyone],
+            *[
+                [s if (s := a.condition(n).slack) is not None else math.nan for a in everyone]
+                for n in ("dt_interval", "d_max_B1", "d_max_B2")
+            ],
+        ]
+        for label, agg in (("min", min), ("median", statistics.median), ("max", max)):
+            b = median_row(label, agg, bcols, ["up"] * 4)
+            bounds_rows.append([b[0], "", "", "", *b[1:]])
+            d = median_row(label, agg, dcols, ["up", "up", "down", "near", "near"] + ["down"] * 3)
+            cells_cell: str | Math = d[5] if d[5] == "–" else power10(float(d[5]))
+            design_rows.append([*d[:5], cells_cell, *d[6:]])
+    doc.add(
+        Table.of(
+            ["agent", "x0", rich("v_max"), "λ", "R", "M (gap)", rich("L₁ (gap)"), rich("L₂ (gap)")],
+            bounds_rows,
+            "llrrrrrr",
+            caption="Bounds: rigorous upper ends with the gap to the attained lower ends.",
+        )
+    )
+    doc.add(
+        Table.of(
+            ["agent", Math(r"\mathbf{M}", "bold(M)"), Math(r"\boldsymbol{\mu}", "bold(mu)"),
+             rich("d_max"), rich("r_i"), "cells", "slack Δt", rich("slack B₁"), rich("slack B₂")],
+            design_rows,
+            "lrrrrrrrr",
+            caption="Design: network terms, cell diameter, planning-ball radius r = λ Δt v, "
+            "cell count, and the slack of each strict inequality.",
+        )
+    )  # fmt: skip
+    if figs.reach:
+        doc.add(
+            Figure(
+                figs.reach,
+                "Reach sets R([0,T]) around each x0; for the detailed agents, the cells of "
+                "the chosen diameter that meet the set.",
+            )
+        )
+    if figs.slacks:
+        doc.add(Figure(figs.slacks, "Relative slack of each strict inequality, per agent."))
+    if figs.gaps:
+        doc.add(Figure(figs.gaps, "Gap of each bound to an attained value, per agent."))

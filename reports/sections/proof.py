@@ -1,0 +1,157 @@
+"""Proof data: each inequality of the theorem instantiated with one agent's numbers."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import flint
+
+from certify.certificate.record import AgentRecord, CertificateRecord
+from certify.numbers import to_arb
+from reports.document import (
+    Document,
+    Table,
+)
+from reports.rounding import down, exact_text, near, up
+from reports.sections.common import (
+    midpoint,
+    paragraph,
+    rich,
+)
+
+__all__ = ["lower_q", "proof", "separated", "slack_sentence"]
+
+
+def proof(doc: Document, view: CertificateRecord, agent: AgentRecord, tightest: bool) -> None:
+    why = "the agent with the smallest relative slack" if tightest else "named by the user"
+    doc.heading(2, f"Agent {agent.name} ({why})")
+    nbrs = [view.agent(j) for j in agent.neighbors]
+    lam, v, dt = to_arb(agent.lam), to_arb(agent.v_max), to_arb(view.dt)
+    l1, l2 = to_arb(agent.L1.upper), to_arb(agent.L2.upper)
+    terms = [(to_arb(b.M.upper) + to_arb(b.v_max)) ** 2 for b in nbrs]
+    m_bold = sum(terms, flint.arb(0)).sqrt()
+    mus = [to_arb(view.mu[(b.name, agent.name)]) for b in nbrs]
+    mu_bold = sum((m**2 for m in mus), flint.arb(0)).sqrt()
+    dt_rhs = (1 - lam) * v / (l1 * m_bold + l2 * lam * v)
+    b1 = 2 * (1 - lam) * v * dt / (1 + (l1 * mu_bold + l2) * dt)
+    b2 = (2 * (1 - lam) * v * dt - 2 * (l1 * m_bold + l2 * lam * v) * dt**2) / (
+        1 + l1 * mu_bold * dt
+    )
+
+    def n6(x: flint.arb | float | Fraction) -> str:
+        return near(midpoint(x) if isinstance(x, flint.arb) else x, 6)
+
+    paragraph(
+        doc,
+        f"Read from the certificate: λ = {exact_text(agent.lam)}, v_max = "
+        f"{exact_text(agent.v_max)}, Δt = {exact_text(view.dt)}, M = {up(agent.M.upper)}, "
+        f"L₁ = {up(agent.L1.upper)}, L₂ = {up(agent.L2.upper)}, d_max = {down(agent.d_max)}; "
+        f"neighbours {', '.join(agent.neighbors) or 'none'}. Numbers are rounded to six "
+        "digits; the certificate holds them exactly and the checker re-verifies each "
+        "inequality exactly.",
+    )
+    shown = nbrs[:8]
+    more_l = r" + \cdots" if len(nbrs) > 8 else ""
+    more_t = " + dots.c" if len(nbrs) > 8 else ""
+    sq_l = " + ".join(f"({up(b.M.upper)} + {exact_text(b.v_max)})^2" for b in shown) or "0"
+    sq_t = " + ".join(f"({up(b.M.upper)} + {exact_text(b.v_max)})^2" for b in shown) or "0"
+    doc.equation(
+        rf"\mathbf{{M}} = \sqrt{{{sq_l}{more_l}}} = {n6(m_bold)}",
+        f"bold(M) = sqrt({sq_t}{more_t}) = {n6(m_bold)}",
+    )
+    mu_terms = " + ".join(f"{n6(m)}^2" for m in mus[:8]) or "0"
+    doc.equation(
+        rf"\boldsymbol{{\mu}} = \sqrt{{{mu_terms}{more_l}}} = {n6(mu_bold)}",
+        f"bold(mu) = sqrt({mu_terms}{more_t}) = {n6(mu_bold)}",
+    )
+    lam_s, v_s = n6(agent.lam), n6(agent.v_max)
+    dt_s, dt_rhs_s = separated(view.dt, lower_q(dt_rhs.lower()))
+    l1_s, l2_s, mb_s, mub_s = up(agent.L1.upper), up(agent.L2.upper), n6(m_bold), n6(mu_bold)
+    c = agent.condition("dt_interval")
+    doc.equation(
+        rf"\Delta t = {dt_s} < \frac{{(1 - {lam_s}) \cdot {v_s}}}{{{l1_s} \cdot {mb_s} + "
+        rf"{l2_s} \cdot {lam_s} \cdot {v_s}}} = {dt_rhs_s}",
+        f"Delta t = {dt_s} < ((1 - {lam_s}) dot {v_s}) / ({l1_s} dot {mb_s} + {l2_s} dot "
+        f"{lam_s} dot {v_s}) = {dt_rhs_s}",
+        "deltat:interval",
+    )
+    paragraph(doc, slack_sentence(c.slack, c.holds, "Δt"))
+    doc.equation(
+        rf"B_1 = \frac{{2 (1 - {lam_s}) \cdot {v_s} \cdot {dt_s}}}{{1 + ({l1_s} \cdot {mub_s} "
+        rf"+ {l2_s}) \cdot {dt_s}}} = {n6(b1)}",
+        f"B_1 = (2 (1 - {lam_s}) dot {v_s} dot {dt_s}) / (1 + ({l1_s} dot {mub_s} + {l2_s}) "
+        f"dot {dt_s}) = {n6(b1)}",
+    )
+    doc.equation(
+        rf"B_2 = \frac{{2 (1 - {lam_s}) \cdot {v_s} \cdot {dt_s} - 2 ({l1_s} \cdot {mb_s} + "
+        rf"{l2_s} \cdot {lam_s} \cdot {v_s}) \cdot {dt_s}^2}}{{1 + {l1_s} \cdot {mub_s} \cdot "
+        rf"{dt_s}}} = {n6(b2)}",
+        f"B_2 = (2 (1 - {lam_s}) dot {v_s} dot {dt_s} - 2 ({l1_s} dot {mb_s} + {l2_s} dot "
+        f"{lam_s} dot {v_s}) dot {dt_s}^2) / (1 + {l1_s} dot {mub_s} dot {dt_s}) = {n6(b2)}",
+    )
+    lowest = min(b1.lower(), b2.lower())
+    d_s, low_s = separated(Fraction(agent.d_max), lower_q(lowest))
+    doc.equation(
+        rf"d_{{\max}} = {d_s} < \min\{{B_1, B_2\}} = {low_s}",
+        f"d_max = {d_s} < min{{B_1, B_2}} = {low_s}",
+        "dmax:interval",
+    )
+    c1, c2 = agent.condition("d_max_B1"), agent.condition("d_max_B2")
+    paragraph(
+        doc,
+        slack_sentence(c1.slack, c1.holds, "B₁"),
+        " ",
+        slack_sentence(c2.slack, c2.holds, "B₂"),
+    )
+    if nbrs:
+        rows = []
+        for b, m in zip(nbrs, mus, strict=True):
+            mu_q = view.mu[(b.name, agent.name)]
+            lhs, rhs = Fraction(b.d_max), mu_q * Fraction(agent.d_max)
+            rows.append(
+                [
+                    b.name,
+                    down(b.d_max),
+                    exact_text(mu_q, 6) if mu_q.denominator < 10**6 else n6(m),
+                    near(rhs, 6),
+                    "yes (equal)" if lhs == rhs else ("yes" if lhs <= rhs else "NO"),
+                ]
+            )
+        doc.add(
+            Table.of(
+                ["neighbour j", rich("d_max(j)"), rich("μ(j,i)"), rich("μ(j,i) d_max(i)"), "holds"],
+                rows,
+                "lrrrl",
+                caption=f"(diameters:restrictions) on the edges into {agent.name}, decided "
+                "exactly.",
+            )
+        )
+
+
+def lower_q(x: flint.arb) -> Fraction:
+    """The arb value (a lower endpoint) as an exact rational."""
+    mid, rad = x.mid(), x.rad()
+    m, e = mid.man_exp()
+    r, f = rad.man_exp()
+    return Fraction(int(m)) * Fraction(2) ** int(e) - Fraction(int(r)) * Fraction(2) ** int(f)
+
+
+def separated(lhs: Fraction, rhs: Fraction) -> tuple[str, str]:
+    """lhs rounded up and rhs rounded down, with the fewest digits (>= 6) that keep lhs < rhs.
+
+    The printed inequality is then itself true, however close the two sides are. When lhs is
+    not below rhs (a failing condition) six digits are used.
+    """
+    for digits in range(6, 18):
+        a, b = up(lhs, digits), down(rhs, digits)
+        if Fraction(a) < Fraction(b):
+            return a, b
+    return up(lhs, 6), down(rhs, 6)
+
+
+def slack_sentence(slack: float | None, holds: bool, what: str) -> str:
+    if slack is None:
+        return f"The slack of the {what} condition is not recorded."
+    if holds:
+        return f"Slack of the {what} condition: at least {down(slack, 4)} (rigorous)."
+    return f"The {what} condition FAILS: slack at most {up(slack, 4)}."

@@ -1,0 +1,196 @@
+"""The first section: the verdict, the summary table and a rejected certificate's failures."""
+
+from __future__ import annotations
+
+import statistics
+
+from certify.certificate.record import CertificateRecord
+from reports.document import (
+    CellValue,
+    Code,
+    Document,
+    Figure,
+    Inline,
+    Strong,
+    Table,
+    Text,
+)
+from reports.rounding import down, exact_text, near, percent_up
+from reports.sections.common import (
+    CONDITION_TEXT,
+    ReportFigures,
+    paragraph,
+    power10,
+    rich,
+)
+
+__all__ = ["as_many", "failures", "objective_text", "summary"]
+
+
+def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None:
+    n_agents = len(view.agents)
+    verdict = "CERTIFIED" if view.certified else "REJECTED"
+    if view.certified:
+        paragraph(
+            doc,
+            Strong(f"Verdict: {verdict}."),
+            f" Every condition of the theorem below holds for the {n_agents} agents of network "
+            f"“{view.name}” with the design stated here, each strict inequality with a "
+            "positive slack computed in rigorous arithmetic. Re-verify independently with ",
+            Code("certify check certificate.json"),
+            ".",
+        )
+    else:
+        paragraph(
+            doc,
+            Strong(f"Verdict: {verdict}."),
+            f" The design stated here does NOT satisfy the theorem for network “{view.name}”: "
+            f"{len(view.failed)} condition(s) fail (listed in the next section). Nothing below "
+            "is a guarantee about this network.",
+        )
+    doc.heading(1, "Summary")
+    cells = [view.log10_cells(a) for a in view.agents]
+    rows: list[tuple[str, str | tuple[Inline, ...]]] = [
+        ("network", view.name),
+        ("agents, edges", f"{n_agents} agents, {len(view.edges)} edges (i reads j)"),
+        ("state", f"dimension n = {view.n}: ({', '.join(view.state)})"),
+        ("horizon", f"T = {exact_text(view.T)}, τ = {exact_text(view.tau)}"),
+        ("time step", f"Δt = T/ℓ = {exact_text(view.dt)} with ℓ = {view.ell}"),
+        ("objective", objective_text(view.objective)),
+        (
+            "cells per agent",
+            (
+                power10(min(cells)),
+                Text(" (min), "),
+                power10(statistics.median(cells)),
+                Text(" (median), "),
+                power10(max(cells)),
+                Text(" (max)"),
+            ),
+        ),
+        (
+            "product system",
+            (Text("about "), power10(view.product_log10_states, 4), Text(" states")),
+        ),
+    ]
+    if view.default_d_max is not None and view.default_log10_states is not None:
+        ratio = view.default_log10_ratio or 0.0
+        default_cells = [view.log10_cells(a, view.default_d_max) for a in view.agents]
+        rows.append(
+            (
+                "paper's default",
+                rich(
+                    f"μ = 1 and one common d_max = {down(view.default_d_max, 5)} at ℓ = "
+                    f"{view.default_ell}: about ",
+                    power10(view.default_log10_states, 4),
+                    " states, ",
+                    *as_many(ratio),
+                    "; cells per agent ",
+                    power10(min(default_cells)),
+                    " (min), ",
+                    power10(statistics.median(default_cells)),
+                    " (median), ",
+                    power10(max(default_cells)),
+                    " (max)",
+                ),
+            )
+        )
+    rows += [
+        (
+            "reach sets",
+            f"growth balls, {view.steps} step(s), ε = {near(view.epsilon, 4)}",
+        ),
+        ("bounds", f"branch and bound to gap {view.tol:g}, at most {view.max_boxes} boxes each"),
+        ("spec SHA-256", (Code(view.spec_sha256),)),
+        ("created", view.created or "–"),
+        ("reproduce", (Code(view.command or "certify run SPEC -o DIR"),)),
+        ("tool versions", ", ".join(f"{k} {v}" for k, v in view.tool.items())),
+        (
+            "informative only",
+            "the paper's default, the bounds settings, created, reproduce and tool versions "
+            "describe the run and are not checked; certify check re-verifies every other number",
+        ),
+    ]
+    doc.add(
+        Table.of(
+            ["item", "value"],
+            [[k, rich(v) if isinstance(v, str) else v] for k, v in rows],
+            "ll",
+        )
+    )
+    if figs.graph:
+        doc.add(
+            Figure(figs.graph, "Communication graph: an arrow j → i means agent i reads j.", 70)
+        )
+    if figs.objective:
+        doc.add(
+            Figure(
+                figs.objective,
+                f"Design objective for each ℓ tried ({view.solves} convex solves); the "
+                "circled point is the certified design.",
+                75,
+            )
+        )
+
+
+def as_many(log10_ratio: float) -> tuple[Inline, ...]:
+    if log10_ratio >= 0:
+        return (Text(f"{near(10**log10_ratio, 3)} times as many as this design"),)
+    return (
+        power10(-log10_ratio),
+        Text(
+            " times fewer than this design, whose reach balls must hold the requested number "
+            "of cells (--rho)"
+        ),
+    )
+
+
+def objective_text(objective: str) -> str:
+    return {
+        "product": "product: maximise Σ log d_max(i), i.e. fewest states of the product system",
+        "cells": "cells: fewest cells in total, Σ vol(R_i) / (d_max(i)/√n)ⁿ",
+        "minmax": "minmax: maximise the smallest d_max(i)",
+        "given": "given: the design was supplied (check mode), not optimised",
+    }.get(objective, objective)
+
+
+def failures(doc: Document, view: CertificateRecord) -> None:
+    doc.heading(1, "Failed conditions")
+    paragraph(
+        doc,
+        "Each row is a condition that does not hold, with the amount by which its left-hand "
+        "side exceeds its right-hand side (a rigorous lower bound, rounded down).",
+    )
+    rows: list[list[CellValue]] = []
+    for f in view.failed:
+        text = CONDITION_TEXT.get(f.condition, f.condition)
+        if f.condition == "edges":
+            text = "(diameters:restrictions) d_max(j) ≤ μ(j,i) d_max(i) on some edge"
+        elif f.condition == "dt < tau":
+            text = f"Δt < τ = {exact_text(view.tau)}"
+        rel = "–"
+        amount = "–" if f.slack is None else down(-f.slack, 4)
+        if f.agent:
+            try:
+                c = view.agent(f.agent).condition(f.condition)
+            except KeyError:
+                c = None
+            if c is not None and c.bound and f.slack is not None:
+                rel = percent_up(-f.slack / abs(c.bound)).replace("inf", "–")
+        rows.append([f.agent or "(network)", rich(text), amount, rel])
+    doc.add(
+        Table.of(
+            ["agent", "condition", "fails by at least", "relative to the right-hand side"],
+            rows,
+            "llrr",
+        )
+    )
+    paragraph(
+        doc,
+        "What usually helps: a smaller time step (larger ℓ), smaller d_max, a smaller λ, a "
+        "larger v_max, or a shorter horizon T. ",
+        Code("certify run"),
+        " without ",
+        Code("--design"),
+        " searches all of these and finds the coarsest admissible design when one exists.",
+    )
