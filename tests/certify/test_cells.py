@@ -1,4 +1,4 @@
-"""Cell decompositions: every property THEORY.md lists, on random balls in 1-3 dimensions."""
+"""Cell decompositions: every property docs/theory.md lists, on random balls in 1-3 dimensions."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from certify.cells import Cell, CellDecomposition
+from certify.abstraction.cells import Cell, CellDecomposition
 
 
 @st.composite

@@ -21,10 +21,10 @@ import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from certify.bounds import BoundSettings
-from certify.certificate import certificate_json
+from certify.bounds.compute import BoundSettings
 from certify.check import check_certificate
 from certify.errors import NotCertifiableError
+from certify.format import certificate_json
 from certify.pipeline import certify_network
 from dynamics import network_from_mapping
 
