@@ -8,7 +8,7 @@ from rich.console import Group
 from rich.table import Table
 from rich.text import Text
 
-from dynamics import Network, expression_text
+from dynamics import DomainCondition, Network, expression_text
 
 __all__ = ["format_number", "network_summary"]
 
@@ -64,8 +64,8 @@ def network_summary(network: Network, max_agents: int = 20) -> Group:
         head.add_row("coupling", "f_i = s(x_i) + sum_{j in N_i} p(x_i, x_j)")
         head.add_row("  p", "[" + ", ".join(expression_text(e) for e in c.pair) + "]")
         head.add_row("  s", "[" + ", ".join(expression_text(e) for e in c.self_term) + "]")
-        if c.domain:
-            head.add_row("  where", ", ".join(d.text() for d in c.domain))
+        if _where(c.domain):
+            head.add_row("  where", _where(c.domain).strip().removeprefix("where "))
     table = Table(show_lines=False, header_style="bold")
     for col in ("agent", "x0", "v_max", "lambda", "neighbors", "f_i"):
         table.add_column(col, overflow="fold")
@@ -75,8 +75,7 @@ def network_summary(network: Network, max_agents: int = 20) -> Group:
         f = (
             "template p, s"
             if agent.uses_template and agent.dynamics == network.coupling
-            else "\n".join(expression_text(e) for e in agent.f)
-            + ("\nwhere " + ", ".join(d.text() for d in agent.domain) if agent.domain else "")
+            else "\n".join(expression_text(e) for e in agent.f) + _where(agent.domain)
         )
         table.add_row(
             agent.name,
@@ -95,3 +94,21 @@ def network_summary(network: Network, max_agents: int = 20) -> Group:
             )
         )
     return Group(*parts)
+
+
+def _evident(condition: DomainCondition) -> bool:
+    """Whether SymPy sees the condition hold for all real values (x**2 + 1 != 0).
+
+    Only the display leaves such conditions out; the bounds and the checker verify them all.
+    """
+    e = condition.expr
+    if condition.relation == ">":
+        return bool(e.is_positive)
+    if condition.relation == ">=":
+        return bool(e.is_nonnegative)
+    return bool(e.is_positive or e.is_negative)
+
+
+def _where(conditions: tuple[DomainCondition, ...]) -> str:
+    shown = [c.text() for c in conditions if not _evident(c)]
+    return "\nwhere " + ", ".join(shown) if shown else ""

@@ -50,20 +50,7 @@ def proof(doc: Document, view: CertificateRecord, agent: AgentRecord, tightest: 
         "digits; the certificate holds them exactly and the checker re-verifies each "
         "inequality exactly.",
     )
-    shown = nbrs[:8]
-    more_l = r" + \cdots" if len(nbrs) > 8 else ""
-    more_t = " + dots.c" if len(nbrs) > 8 else ""
-    sq_l = " + ".join(f"({up(b.M.upper)} + {exact_text(b.v_max)})^2" for b in shown) or "0"
-    sq_t = " + ".join(f"({up(b.M.upper)} + {exact_text(b.v_max)})^2" for b in shown) or "0"
-    doc.equation(
-        rf"\mathbf{{M}} = \sqrt{{{sq_l}{more_l}}} = {n6(m_bold)}",
-        f"bold(M) = sqrt({sq_t}{more_t}) = {n6(m_bold)}",
-    )
-    mu_terms = " + ".join(f"{n6(m)}^2" for m in mus[:8]) or "0"
-    doc.equation(
-        rf"\boldsymbol{{\mu}} = \sqrt{{{mu_terms}{more_l}}} = {n6(mu_bold)}",
-        f"bold(mu) = sqrt({mu_terms}{more_t}) = {n6(mu_bold)}",
-    )
+    _bold_equations(doc, nbrs, mus, m_bold, mu_bold)
     lam_s, v_s = n6(agent.lam), n6(agent.v_max)
     dt_s, dt_rhs_s = separated(view.dt, lower_q(dt_rhs.lower()))
     l1_s, l2_s, mb_s, mub_s = up(agent.L1.upper), up(agent.L2.upper), n6(m_bold), n6(mu_bold)
@@ -104,28 +91,66 @@ def proof(doc: Document, view: CertificateRecord, agent: AgentRecord, tightest: 
         slack_sentence(c2.slack, c2.holds, "B₂"),
     )
     if nbrs:
-        rows = []
-        for b, m in zip(nbrs, mus, strict=True):
-            mu_q = view.mu[(b.name, agent.name)]
-            lhs, rhs = Fraction(b.d_max), mu_q * Fraction(agent.d_max)
-            rows.append(
-                [
-                    b.name,
-                    down(b.d_max),
-                    exact_text(mu_q, 6) if mu_q.denominator < 10**6 else n6(m),
-                    near(rhs, 6),
-                    "yes (equal)" if lhs == rhs else ("yes" if lhs <= rhs else "NO"),
-                ]
-            )
-        doc.add(
-            Table.of(
-                ["neighbour j", rich("d_max(j)"), rich("μ(j,i)"), rich("μ(j,i) d_max(i)"), "holds"],
-                rows,
-                "lrrrl",
-                caption=f"(diameters:restrictions) on the edges into {agent.name}, decided "
-                "exactly.",
-            )
+        _edge_table(doc, view, agent, nbrs, mus)
+
+
+def _bold_equations(
+    doc: Document,
+    nbrs: list[AgentRecord],
+    mus: list[flint.arb],
+    m_bold: flint.arb,
+    mu_bold: flint.arb,
+) -> None:
+    """The equations of M_bold and mu_bold with the neighbours' numbers (the first eight)."""
+
+    def n6(x: flint.arb) -> str:
+        return near(midpoint(x), 6)
+
+    shown = nbrs[:8]
+    more_l = r" + \cdots" if len(nbrs) > 8 else ""
+    more_t = " + dots.c" if len(nbrs) > 8 else ""
+    sq_l = " + ".join(f"({up(b.M.upper)} + {exact_text(b.v_max)})^2" for b in shown) or "0"
+    sq_t = " + ".join(f"({up(b.M.upper)} + {exact_text(b.v_max)})^2" for b in shown) or "0"
+    doc.equation(
+        rf"\mathbf{{M}} = \sqrt{{{sq_l}{more_l}}} = {n6(m_bold)}",
+        f"bold(M) = sqrt({sq_t}{more_t}) = {n6(m_bold)}",
+    )
+    mu_terms = " + ".join(f"{n6(m)}^2" for m in mus[:8]) or "0"
+    doc.equation(
+        rf"\boldsymbol{{\mu}} = \sqrt{{{mu_terms}{more_l}}} = {n6(mu_bold)}",
+        f"bold(mu) = sqrt({mu_terms}{more_t}) = {n6(mu_bold)}",
+    )
+
+
+def _edge_table(
+    doc: Document,
+    view: CertificateRecord,
+    agent: AgentRecord,
+    nbrs: list[AgentRecord],
+    mus: list[flint.arb],
+) -> None:
+    """(diameters:restrictions) on the edges into ``agent``, decided exactly."""
+    rows = []
+    for b, m in zip(nbrs, mus, strict=True):
+        mu_q = view.mu[(b.name, agent.name)]
+        lhs, rhs = Fraction(b.d_max), mu_q * Fraction(agent.d_max)
+        rows.append(
+            [
+                b.name,
+                down(b.d_max),
+                exact_text(mu_q, 6) if mu_q.denominator < 10**6 else near(midpoint(m), 6),
+                near(rhs, 6),
+                "yes (equal)" if lhs == rhs else ("yes" if lhs <= rhs else "NO"),
+            ]
         )
+    doc.add(
+        Table.of(
+            ["neighbour j", rich("d_max(j)"), rich("μ(j,i)"), rich("μ(j,i) d_max(i)"), "holds"],
+            rows,
+            "lrrrl",
+            caption=f"(diameters:restrictions) on the edges into {agent.name}, decided exactly.",
+        )
+    )
 
 
 def lower_q(x: flint.arb) -> Fraction:
