@@ -56,8 +56,15 @@ def _version() -> str:
         return "unknown"
 
 
-def build_parser(handlers: Mapping[str, Handler]) -> argparse.ArgumentParser:
-    """The argument parser of the ``certify`` command; ``handlers`` maps verbs to handlers."""
+def build_parser(handlers: Mapping[str, Handler] | None = None) -> argparse.ArgumentParser:
+    """The argument parser of the ``certify`` command; ``handlers`` maps verbs to handlers.
+
+    Without ``handlers``, those of :mod:`certify.cli.commands`.
+    """
+    if handlers is None:
+        from certify.cli.commands import HANDLERS
+
+        handlers = HANDLERS
     parser = _Parser(
         prog="certify",
         description="Certify networks of interacting agents: rigorous bounds, the coarsest "
