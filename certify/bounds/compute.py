@@ -303,14 +303,23 @@ def compute_bounds(
             )
         return out
 
-    reach = construct_reach_sets(
-        network,
-        lambda radii: m_over(radii, coarse),
-        settings.steps,
-        refine=lambda radii: m_over(radii, refine, "M"),
-        close=settings.tol / 4,
-        confirm=confirm_rates,
-    )
+    try:
+        reach = construct_reach_sets(
+            network,
+            lambda radii: m_over(radii, coarse),
+            settings.steps,
+            refine=lambda radii: m_over(radii, refine, "M"),
+            close=settings.tol / 4,
+            confirm=confirm_rates,
+        )
+    except NotCertifiableError as exc:
+        if "no reach-set enclosure" in str(exc) and settings.max_boxes < 1000:
+            # With a small budget the speed bounds are loose, so the balls grow faster.
+            raise NotCertifiableError(
+                f"{str(exc).rstrip('.')}; the bounds were searched with at most "
+                f"{settings.max_boxes} boxes, and a larger --max-boxes may help."
+            ) from None
+        raise
     t_reach = time.perf_counter() - start
     balls = [reach.over(i, network.T) for i in range(total)]
 

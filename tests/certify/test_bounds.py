@@ -203,3 +203,22 @@ def test_singular_inside_the_first_reach_ball_is_a_clear_refusal(
     assert err.startswith("error: Agent 'a'")
     assert token in err
     assert "Traceback" not in err
+
+
+def test_a_reach_refusal_at_a_small_budget_suggests_a_larger_one(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import certify.bounds.compute
+    from certify.errors import NotCertifiableError
+    from dynamics import load_network
+
+    def refuse(*args: object, **kwargs: object) -> None:
+        raise NotCertifiableError("Agent 'a1': no reach-set enclosure exists on a step.")
+
+    monkeypatch.setattr(certify.bounds.compute, "construct_reach_sets", refuse)
+    network = load_network("example:consensus")
+    with pytest.raises(NotCertifiableError, match=r"at most 12 boxes.*larger --max-boxes"):
+        compute_bounds(network, BoundSettings(max_boxes=12))
+    with pytest.raises(NotCertifiableError) as info:
+        compute_bounds(network, BoundSettings(max_boxes=20_000))
+    assert "--max-boxes" not in str(info.value)
