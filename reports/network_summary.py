@@ -62,10 +62,11 @@ def network_summary(network: Network, max_agents: int = 20) -> Group:
     if network.coupling is not None:
         c = network.coupling
         head.add_row("coupling", "f_i = s(x_i) + sum_{j in N_i} p(x_i, x_j)")
-        head.add_row("  p", "[" + ", ".join(expression_text(e) for e in c.pair) + "]")
-        head.add_row("  s", "[" + ", ".join(expression_text(e) for e in c.self_term) + "]")
+        # Text, not markup: an expression in brackets would be read as a rich style tag.
+        head.add_row("  p", Text("[" + ", ".join(expression_text(e) for e in c.pair) + "]"))
+        head.add_row("  s", Text("[" + ", ".join(expression_text(e) for e in c.self_term) + "]"))
         if _where(c.domain):
-            head.add_row("  where", _where(c.domain).strip().removeprefix("where "))
+            head.add_row("  where", Text(_where(c.domain).strip().removeprefix("where ")))
     table = Table(show_lines=False, header_style="bold")
     for col in ("agent", "x0", "v_max", "lambda", "neighbors", "f_i"):
         table.add_column(col, overflow="fold")
@@ -83,7 +84,7 @@ def network_summary(network: Network, max_agents: int = 20) -> Group:
             format_number(agent.v_max),
             "-" if lam is None else format_number(lam),
             ", ".join(agent.neighbors) or "(none)",
-            f,
+            Text(f),
         )
     parts: list[Table | Text] = [head, table]
     if len(shown) < len(network):
