@@ -43,7 +43,7 @@ def test_expressions_are_shown_as_written_not_read_as_markup() -> None:
         "agents:\n"
         "  - {name: a, x0: [0], v_max: 0.5, neighbors: [b]}\n"
         "  - {name: b, x0: [1], v_max: 0.5, neighbors: [a]}\n"
-        '  - {name: c, x0: [2], v_max: 0.5, neighbors: [a], f: ["x/x - x + (x**2 + 1)/3"]}\n'
+        '  - {name: c, x0: [2], v_max: 0.5, neighbors: [a], f: ["x/x - x + x/(x**2 + 1)"]}\n'
     )
     text = _render(network_summary(network))
     assert "[log(-x + x_j + 3)/5]" in text  # a bracket was read as a rich style tag
