@@ -125,17 +125,28 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
-    from certify.bounds.compute import BoundSettings
+def _check_objective(objective: str) -> None:
     from certify.design.program import OBJECTIVES
 
-    args.formats = _formats(args.format, ("json", "md", "pdf"))
-    if args.objective not in OBJECTIVES:
+    if objective not in OBJECTIVES:
         raise UsageError(f"--objective: use one of {', '.join(OBJECTIVES)}.")
-    network = _load(args.spec)
-    out = Path(args.output)
+
+
+def _output_folder(text: str) -> Path:
+    """The -o folder, which may not exist yet but must not be a file."""
+    out = Path(text)
     if out.exists() and not out.is_dir():
         raise UsageError(f"-o {out}: exists and is not a folder.")
+    return out
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from certify.bounds.compute import BoundSettings
+
+    args.formats = _formats(args.format, ("json", "md", "pdf"))
+    _check_objective(args.objective)
+    network = _load(args.spec)
+    out = _output_folder(args.output)
     settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes, steps=args.steps)
     command = "certify " + " ".join(sys.argv[1:]) if sys.argv[1:] else ""
     return _certify_and_report(network, settings, args, out, command)
@@ -170,9 +181,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     formats = _formats(args.format, ("md", "pdf"))
     path = Path(args.certificate)
     cert = _read_json(path)
-    out = Path(args.output)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"-o {out}: exists and is not a folder.")
+    out = _output_folder(args.output)
     written = _write_reports(cert, out, formats, args.agent or [], str(path))
     console = terminal()
     for item in written:
@@ -335,15 +344,11 @@ def _cmd_abstraction(args: argparse.Namespace) -> int:
 
 def _cmd_online(args: argparse.Namespace) -> int:
     from certify.bounds.compute import BoundSettings
-    from certify.design.program import OBJECTIVES
     from certify.online import Horizon, run_online
 
-    if args.objective not in OBJECTIVES:
-        raise UsageError(f"--objective: use one of {', '.join(OBJECTIVES)}.")
+    _check_objective(args.objective)
     network = _load(args.spec)
-    out = Path(args.output)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"-o {out}: exists and is not a folder.")
+    out = _output_folder(args.output)
     console = terminal()
     settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes)
 
