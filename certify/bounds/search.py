@@ -180,7 +180,11 @@ def _entry_enclosures(
     )
     dx_mag = np.maximum(np.abs(dx.lo), np.abs(dx.hi))
     smear = np.zeros(lo.shape)
-    with np.errstate(invalid="ignore"):
+    # Gradients of sinh or cosh over wide boxes can be near the top of binary64: a product
+    # that overflows is inf (the rigorous parts round outward through it, and smear is only a
+    # splitting heuristic), so the overflow is not an error. An enclosure that comes out NaN
+    # gives no information: fmin/fmax keep the natural one.
+    with np.errstate(invalid="ignore", over="ignore"):
         for e in range(n_entries):
             grad_lo = nat.lo[:, n_entries + e * m : n_entries + (e + 1) * m]
             grad_hi = nat.hi[:, n_entries + e * m : n_entries + (e + 1) * m]
@@ -201,11 +205,12 @@ def _entry_enclosures(
             down = sum_down(
                 np.stack([*down_terms, *np.maximum(box_down, ball_down).T], axis=1), axis=1
             )
-            e_lo[:, e] = np.where(ok, np.maximum(e_lo[:, e], down), e_lo[:, e])
-            e_hi[:, e] = np.where(ok, np.minimum(e_hi[:, e], up), e_hi[:, e])
+            e_lo[:, e] = np.where(ok, np.fmax(e_lo[:, e], down), e_lo[:, e])
+            e_hi[:, e] = np.where(ok, np.fmin(e_hi[:, e], up), e_hi[:, e])
     if quantity is Quantity.M:
-        taylor = _taylor_upper(nat, at_c, n_entries, dx, offset, radius_hi, blocks, n)
-        e_hi[:, 0] = np.where(ok, np.minimum(e_hi[:, 0], taylor), e_hi[:, 0])
+        with np.errstate(invalid="ignore", over="ignore"):
+            taylor = _taylor_upper(nat, at_c, n_entries, dx, offset, radius_hi, blocks, n)
+        e_hi[:, 0] = np.where(ok, np.fmin(e_hi[:, 0], taylor), e_hi[:, 0])
     width = hi - lo
     smear = np.where(ok[:, None] & np.isfinite(smear), smear, width)
     smear = np.where((smear.max(axis=1) > 0)[:, None], smear, width)

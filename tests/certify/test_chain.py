@@ -109,7 +109,9 @@ def test_regression_networks(path: Path) -> None:
     """Networks whose certificates once failed their check."""
     budget = int(path.stem.rsplit("budget", 1)[1]) if "budget" in path.stem else 20_000
     network = load_network(str(path))
-    run = certify_network(network, BoundSettings(tol=0.01, max_boxes=budget))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no library warning may escape, as in the chain test
+        run = certify_network(network, BoundSettings(tol=0.01, max_boxes=budget))
     assert run.check.ok
     report = check_certificate(json.loads(certificate_json(run.certificate)))
     assert report.ok, [str(f) for f in report.failures]
