@@ -21,6 +21,8 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import operator
+from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
@@ -76,12 +78,14 @@ class _Terms:
         l1, l2, lm, v, dt = self.l1, self.l2, self.lm, self.v, self.dt
         zero = Fraction(0)
         if cname == "dt_interval":
-            return _le_sqrt_sum(b * l1, self.mb2, zero, zero, (1 - lm) * v - b * l2 * lm * v)
+            return _sqrt_sum_is(
+                operator.le, b * l1, self.mb2, zero, zero, (1 - lm) * v - b * l2 * lm * v
+            )
         if cname == "d_max_B1":
             c = 2 * (1 - lm) * v * dt - b * (1 + l2 * dt)
-            return _le_sqrt_sum(b * l1 * dt, self.mub2, zero, zero, c)
+            return _sqrt_sum_is(operator.le, b * l1 * dt, self.mub2, zero, zero, c)
         c = 2 * (1 - lm) * v * dt - 2 * l2 * lm * v * dt * dt - b
-        return _le_sqrt_sum(b * l1 * dt, self.mub2, 2 * l1 * dt * dt, self.mb2, c)
+        return _sqrt_sum_is(operator.le, b * l1 * dt, self.mub2, 2 * l1 * dt * dt, self.mb2, c)
 
 
 def _real(value: object) -> bool:
@@ -89,22 +93,25 @@ def _real(value: object) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def _le_sqrt_sum(x: Fraction, A: Fraction, y: Fraction, B: Fraction, C: Fraction) -> bool:
-    """x sqrt(A) + y sqrt(B) <= C exactly, for x, y, A, B >= 0."""
-    if C < 0:
+def _sqrt_sum_is(
+    rel: Callable[[Fraction, Fraction], bool],
+    x: Fraction,
+    A: Fraction,
+    y: Fraction,
+    B: Fraction,
+    C: Fraction,
+) -> bool:
+    """x sqrt(A) + y sqrt(B) ``rel`` C exactly (rel is < or <=), for x, y, A, B >= 0.
+
+    Both sides are squared after the sign checks: the left side is at most C iff C >= 0 and
+    xA + yB + 2 sqrt(xA yB) <= C^2, i.e. the rest C^2 - xA - yB is >= 0 and 4 xA yB <= rest^2
+    (strictly throughout for <).
+    """
+    if not rel(Fraction(0), C):
         return False
     xa, yb = x * x * A, y * y * B
     remaining = C * C - xa - yb
-    return remaining >= 0 and 4 * xa * yb <= remaining * remaining
-
-
-def _lt_sqrt_sum(x: Fraction, A: Fraction, y: Fraction, B: Fraction, C: Fraction) -> bool:
-    """x sqrt(A) + y sqrt(B) < C exactly, for x, y, A, B >= 0 (squared with sign checks)."""
-    if C <= 0:
-        return False
-    xa, yb = x * x * A, y * y * B
-    remaining = C * C - xa - yb
-    return remaining > 0 and 4 * xa * yb < remaining * remaining
+    return rel(Fraction(0), remaining) and rel(4 * xa * yb, remaining * remaining)
 
 
 @dataclass(frozen=True)
@@ -439,11 +446,12 @@ def _check_conditions(
         mb2 = sum(((M[j] + network.agents[j].v_max) ** 2 for j in nbrs), Fraction(0))
         mub2 = sum((mu.get((j, i), Fraction(0)) ** 2 for j in nbrs), Fraction(0))
         tests = {
-            "dt_interval": _lt_sqrt_sum(
-                l1 * dt, mb2, Fraction(0), Fraction(0), (1 - lm) * v - l2 * lm * v * dt
+            "dt_interval": _sqrt_sum_is(
+                operator.lt, l1 * dt, mb2, Fraction(0), Fraction(0), (1 - lm) * v - l2 * lm * v * dt
             ),
             "d_max_B1": d[i] > 0
-            and _lt_sqrt_sum(
+            and _sqrt_sum_is(
+                operator.lt,
                 l1 * dt * d[i],
                 mub2,
                 Fraction(0),
@@ -451,7 +459,8 @@ def _check_conditions(
                 2 * (1 - lm) * v * dt - d[i] * (1 + l2 * dt),
             ),
             "d_max_B2": d[i] > 0
-            and _lt_sqrt_sum(
+            and _sqrt_sum_is(
+                operator.lt,
                 l1 * dt * d[i],
                 mub2,
                 2 * l1 * dt * dt,
