@@ -4,7 +4,13 @@ from __future__ import annotations
 
 from enum import IntEnum
 
-__all__ = ["CertificateFieldError", "ExitCode", "NotCertifiableError", "UsageError"]
+__all__ = [
+    "CertificateFieldError",
+    "ClusterLostError",
+    "ExitCode",
+    "NotCertifiableError",
+    "UsageError",
+]
 
 
 class ExitCode(IntEnum):
@@ -43,3 +49,7 @@ class CertificateFieldError(ValueError):
         self.source = source
         self.field = field
         super().__init__(f"{source}: field {field}: {message}")
+
+
+class ClusterLostError(RuntimeError):
+    """The Dask cluster a command ran on went away before the work was done."""

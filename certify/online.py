@@ -27,6 +27,7 @@ import numpy as np
 from certify.abstraction.flows import AgentFlows
 from certify.bounds.compute import BoundSettings
 from certify.certificate.record import read_certificate
+from certify.cluster import Executor
 from certify.files import write_text_atomic
 from certify.format import certificate_json
 from certify.pipeline import certify_network
@@ -100,11 +101,12 @@ def run_online(
     settings: BoundSettings | None = None,
     objective: str = "product",
     report: Callable[[Horizon], None] | None = None,
+    executor: Executor | None = None,
 ) -> list[Horizon]:
     """Run ``horizons`` consecutive horizons; write one certificate per horizon and a summary.
 
     Stops early when a horizon cannot be certified (``NotCertifiableError`` propagates) or
-    is rejected.
+    is rejected. Each horizon's bounds run on ``executor`` (default: this process).
     """
     rng = np.random.default_rng(seed)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -113,7 +115,13 @@ def run_online(
     current = network
     for k in range(1, horizons + 1):
         start = time.perf_counter()
-        run = certify_network(current, settings, objective, command=f"certify online (horizon {k})")
+        run = certify_network(
+            current,
+            settings,
+            objective,
+            command=f"certify online (horizon {k})",
+            executor=executor,
+        )
         folder = out_dir / f"horizon-{k:03d}"
         folder.mkdir(exist_ok=True)
         path = write_text_atomic(folder / "certificate.json", certificate_json(run.certificate))

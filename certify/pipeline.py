@@ -6,14 +6,16 @@ Each stage is a function from one plain data object to the next (spec -> network
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
 from certify.bounds.compute import BoundSettings, BoundsResult, compute_bounds
 from certify.certificate.writer import build_certificate
+from certify.cluster import Executor
 from certify.design.conditions import AgentData, DesignCheck, DesignPoint, verify_design
 from certify.design.file import load_design
 from certify.design.program import DesignResult, agent_data, design_network
@@ -33,6 +35,10 @@ class Certification:
     check: DesignCheck
     design: DesignResult | None
     certificate: dict[str, Any]
+    #: Wall-clock seconds of each stage: reach (the reach sets, with M), bounds (L_1 and L_2
+    #: over the final sets), design (the convex programs or the design file), certificate
+    #: (the exact verification and the certificate).
+    seconds: dict[str, float] = field(default_factory=dict)
 
 
 def certify_network(
@@ -43,8 +49,12 @@ def certify_network(
     design_file: str | Path | None = None,
     command: str = "",
     progress: Callable[[str, int, int], None] | None = None,
+    executor: Executor | None = None,
 ) -> Certification:
     """Bounds, then the optimal design (or the one in ``design_file``), verified exactly.
+
+    The bounds' searches run on ``executor`` (default: in this process); the result does not
+    depend on it.
 
     Raises
     ------
@@ -53,7 +63,11 @@ def certify_network(
     SpecError
         For an invalid design file.
     """
-    bounds = compute_bounds(network, settings, progress)
+    clock = time.perf_counter()
+    bounds = compute_bounds(network, settings, progress, executor)
+    reach = bounds.stats.get("reach_seconds", 0.0)
+    seconds = {"reach": reach, "bounds": time.perf_counter() - clock - reach}
+    clock = time.perf_counter()
     data = agent_data(
         network,
         [Fraction(a.M.upper) for a in bounds.agents],
@@ -68,6 +82,9 @@ def certify_network(
     else:
         design = design_network(network, data, objective, rho)
         point = design.point
+    seconds["design"] = time.perf_counter() - clock
+    clock = time.perf_counter()
     check = verify_design(point, data, network.tau)
     cert = build_certificate(network, bounds, data, point, check, objective, design, command)
-    return Certification(network, bounds, data, point, check, design, cert)
+    seconds["certificate"] = time.perf_counter() - clock
+    return Certification(network, bounds, data, point, check, design, cert, seconds)

@@ -173,6 +173,18 @@ class Network:
         """State dimension, common to all agents."""
         return len(self.state)
 
+    def __getstate__(self) -> dict[str, object]:
+        # Pickled (for worker processes) as its fields only: the cached index and graph are
+        # rebuilt on demand, and the read-only parameter view is not picklable.
+        state = {f: getattr(self, f) for f in self.__dataclass_fields__}
+        state["parameters"] = dict(self.parameters)
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        for key, value in state.items():
+            object.__setattr__(self, key, value)
+        object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+
     def __len__(self) -> int:
         return len(self.agents)
 

@@ -321,13 +321,12 @@ def _build(data: object) -> Network:
             )
         except ModelError as exc:
             raise exc.within("coupling") from None
+    known = frozenset(a for a in agent_names if isinstance(a, str))
     agents = []
     for k, raw_agent in enumerate(names_raw):
         where = f"agents[{k}]"
         try:
-            agents.append(
-                _build_agent(raw_agent, state, param_names, coupling, agent_names, design)
-            )
+            agents.append(_build_agent(raw_agent, state, param_names, coupling, known, design))
         except ModelError as exc:
             err = exc.within(where)
             name = raw_agent.get("name") if isinstance(raw_agent, Mapping) else None
@@ -357,14 +356,13 @@ def _build_agent(
     state: tuple[str, ...],
     params: Mapping[str, sympy.Expr],
     coupling: PairwiseCoupling | None,
-    agent_names: list[object],
+    known: frozenset[str],
     design: Mapping[str, Any],
 ) -> Agent:
     spec = _mapping(raw, "", _AGENT_KEYS, ("name", "x0", "v_max"))
     name = _str(spec["name"], "name")
     neighbors = spec.get("neighbors")
     neighbors = [] if neighbors is None else _list(neighbors, "neighbors", "agent names")
-    known = {a for a in agent_names if isinstance(a, str)}
     for m, j in enumerate(neighbors):
         if not isinstance(j, str):
             raise ModelError(f"neighbors[{m}]", f"expected an agent name, got {_kind(j)}.")
@@ -383,7 +381,7 @@ def _build_agent(
         valid_neighbors = [j for j in neighbors if j.isidentifier()]
         for j in valid_neighbors:
             names.update({str(s): s for s in neighbor_symbols(state, j)})
-        explain = _explainer(name, state, neighbors, agent_names)
+        explain = _explainer(name, state, neighbors, known)
         conditions: list[DomainCondition] = []
         exprs = [
             parse_expression(t, names, field=f"f[{c}]", explain_unknown=explain, domain=conditions)
@@ -416,9 +414,8 @@ def _build_agent(
 
 
 def _explainer(
-    name: str, state: tuple[str, ...], neighbors: list[str], agent_names: list[object]
+    name: str, state: tuple[str, ...], neighbors: list[str], known: frozenset[str]
 ) -> Callable[[str], str | None]:
-    known = {a for a in agent_names if isinstance(a, str)}
     pattern = re.compile(rf"^({'|'.join(map(re.escape, state))})_(\w+)$")
 
     def explain(symbol_name: str) -> str | None:

@@ -19,9 +19,17 @@ STAGES = {
     "certify.abstraction": 6,
     "certify.pipeline": 7,
     "certify.online": 7,
+    "certify.check_tasks": 7,
     "certify.cli": 8,
 }
-BASE = {"certify", "certify.errors", "certify.numbers", "certify.format", "certify.files"}
+BASE = {
+    "certify",
+    "certify.errors",
+    "certify.numbers",
+    "certify.format",
+    "certify.files",
+    "certify.cluster",
+}
 #: The one deliberate call against the stage order: the producer runs the checker's cover
 #: verification before it states a bound (docs/architecture.md).
 DELIBERATE = {("certify.bounds.confirmation", "certify.check")}

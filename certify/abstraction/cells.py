@@ -244,6 +244,10 @@ class CellDecomposition:
 
     def reference(self, cell: Cell) -> Point:
         """The reference point x_{l,G}: in the cell, within d_max / 2 of all of it."""
+        if cell.sub is None and self._cube_class_float(cell.cube) == [cell]:
+            # A cube wholly inside its layer (decided in floating point with a margin, as
+            # for the decomposition itself): its centre c + k h is in the cell.
+            return tuple(c + k * self.h for c, k in zip(self.center, cell.cube, strict=True))
         lo, side = self._box(cell)
         p = self._interior_point(cell.layer, lo, side)
         if p is None:

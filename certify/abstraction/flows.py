@@ -135,8 +135,14 @@ def enclose_flow(
             raise ArithmeticError(f"f is not defined on an enclosure box (at {label}).")
         return batch.lo, batch.hi
 
+    F_lo: FloatArray | None = None
+    F_hi: FloatArray | None = None
     for _ in range(steps):
-        F_lo, F_hi = f(X_lo, X_hi)
+        if F_lo is None or F_hi is None:
+            F_lo, F_hi = f(X_lo, X_hi)
+        # After the first step, f's range over the previous a-priori box serves as the guess
+        # of its range over the next one (f changes little in one step): one evaluation of f
+        # per step instead of two, and the guess is verified below like any other.
         A_lo = next_down(X_lo + np.minimum(0.0, next_down(h_hi * F_lo)))
         A_hi = next_up(X_hi + np.maximum(0.0, next_up(h_hi * F_hi)))
         pad = 0.5 * (A_hi - A_lo) + 1e-12 * (1.0 + np.abs(A_lo) + np.abs(A_hi))
@@ -158,4 +164,5 @@ def enclose_flow(
         P_hi = np.maximum(next_up(h_lo * G_hi), next_up(h_hi * G_hi))
         X_lo = np.maximum(next_down(X_lo + P_lo), B_lo)
         X_hi = np.minimum(next_up(X_hi + P_hi), B_hi)
+        F_lo, F_hi = G_lo, G_hi
     return X_lo, X_hi

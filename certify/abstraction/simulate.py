@@ -31,6 +31,7 @@ from scipy.integrate import solve_ivp
 
 from certify.abstraction.cells import Cell
 from certify.abstraction.transition_system import Abstraction
+from certify.cluster import Executor, InProcess
 
 __all__ = ["Simulation", "Violation", "simulate"]
 
@@ -77,14 +78,26 @@ _Boxes = dict[tuple[int, Cell], tuple[np.ndarray, ...]]
 
 
 def _cell_box(ab: Abstraction, i: int, cell: Cell, cache: _Boxes) -> tuple[np.ndarray, ...]:
-    """Cell box lo, hi, reference point (nearest) and its outward-rounded box, as floats."""
+    """Cell box lo, hi, reference point (nearest) and its outward-rounded box, as floats.
+
+    The box is only where points are sampled (each sample is located again), so a whole
+    cube's box is computed in floating point; the reference point is exact.
+    """
     key = (i, cell)
     if key not in cache:
-        lo, hi = ab.cells[i].box(cell)
+        d = ab.cells[i]
+        if cell.sub is None:
+            center = np.array([float(x) for x in d.center])
+            k = np.array(cell.cube, dtype=float)
+            lo_f, hi_f = center + (k - 0.5) * float(d.h), center + (k + 0.5) * float(d.h)
+        else:
+            lo, hi = d.box(cell)
+            lo_f = np.array([float(x) for x in lo])
+            hi_f = np.array([float(x) for x in hi])
         ref_lo, ref_hi = ab.reference_box(i, cell)
         cache[key] = (
-            np.array([float(x) for x in lo]),
-            np.array([float(x) for x in hi]),
+            lo_f,
+            hi_f,
             np.array([float(x) for x in ab.reference(i, cell)]),
             np.array(ref_lo),
             np.array(ref_hi),
@@ -140,6 +153,44 @@ def _integrate(
     return out
 
 
+@dataclass(frozen=True)
+class _BatchTask:
+    """Transitions ``first`` .. ``first + count - 1``, sampled from their own random stream."""
+
+    index: int
+    first: int
+    count: int
+    seed: int
+    adversarial: float
+    steps: int
+
+
+def _run_batch(ab: Abstraction, task: _BatchTask) -> Simulation:
+    """One batch's observations (its own stream: ``default_rng([seed, index])``)."""
+    part = Simulation(task.count, task.seed, 0)
+    rng = np.random.default_rng([task.seed, task.index])
+    boxes = _worker_boxes(ab)
+    _batch(ab, task.count, task.first, rng, task.adversarial, task.steps, part, boxes)
+    return part
+
+
+def _worker_boxes(ab: Abstraction) -> _Boxes:
+    """The cell boxes this process has computed for ``ab`` (kept with it, not pickled)."""
+    boxes: _Boxes = ab.__dict__.setdefault("_simulation_boxes", {})
+    return boxes
+
+
+def _merge(result: Simulation, part: Simulation) -> None:
+    """Add a batch's observations to ``result`` (batches merged in order)."""
+    result.adversarial += part.adversarial
+    if part.worst_ratio > result.worst_ratio:
+        result.worst_ratio, result.worst_at = part.worst_ratio, part.worst_at
+    result.max_target_error = max(result.max_target_error, part.max_target_error)
+    result.integration_error = max(result.integration_error, part.integration_error)
+    result.min_reach_margin = min(result.min_reach_margin, part.min_reach_margin)
+    result.violations.extend(part.violations)
+
+
 def simulate(
     ab: Abstraction,
     transitions: int = 1000,
@@ -147,19 +198,25 @@ def simulate(
     adversarial: float = 0.5,
     steps: int = 200,
     batch: int = 2000,
+    executor: Executor | None = None,
 ) -> Simulation:
-    """Sample and integrate ``transitions`` closed-loop transitions; see the module doc."""
+    """Sample and integrate ``transitions`` closed-loop transitions; see the module doc.
+
+    The transitions are integrated in batches (all agents of all transitions of a batch at
+    once), each batch with its own random stream derived from ``seed`` and its number, so
+    the batches can run anywhere (``executor``, default this process) and the result is the
+    same.
+    """
     start = time.perf_counter()
     result = Simulation(transitions, seed, 0)
-    rng = np.random.default_rng(seed)
-    boxes: _Boxes = {}
-    done = 0
-    while done < transitions:
-        # At most about 50,000 states per batch keep the stored path (201 nodes) small.
-        per_batch = max(1, min(batch, 50_000 // (len(ab.network.agents) * ab.network.n)))
-        S = min(per_batch, transitions - done)
-        _batch(ab, S, done, rng, adversarial, steps, result, boxes)
-        done += S
+    # At most about 50,000 states per batch keep the stored path (201 nodes) small.
+    per_batch = max(1, min(batch, 50_000 // (len(ab.network.agents) * ab.network.n)))
+    tasks = [
+        _BatchTask(k, first, min(per_batch, transitions - first), seed, adversarial, steps)
+        for k, first in enumerate(range(0, transitions, per_batch))
+    ]
+    for part in (executor or InProcess()).map(_run_batch, ab, tasks):
+        _merge(result, part)
     result.seconds = time.perf_counter() - start
     return result
 

@@ -31,6 +31,7 @@ import numpy as np
 from certify.abstraction.cells import Cell, CellDecomposition
 from certify.abstraction.flows import AgentFlows, enclose_flow
 from certify.certificate.record import CertificateRecord, read_certificate
+from certify.cluster import Executor, InProcess
 from certify.errors import CertificateFieldError
 from certify.numbers import binary64_enclosure
 from dynamics import Network
@@ -39,6 +40,15 @@ __all__ = ["Abstraction", "AbstractionError"]
 
 Point = tuple[Fraction, ...]
 Configuration = tuple[Cell, ...]
+
+
+#: Agents enumerated per executor task by ``to_json(explicit=True)``.
+AGENTS_PER_TASK = 16
+
+
+def _explicit_agents(ab: Abstraction, task: tuple[int, int, int]) -> list[dict[str, Any]]:
+    first, stop, limit = task
+    return [ab.agent_json(i, True, limit) for i in range(first, stop)]
 
 
 class AbstractionError(ValueError):
@@ -71,6 +81,17 @@ class Abstraction:
     enclosure_steps: int = 128
     verdict: str = ""
     _refs: list[dict[Cell, Point]] = field(default_factory=list, repr=False)
+
+    def __getstate__(self) -> dict[str, object]:
+        # Sent to worker processes without its compiled flows and cached reference points:
+        # both are rebuilt there on demand.
+        skip = ("flows", "_refs", "_simulation_boxes")
+        return {k: v for k, v in self.__dict__.items() if k not in skip}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self.flows = AgentFlows(self.network)
+        self._refs = [{} for _ in self.network.agents]
 
     @classmethod
     def from_certificate(cls, cert: Mapping[str, Any] | CertificateRecord) -> Abstraction:
@@ -288,52 +309,68 @@ class Abstraction:
 
     # -- export ----------------------------------------------------------------------------
 
-    def to_json(self, explicit: bool = False, limit: int = 100_000) -> dict[str, Any]:
+    def agent_json(self, i: int, explicit: bool = False, limit: int = 100_000) -> dict[str, Any]:
+        """Agent ``i``'s entry of :meth:`to_json`."""
+        a, d = self.network.agents[i], self.cells[i]
+        rec: dict[str, Any] = {
+            "name": a.name,
+            "grid": {
+                "kind": "two-layer-cubes",
+                "center": [str(x) for x in d.center],
+                "h": str(d.h),
+                "outer_radius": str(d.outer),
+                "inner_radius": str(d.inner),
+            },
+            "d_max": str(self.d_max[i]),
+            "r": str(self.r[i]),
+            "cell_count_estimate": d.count_estimate(),
+        }
+        if not explicit:
+            return rec
+        rec["cells"] = [
+            {
+                "key": c.key(),
+                "lo": [float(x) for x in d.box(c)[0]],
+                "hi": [float(x) for x in d.box(c)[1]],
+                "reference": [float(x) for x in self.reference(i, c)],
+                "inside_T_minus_dt": c.layer == 0,
+            }
+            for c in d.cells()
+        ]
+        try:
+            ts = self.explicit_transitions(i, limit)
+        except ValueError:
+            rec["transitions"] = None
+        else:
+            rec["transitions"] = [
+                {"configuration": [c.key() for c in k], "post": [c.key() for c in v]}
+                for k, v in ts.items()
+            ]
+        return rec
+
+    def to_json(
+        self, explicit: bool = False, limit: int = 100_000, executor: Executor | None = None
+    ) -> dict[str, Any]:
         """The abstraction as JSON data.
 
         The compact form (always present) gives each agent's grid: centre, side h, radii,
         d_max and r, from which every cell, reference point and post set can be recomputed
         (see the module docstring of :mod:`certify.abstraction.cells`). ``explicit`` adds every cell
         with its box and reference point and, when the configurations number at most
-        ``limit``, every transition.
+        ``limit``, every transition; the agents are then enumerated in batches of
+        AGENTS_PER_TASK on ``executor`` (default: this process).
         """
-        agents = []
-        for i, (a, d) in enumerate(zip(self.network.agents, self.cells, strict=True)):
-            rec: dict[str, Any] = {
-                "name": a.name,
-                "grid": {
-                    "kind": "two-layer-cubes",
-                    "center": [str(x) for x in d.center],
-                    "h": str(d.h),
-                    "outer_radius": str(d.outer),
-                    "inner_radius": str(d.inner),
-                },
-                "d_max": str(self.d_max[i]),
-                "r": str(self.r[i]),
-                "cell_count_estimate": d.count_estimate(),
-            }
-            if explicit:
-                cells = d.cells()
-                rec["cells"] = [
-                    {
-                        "key": c.key(),
-                        "lo": [float(x) for x in d.box(c)[0]],
-                        "hi": [float(x) for x in d.box(c)[1]],
-                        "reference": [float(x) for x in self.reference(i, c)],
-                        "inside_T_minus_dt": c.layer == 0,
-                    }
-                    for c in cells
-                ]
-                try:
-                    ts = self.explicit_transitions(i, limit)
-                except ValueError:
-                    rec["transitions"] = None
-                else:
-                    rec["transitions"] = [
-                        {"configuration": [c.key() for c in k], "post": [c.key() for c in v]}
-                        for k, v in ts.items()
-                    ]
-            agents.append(rec)
+        count = len(self.network.agents)
+        if not explicit:
+            agents = [self.agent_json(i, False, limit) for i in range(count)]
+        else:
+            tasks = [
+                (k, min(k + AGENTS_PER_TASK, count), limit)
+                for k in range(0, count, AGENTS_PER_TASK)
+            ]
+            agents = []
+            for part in (executor or InProcess()).map(_explicit_agents, self, tasks):
+                agents.extend(part)
         return {
             "format": "certify-abstraction/1",
             "network": self.network.name,

@@ -18,10 +18,11 @@ from typing import Any
 import ival
 import numpy as np
 
-from certify.bounds.confirmation import CheckerConfirmation, CoverClaim
+from certify.bounds.confirmation import CheckerConfirmation, ConfirmedCover, CoverClaim
 from certify.bounds.domain_failure import is_domain_fault, undefined_message
 from certify.bounds.reach import ReachSets, construct_reach_sets
 from certify.bounds.search import BallDomain, SearchSettings, attained, maximise
+from certify.cluster import Executor, InProcess
 from certify.errors import NotCertifiableError
 from certify.kernel.local_problem import LocalProblem, Quantity, group_agents
 from certify.kernel.sets import Ball
@@ -158,17 +159,106 @@ def _agent_names(network: Network, index: int, label: str) -> str:
     return re.sub(r"_o(\d+)|_n(\d+)_(\d+)", name, label)
 
 
+@dataclass(frozen=True)
+class _SearchTask:
+    """One batch of a group's agents: their balls, the quantity and the search settings."""
+
+    group: int
+    quantity: Quantity
+    rows: tuple[int, ...]
+    domain: BallDomain
+    radii: tuple[tuple[Fraction, ...], ...]
+    settings: SearchSettings
+    confirm: bool
+
+
+class BoundsContext:
+    """What a bounds task needs besides its own data: the network and what is compiled from it.
+
+    Sent to each worker once; the interval programs of the groups and the checker's view
+    (for the confirmation) are compiled on a worker's first task and kept for the others.
+    """
+
+    def __init__(
+        self,
+        network: Network,
+        groups: list[LocalProblem] | None = None,
+        confirm: CheckerConfirmation | None = None,
+    ) -> None:
+        self.network = network
+        self._groups = groups
+        self._confirm = confirm
+
+    def __getstate__(self) -> dict[str, object]:
+        return {"network": self.network}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(state["network"])  # type: ignore[misc]
+
+    @property
+    def groups(self) -> list[LocalProblem]:
+        """The groups of agents sharing a canonical f, with their interval programs."""
+        if self._groups is None:
+            self._groups = group_agents(self.network)
+        return self._groups
+
+    @property
+    def confirm(self) -> CheckerConfirmation:
+        """The checker's confirmation of the covers."""
+        if self._confirm is None:
+            self._confirm = CheckerConfirmation(self.network)
+        return self._confirm
+
+
+def _search_task(context: BoundsContext, task: _SearchTask) -> list[Bound]:
+    """The bounds of one batch of agents (searched together), confirmed if asked."""
+    network = context.network
+    group = context.groups[task.group]
+    result = maximise(group, task.quantity, task.domain, task.settings)
+    upper = _sqrt_up(result.phi_upper)
+    lower = _sqrt_down(result.phi_lower)
+    full, _, _ = group.programs(task.quantity)
+    rows = list(task.rows)
+    batch = [
+        Bound(
+            float(lower[row]),
+            float(upper[row]),
+            tuple(float(v) for v in result.witness[row]),
+            int(result.boxes[row]),
+            result.tree[row],
+            _agent_names(network, index, full.labels[f]) if (f := result.fault[row]) >= 0 else None,
+            task.radii[row],
+        )
+        for row, index in enumerate(rows)
+    ]
+    if task.confirm:
+        batch = _confirmed(context.confirm, task.quantity, rows, batch)
+    return batch
+
+
+def _confirm_task(context: BoundsContext, claims: list[CoverClaim]) -> list[ConfirmedCover]:
+    """The checker's confirmation of a batch of covers."""
+    return context.confirm.covers(claims)
+
+
 def _bound_all(
-    network: Network,
-    groups: list[LocalProblem],
+    context: BoundsContext,
+    executor: Executor,
     quantity: Quantity,
     balls: list[Ball],
     own: list[Ball] | None,
     settings: SearchSettings,
     progress: Callable[[int], None] | None = None,
-    confirm: CheckerConfirmation | None = None,
+    confirm: bool = False,
 ) -> list[Bound]:
-    """Every agent's bound of ``quantity``; with ``confirm``, as the checker confirms it."""
+    """Every agent's bound of ``quantity``; with ``confirm``, as the checker confirms it.
+
+    Large groups are searched in batches of AGENT_BATCH agents (one vectorised search per
+    batch keeps the open boxes of a round, which every round copies, proportional to the
+    batch); the batches are the executor's tasks. They are cut the same way whatever the
+    executor, so the results do not depend on where they were computed.
+    """
+    network = context.network
     out: list[Bound | None] = [None] * len(network)
 
     def radii_of(group: LocalProblem, index: int) -> tuple[Fraction, ...]:
@@ -177,42 +267,31 @@ def _bound_all(
             for b, j in enumerate(group.blocks[index])
         )
 
-    for group in groups:
+    tasks: list[_SearchTask] = []
+    for g, group in enumerate(context.groups):
         if group.is_trivial(quantity):
             for index in group.agents:
                 out[index] = Bound(0.0, 0.0, (), 0, "", None, radii_of(group, index))
             if progress:
                 progress(len(group.agents))
             continue
-        # Large groups are searched in batches of agents: one vectorised search per batch keeps
-        # the open boxes of a round, which every round copies, proportional to the batch.
         for start in range(0, len(group.agents), AGENT_BATCH):
             rows = group.agents[start : start + AGENT_BATCH]
-            domain = _domain(network, group, balls, own, rows)
-            result = maximise(group, quantity, domain, settings)
-            upper = _sqrt_up(result.phi_upper)
-            lower = _sqrt_down(result.phi_lower)
-            full, _, _ = group.programs(quantity)
-            batch = [
-                Bound(
-                    float(lower[row]),
-                    float(upper[row]),
-                    tuple(float(v) for v in result.witness[row]),
-                    int(result.boxes[row]),
-                    result.tree[row],
-                    _agent_names(network, index, full.labels[f])
-                    if (f := result.fault[row]) >= 0
-                    else None,
-                    radii_of(group, index),
+            tasks.append(
+                _SearchTask(
+                    g,
+                    quantity,
+                    tuple(rows),
+                    _domain(network, group, balls, own, rows),
+                    tuple(radii_of(group, index) for index in rows),
+                    settings,
+                    confirm,
                 )
-                for row, index in enumerate(rows)
-            ]
-            if confirm is not None:
-                batch = _confirmed(confirm, quantity, rows, batch)
-            for index, b in zip(rows, batch, strict=True):
-                out[index] = b
-            if progress:
-                progress(len(rows))
+            )
+    results = executor.map(_search_task, context, tasks, [len(t.rows) for t in tasks], progress)
+    for task, batch in zip(tasks, results, strict=True):
+        for index, b in zip(task.rows, batch, strict=True):
+            out[index] = b
     return [b for b in out if b is not None]
 
 
@@ -238,6 +317,7 @@ def compute_bounds(
     network: Network,
     settings: BoundSettings | None = None,
     progress: Callable[[str, int, int], None] | None = None,
+    executor: Executor | None = None,
 ) -> BoundsResult:
     """Reach sets and rigorous bounds M(i), L_1(i), L_2(i) for every agent.
 
@@ -250,8 +330,12 @@ def compute_bounds(
     NotCertifiableError
         When no reach-set enclosure exists or a bound is infinite; the message names the
         agent and the subexpression and says what would help.
+
+    The searches of every round of the reach sets' fixed point and of L_1 and L_2 run as
+    tasks of ``executor`` (default: in this process), one per batch of agents.
     """
     settings = settings or BoundSettings()
+    executor = executor or InProcess()
     start = time.perf_counter()
     groups = group_agents(network)
     coarse = SearchSettings(tol=0.05, max_boxes=min(settings.max_boxes, 1000))
@@ -259,9 +343,13 @@ def compute_bounds(
     # M's cover is built over balls slightly larger than the final sets and its lower end is
     # re-attained inside them: a little tighter search keeps M's reported gap within tol.
     refine = SearchSettings(tol=0.6 * settings.tol, max_boxes=settings.max_boxes)
+    # A looser search first, over the balls of the coarse rates: it only places the balls the
+    # tight one is run over (close to the final sets), so its covers are never confirmed.
+    first = SearchSettings(tol=2 * settings.tol, max_boxes=settings.max_boxes)
     centers = [a.x0 for a in network.agents]
     total = len(network)
     confirm = CheckerConfirmation(network)
+    context = BoundsContext(network, groups, confirm)
 
     def tick(label: str) -> Callable[[int], None]:
         done = [0]
@@ -278,14 +366,13 @@ def compute_bounds(
     ) -> tuple[np.ndarray, list[str | None], list[Any]]:
         balls = [Ball(c, r) for c, r in zip(centers, radii, strict=True)]
         bounds = _bound_all(
-            network,
-            groups,
+            context,
+            executor,
             Quantity.M,
             balls,
             None,
             search,
             tick(label) if label else None,
-            confirm if label else None,
         )
         return np.array([b.upper for b in bounds]), [b.fault for b in bounds], list(bounds)
 
@@ -296,12 +383,12 @@ def compute_bounds(
             CoverClaim(i, "M", p.radii, p.tree, float(binary64_above(r)))
             for i, p, r in zip(agents, proofs, rates, strict=True)
         ]
-        out = []
-        for p, c in zip(proofs, confirm.covers(claims), strict=True):
-            out.append(
-                (c.upper, Bound(p.lower, c.upper, p.witness, p.boxes, c.tree, p.fault, p.radii))
-            )
-        return out
+        batches = [claims[k : k + AGENT_BATCH] for k in range(0, len(claims), AGENT_BATCH)]
+        confirmed = [c for part in executor.map(_confirm_task, context, batches) for c in part]
+        return [
+            (c.upper, Bound(p.lower, c.upper, p.witness, p.boxes, c.tree, p.fault, p.radii))
+            for p, c in zip(proofs, confirmed, strict=True)
+        ]
 
     try:
         reach = construct_reach_sets(
@@ -309,6 +396,7 @@ def compute_bounds(
             lambda radii: m_over(radii, coarse),
             settings.steps,
             refine=lambda radii: m_over(radii, refine, "M"),
+            estimate=lambda radii: m_over(radii, first, "M"),
             close=settings.tol / 4,
             confirm=confirm_rates,
         )
@@ -326,9 +414,9 @@ def compute_bounds(
     m_bounds = _m_bounds(network, groups, reach, balls, confirm)
     _check_finite(network, "M", m_bounds)
     inflated = [reach.inflated(i, network.tau, Fraction(m_bounds[i].upper)) for i in range(total)]
-    l1 = _bound_all(network, groups, Quantity.L1, balls, inflated, fine, tick("L1"), confirm)
+    l1 = _bound_all(context, executor, Quantity.L1, balls, inflated, fine, tick("L1"), True)
     _check_finite(network, "L_1", l1)
-    l2 = _bound_all(network, groups, Quantity.L2, balls, inflated, fine, tick("L2"), confirm)
+    l2 = _bound_all(context, executor, Quantity.L2, balls, inflated, fine, tick("L2"), True)
     _check_finite(network, "L_2", l2)
     agents = tuple(
         AgentBounds(a.name, m_bounds[i], l1[i], l2[i], balls[i], inflated[i])

@@ -115,6 +115,13 @@ def _require_finite(
         )
 
 
+def _as_found(
+    agents: list[int], proofs: list[Any], rates: list[Fraction]
+) -> list[tuple[float, Any]]:
+    """No confirmation: each rate as the bound found it (binary64 values, exactly)."""
+    return [(float(r), p) for r, p in zip(rates, proofs, strict=True)]
+
+
 def _step(
     radii: list[Fraction],
     v: list[Fraction],
@@ -124,18 +131,24 @@ def _step(
     refine: RadiusBound | None = None,
     close: float = 0.0,
     confirm: RadiusConfirm | None = None,
+    estimate: RadiusBound | None = None,
 ) -> tuple[list[Fraction], list[Fraction], list[Any]]:
     """A verified post-fixed point M of one step starting from ``radii``.
 
     ``bound`` (a cheap, looser bound) finds a post-fixed point M_c: the bound over the balls
-    of radii ``ends(M_c)`` is at most M_c. ``refine`` (the tight bound, whose values are
-    already what the checker confirms) then bounds |f| over those same balls by B; where
-    B <= M_c, B is a post-fixed point as well, because the sets built from B lie inside the
-    balls B was proven over, and the agent states B with the refined cover; elsewhere it
-    keeps M_c with the cover that proved it. Refining once more, over ``ends(B)``, brings the
-    proof domain close to the final sets; that round is kept only if it holds for every
-    agent (its domain depends on all of them). Covers that were not refined are confirmed
-    with ``confirm``. Returns (M, proof radii, proofs).
+    of radii ``ends(M_c)`` is at most M_c. ``refine`` (the tight bound) then bounds |f| over
+    those same balls by B; where B <= M_c, B is a post-fixed point as well, because the sets
+    built from B lie inside the balls B was proven over, and the agent states B with the
+    refined cover; elsewhere it keeps M_c with the cover that proved it. Refining once more,
+    over ``ends(B)``, brings the proof domain close to the final sets; that round is kept
+    only if its confirmed rates B' satisfy B' <= B for every agent (its domain depends on
+    all of them: the sets built from B' then lie inside the balls B' was proven over, so
+    the first round's covers are not needed and are never confirmed). Every stated cover is
+    confirmed with ``confirm`` (the checker's pass, which may raise a rate); a refined rate
+    the confirmation raises above M_c falls back to M_c. With ``estimate`` (a cheaper bound
+    than ``refine``), the first refinement is the estimate's, the second always runs, and
+    when it is not kept the tight bound over ``ends(M_c)`` is stated instead. Returns
+    (M, proof radii, proofs).
     """
 
     def ends(m: list[Fraction]) -> list[Fraction]:
@@ -183,27 +196,74 @@ def _step(
             f"Agent {name!r}: no reach-set enclosure exists on a step of length {float(h):g}."
         )
     rates, proof_radii, proofs = list(verified), ends(verified), list(verified_proofs)
-    coarse = list(range(len(rates)))  # agents whose stated proof is the coarse one
-    if refine is not None:
+    coarse = list(range(len(rates)))
+    if refine is None:
+        return _confirm_coarse(network, coarse, rates, proofs, verified, confirm, proof_radii)
+    stated = confirm or _as_found
+
+    def tight_round(base: list[Fraction]) -> tuple[list[Fraction], list[Any]] | None:
+        """The refined rates over ends(base), confirmed, if every one is at most its base."""
+        radii_now = ends(base)
+        values, _, found = refine(radii_now)
+        again = [Fraction(float(b)) if math.isfinite(float(b)) else None for b in values]
+        if not all(b is not None and b <= r for b, r in zip(again, base, strict=True)):
+            return None
+        claimed = [b for b in again if b is not None]
+        confirmed = stated(list(range(len(base))), list(found), claimed)
+        if not all(
+            math.isfinite(c) and Fraction(c) <= r for (c, _), r in zip(confirmed, base, strict=True)
+        ):
+            return None
+        return [Fraction(c) for c, _ in confirmed], [p for _, p in confirmed]
+
+    # The covers are confirmed only once it is known which round is stated: the round over
+    # ends(B), when kept, proves its rates over its own balls by itself.
+    first = estimate or refine
+    values, _, found = first(proof_radii)
+    refined = []
+    for i, (b, mi) in enumerate(zip(values, verified, strict=True)):
+        if math.isfinite(float(b)) and Fraction(float(b)) <= mi:
+            rates[i], proofs[i] = Fraction(float(b)), found[i]
+            refined.append(i)
+    shrink = min(
+        (float(r / mi) for r, mi in zip(rates, verified, strict=True) if mi > 0), default=1.0
+    )
+    if len(refined) == len(rates) and (estimate is not None or shrink < 1 - close):
+        # Over the smaller balls (M's lower end is re-attained inside the final sets, so a
+        # loose domain would widen its gap); kept only if it holds everywhere.
+        kept = tight_round(rates)
+        if kept is not None:
+            return kept[0], ends(rates), kept[1]
+    if estimate is not None:
+        # The estimate's covers are too loose to state: refine over ends(M_c) instead.
+        rates, proofs = list(verified), list(verified_proofs)
         values, _, found = refine(proof_radii)
-        coarse = []
+        refined = []
         for i, (b, mi) in enumerate(zip(values, verified, strict=True)):
             if math.isfinite(float(b)) and Fraction(float(b)) <= mi:
                 rates[i], proofs[i] = Fraction(float(b)), found[i]
-            else:
-                coarse.append(i)
-        shrink = min(
-            (float(r / mi) for r, mi in zip(rates, verified, strict=True) if mi > 0), default=1.0
-        )
-        if shrink < 1 - close and not coarse:
-            # Once more, over the smaller balls (M's lower end is re-attained inside the final
-            # sets, so a loose domain would widen its gap); kept only if it holds everywhere.
-            radii_now = ends(rates)
-            values, _, found = refine(radii_now)
-            again = [Fraction(float(b)) if math.isfinite(float(b)) else None for b in values]
-            if all(b is not None and b <= r for b, r in zip(again, rates, strict=True)):
-                rates = [b for b in again if b is not None]
-                proof_radii, proofs = radii_now, list(found)
+                refined.append(i)
+    if refined:
+        confirmed = stated(refined, [proofs[i] for i in refined], [rates[i] for i in refined])
+        for i, (rate, proof) in zip(refined, confirmed, strict=True):
+            if math.isfinite(rate) and Fraction(rate) <= verified[i]:
+                rates[i], proofs[i] = Fraction(rate), proof
+                coarse.remove(i)
+            else:  # the refined cover does not confirm: state the coarse one
+                rates[i], proofs[i] = verified[i], verified_proofs[i]
+    return _confirm_coarse(network, coarse, rates, proofs, verified, confirm, proof_radii)
+
+
+def _confirm_coarse(
+    network: Network,
+    coarse: list[int],
+    rates: list[Fraction],
+    proofs: list[Any],
+    verified: list[Fraction],
+    confirm: RadiusConfirm | None,
+    proof_radii: list[Fraction],
+) -> tuple[list[Fraction], list[Fraction], list[Any]]:
+    """State the coarse post-fixed point M_c for the agents in ``coarse``, confirmed."""
     if coarse and confirm is not None:
         confirmed = confirm(coarse, [proofs[i] for i in coarse], [rates[i] for i in coarse])
         for i, (rate, proof) in zip(coarse, confirmed, strict=True):
@@ -224,6 +284,7 @@ def construct_reach_sets(
     refine: RadiusBound | None = None,
     close: float = 0.0,
     confirm: RadiusConfirm | None = None,
+    estimate: RadiusBound | None = None,
 ) -> ReachSets:
     """Growth-ball reach sets with verified post-fixed points, subdividing [0, T] as needed.
 
@@ -239,7 +300,10 @@ def construct_reach_sets(
         Refine a second time only when the first refinement lowers some rate by more than
         this fraction.
     confirm
-        Confirms (and may raise) the rates of covers that ``refine`` did not produce.
+        Confirms (and may raise) the rates of the covers that are stated.
+    estimate
+        A bound between ``bound`` and ``refine`` in cost and tightness, used to place the
+        balls of the tight round; its covers are never stated.
     steps
         Number of steps; ``None`` tries 1, 2, 4, ... 64 and keeps the first that works.
 
@@ -260,7 +324,7 @@ def construct_reach_sets(
         try:
             for _ in range(s):
                 current = [r[-1] for r in radii]
-                m, pr, pf = _step(current, v, h, bound, network, refine, close, confirm)
+                m, pr, pf = _step(current, v, h, bound, network, refine, close, confirm, estimate)
                 for i, mi in enumerate(m):
                     rates[i].append(mi)
                     radii[i].append(current[i] + (mi + v[i]) * h)

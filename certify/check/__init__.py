@@ -32,7 +32,7 @@ from certify.check.errors import CertificateError
 from certify.check.quantities import AgentPrograms
 from certify.check.reading import FORMAT, load_certificate
 from certify.check.report import CheckReport, Failure
-from certify.check.sections import check_sections
+from certify.check.sections import CoverProver, check_sections
 from certify.check.witness import attained_phi, proven_lower
 
 __all__ = [
@@ -41,6 +41,7 @@ __all__ = [
     "CertificateError",
     "CheckReport",
     "CoverOutcome",
+    "CoverProver",
     "CoverTask",
     "Failure",
     "attained_phi",
@@ -54,13 +55,17 @@ __all__ = [
 ]
 
 
-def check_certificate(cert: dict[str, Any]) -> CheckReport:
-    """Re-verify ``cert``; the report lists every failed condition and the time taken."""
+def check_certificate(cert: dict[str, Any], prover: CoverProver | None = None) -> CheckReport:
+    """Re-verify ``cert``; the report lists every failed condition and the time taken.
+
+    ``prover(network, tasks)`` proves the covers instead of this process (it must return
+    what :func:`prove_covers` returns for them: the caller runs the same function elsewhere).
+    """
     start = time.perf_counter()
     saved = flint.ctx.prec
     flint.ctx.prec = 96  # above binary64, so stated floats are compared sharply
     try:
-        report = check_sections(cert)
+        report = check_sections(cert, prover)
     finally:
         flint.ctx.prec = saved
     report.seconds = time.perf_counter() - start

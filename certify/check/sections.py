@@ -22,21 +22,21 @@ import hashlib
 import json
 import math
 import operator
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
 import flint
 
-from certify.check.covers import CoverTask, prove_covers
+from certify.check.covers import CoverOutcome, CoverTask, prove_covers
 from certify.check.quantities import AgentPrograms
 from certify.check.reading import ball, exact
 from certify.check.report import CheckReport
 from certify.check.witness import attained_phi
 from dynamics import Network, SpecError, network_from_mapping
 
-__all__ = ["check_sections", "spec_hash"]
+__all__ = ["CoverProver", "check_sections", "spec_hash"]
 
 
 def spec_hash(spec: object) -> str:
@@ -123,11 +123,16 @@ class _Claim:
     claim: Fraction
 
 
+#: prove(network, tasks) -> one outcome per task, in order: where the covers are proven.
+CoverProver = Callable[[Network, Sequence[CoverTask]], list[CoverOutcome]]
+
+
 class _Covers:
     """Cover tasks collected from the sections, proven together, deduplicated."""
 
-    def __init__(self, programs: AgentPrograms) -> None:
+    def __init__(self, programs: AgentPrograms, prover: CoverProver | None = None) -> None:
         self.programs = programs
+        self.prover = prover
         self.tasks: dict[tuple[int, str, tuple[Fraction, ...], str], Fraction] = {}
         self.claims: dict[tuple[int, str, tuple[Fraction, ...], str], list[_Claim]] = {}
 
@@ -141,7 +146,11 @@ class _Covers:
     def prove(self, report: CheckReport, network: Network) -> None:
         keys = list(self.tasks)
         tasks = [CoverTask(k[0], k[1], k[2], k[3], self.tasks[k]) for k in keys]
-        for key, outcome in zip(keys, prove_covers(network, tasks, self.programs), strict=True):
+        if self.prover is None:
+            outcomes = prove_covers(network, tasks, self.programs)
+        else:
+            outcomes = self.prover(network, tasks)
+        for key, outcome in zip(keys, outcomes, strict=True):
             report.boxes += outcome.boxes
             for c in self.claims[key]:
                 if outcome.problem is not None:
@@ -159,8 +168,12 @@ class _Covers:
                     )
 
 
-def check_sections(cert: dict[str, Any]) -> CheckReport:
-    """Every check of ``cert``; the report lists each failure."""
+def check_sections(cert: dict[str, Any], prover: CoverProver | None = None) -> CheckReport:
+    """Every check of ``cert``; the report lists each failure.
+
+    The covers are proven by ``prover`` when given (the same proofs, run elsewhere), else
+    here.
+    """
     report = CheckReport()
     if spec_hash(cert["spec"]) != cert["spec_sha256"]:
         report.fail("", "spec_sha256", "the embedded spec does not match its hash.")
@@ -190,7 +203,7 @@ def check_sections(cert: dict[str, Any]) -> CheckReport:
     L1 = [exact(a["L1"]["upper"], f"agents[{k}].L1.upper") for k, a in enumerate(agents)]
     L2 = [exact(a["L2"]["upper"], f"agents[{k}].L2.upper") for k, a in enumerate(agents)]
     lam = [exact(a["lambda"], f"agents[{k}].lambda") for k, a in enumerate(agents)]
-    covers = _Covers(AgentPrograms(network))
+    covers = _Covers(AgentPrograms(network), prover)
     radii_R, radii_inf = _check_reach(report, covers, cert, network, agents, M)
     mu = _check_edges(report, cert, network, d, index)
     _check_conditions(report, network, agents, d, M, L1, L2, lam, mu, dt)

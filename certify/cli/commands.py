@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
@@ -25,19 +27,64 @@ from certify.cli.display import (
     terminal,
 )
 from certify.cli.parser import DEMO_EXAMPLE, build_parser
-from certify.errors import ExitCode, NotCertifiableError, UsageError
+from certify.cluster import Executor, InProcess
+from certify.errors import ClusterLostError, ExitCode, NotCertifiableError, UsageError
 from certify.files import write_text_atomic
 from dynamics import Network, SpecError, example_names, load_network
 from reports import network_summary
 
 if TYPE_CHECKING:  # the producer is imported only by the commands that run it
     from certify.bounds.compute import BoundSettings
+    from certify.check import CoverProver
 
 __all__ = ["HANDLERS", "main", "main_exit"]
 
 
 def _load(spec: str) -> Network:
     return load_network(spec)
+
+
+@contextmanager
+def _executor(args: argparse.Namespace) -> Iterator[Executor]:
+    """Where the command's per-agent work runs (``--workers``, ``--scheduler``)."""
+    from certify.cluster import open_executor
+
+    with open_executor(getattr(args, "workers", None), getattr(args, "scheduler", None)) as ex:
+        if ex.workers > 1 or not isinstance(ex, InProcess):
+            link = getattr(ex, "dashboard", None)
+            shown = f"; dashboard {link}" if link else ""
+            print(f"{ex.description}{shown}", file=sys.stderr, flush=True)
+        yield ex
+
+
+def _recorded_command(argv: Sequence[str]) -> str:
+    """The command line as the certificate records it: without --workers and --scheduler.
+
+    Where the work ran does not change what was certified, and a certificate is the same
+    (apart from ``created``) whichever cluster computed it.
+    """
+    kept: list[str] = []
+    skip = False
+    for word in argv:
+        if skip:
+            skip = False
+            continue
+        if word in ("--workers", "--scheduler"):
+            skip = True
+            continue
+        if word.startswith(("--workers=", "--scheduler=")):
+            continue
+        kept.append(word)
+    return "certify " + " ".join(kept) if kept else ""
+
+
+def _prover(executor: Executor) -> CoverProver | None:
+    """The checker's cover proofs on ``executor`` (None: in this process, as always)."""
+    if isinstance(executor, InProcess):
+        return None
+    from certify.check_tasks import cover_prover
+
+    return cover_prover(executor)
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
@@ -98,8 +145,8 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
             raise UsageError(f"--json {target}: the folder {target.parent} does not exist.")
     settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes, steps=args.steps)
     console = terminal()
-    with progress_bar() as progress:
-        result = compute_bounds(network, settings, progress)
+    with _executor(args) as executor, progress_bar() as progress:
+        result = compute_bounds(network, settings, progress, executor)
     table = Table(header_style="bold", title=f"{network.name}: bounds at tol {args.tol:g}")
     table.add_column("agent", no_wrap=True)
     table.add_column("reach radius", justify="right", no_wrap=True)
@@ -148,7 +195,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     network = _load(args.spec)
     out = _output_folder(args.output)
     settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes, steps=args.steps)
-    command = "certify " + " ".join(sys.argv[1:]) if sys.argv[1:] else ""
+    command = _recorded_command(sys.argv[1:])
     return _certify_and_report(network, settings, args, out, command)
 
 
@@ -192,6 +239,18 @@ def _cmd_report(args: argparse.Namespace) -> int:
 def _certify_and_report(
     network: Network, settings: BoundSettings, args: argparse.Namespace, out: object, command: str
 ) -> int:
+    with _executor(args) as executor:
+        return _certify_on(network, settings, args, out, command, executor)
+
+
+def _certify_on(
+    network: Network,
+    settings: BoundSettings,
+    args: argparse.Namespace,
+    out: object,
+    command: str,
+    executor: Executor,
+) -> int:
     import json
 
     from certify.format import certificate_json
@@ -207,20 +266,23 @@ def _certify_and_report(
             args.design,
             command,
             progress,
+            executor,
         )
     target = Path(str(out))
     target.mkdir(parents=True, exist_ok=True)
     formats: list[str] = getattr(args, "formats", ["json", "md", "pdf"])
     path = target / "certificate.json"
+    clock = time.perf_counter()
     text = certificate_json(run.certificate)
     if "json" in formats:
         write_text_atomic(path, text)
+    run.seconds["certificate"] = run.seconds.get("certificate", 0.0) + time.perf_counter() - clock
     checked = None
     if run.check.ok and not getattr(args, "no_check", False):
         from certify.check import check_certificate
 
         # The written text, read back: the check sees exactly what was filed.
-        checked = check_certificate(json.loads(text))
+        checked = check_certificate(json.loads(text), _prover(executor))
     print_run(console, run, path if "json" in formats else None, checked)
     written = _write_reports(run.certificate, target, formats, [], str(path))
     for item in written:
@@ -236,7 +298,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
     try:
         cert = load_certificate(args.certificate)
-        report = check_certificate(cert)
+        with _executor(args) as executor:
+            report = check_certificate(cert, _prover(executor))
     except CertificateError as exc:
         raise UsageError(str(exc)) from None
     print_check(terminal(), report, str(args.certificate), len(cert["agents"]))
@@ -276,7 +339,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             f"[yellow]note[/yellow]: the certificate's verdict is {verdict!r}; simulating its "
             "numbers anyway."
         )
-    result = simulate(ab, args.transitions, args.seed)
+    with _executor(args) as executor:
+        result = simulate(ab, args.transitions, args.seed, executor=executor)
     net = ab.network
     console.print(
         f"simulated {result.transitions} closed-loop transitions of {net.name} "
@@ -318,7 +382,8 @@ def _cmd_abstraction(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if out.parent and not out.parent.exists():
         raise UsageError(f"-o {out}: the folder {out.parent} does not exist.")
-    data = ab.to_json(explicit=args.explicit, limit=args.limit)
+    with _executor(args) as executor:
+        data = ab.to_json(explicit=args.explicit, limit=args.limit, executor=executor)
     write_text_atomic(out, json.dumps(data, indent=None if args.explicit else 1) + "\n")
     console = terminal()
     agents = data["agents"]
@@ -359,7 +424,10 @@ def _cmd_online(args: argparse.Namespace) -> int:
             f"of the reach radii, {h.seconds:.2f} s  ({h.certificate})"
         )
 
-    done = run_online(network, args.horizons, out, args.seed, settings, args.objective, show)
+    with _executor(args) as executor:
+        done = run_online(
+            network, args.horizons, out, args.seed, settings, args.objective, show, executor
+        )
     times = [h.seconds for h in done]
     console.print(
         f"{len(done)} horizon(s) of {network.name} ({len(network)} agents): "
@@ -408,7 +476,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(run(args))
     except (UsageError, SpecError) as exc:
         return _fail(str(exc), ExitCode.BAD_INPUT, debug)
-    except NotCertifiableError as exc:
+    except (NotCertifiableError, ClusterLostError) as exc:
         return _fail(str(exc), ExitCode.NOT_CERTIFIED, debug)
     except KeyboardInterrupt:
         return _fail("interrupted.", 130, debug)

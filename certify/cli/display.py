@@ -109,6 +109,12 @@ def print_run(
         console.print(f"wrote {path}")
     if checked is not None:
         print_check(console, checked, str(path or "the certificate"), len(net))
+    times = dict(run.seconds)
+    if checked is not None:
+        times["check"] = checked.seconds
+    if times:
+        shown = ", ".join(f"{k} {v:.1f} s" for k, v in times.items())
+        console.print(f"times: {shown} (total {sum(times.values()):.1f} s)")
 
 
 def print_check(console: Console, report: CheckReport, name: str, agents: int) -> None:

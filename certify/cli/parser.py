@@ -47,6 +47,25 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _add_cluster(parser: argparse.ArgumentParser) -> None:
+    """``--workers K`` and ``--scheduler ADDRESS``: where the per-agent work runs."""
+    parser.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=None,
+        metavar="K",
+        help="run the per-agent work on K worker processes of a local Dask cluster "
+        "(default 1: in this process)",
+    )
+    parser.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run it on the existing Dask cluster of this scheduler (tcp://host:8786); "
+        "default: the environment variable CERTIFY_SCHEDULER, if set",
+    )
+
+
 def _version() -> str:
     from importlib.metadata import PackageNotFoundError, version
 
@@ -123,6 +142,7 @@ def _add_bounds(sub: Any, handlers: Mapping[str, Handler]) -> None:
         help="steps of [0, T] for the reach sets (default: fewest that work)",
     )
     bounds.add_argument("--all", action="store_true", help="list every agent")
+    _add_cluster(bounds)
     bounds.set_defaults(run=handlers["bounds"])
 
 
@@ -168,12 +188,14 @@ def _add_run(sub: Any, handlers: Mapping[str, Handler]) -> None:
         action="store_true",
         help="do not re-verify the written certificate with the independent checker",
     )
+    _add_cluster(run)
     run.set_defaults(run=handlers["run"])
 
 
 def _add_check(sub: Any, handlers: Mapping[str, Handler]) -> None:
     check = sub.add_parser("check", help="independently re-verify a certificate")
     check.add_argument("certificate", metavar="CERT.json")
+    _add_cluster(check)
     check.set_defaults(run=handlers["check"])
 
 
@@ -204,6 +226,7 @@ def _add_simulate(sub: Any, handlers: Mapping[str, Handler]) -> None:
         "--transitions", type=_positive_int, default=1000, help="transitions (default 1000)"
     )
     sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    _add_cluster(sim)
     sim.set_defaults(run=handlers["simulate"])
 
 
@@ -225,6 +248,7 @@ def _add_online(sub: Any, handlers: Mapping[str, Handler]) -> None:
     online.add_argument(
         "--max-boxes", type=_positive_int, default=20_000, help="branch-and-bound budget"
     )
+    _add_cluster(online)
     online.set_defaults(run=handlers["online"])
 
 
@@ -243,6 +267,7 @@ def _add_abstraction(sub: Any, handlers: Mapping[str, Handler]) -> None:
         default=100_000,
         help="most configurations per agent enumerated with --explicit (default 100000)",
     )
+    _add_cluster(abst)
     abst.set_defaults(run=handlers["abstraction"])
 
 
