@@ -59,11 +59,12 @@ def _tree_rss(process: psutil.Process) -> int:
     return total
 
 
-def measure(argv: list[str]) -> Measured:
+def measure(argv: list[str], cwd: Path | None = None) -> Measured:
     """Run ``certify ARGV`` in a fresh process; wall time and peak memory of its tree."""
     start = time.perf_counter()
     child = subprocess.Popen(  # noqa: S603 - our own command line
         [sys.executable, "-m", "certify", *argv],
+        cwd=cwd,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -115,8 +116,12 @@ def main() -> None:
         spec = work / f"ring{size}.yaml"
         spec.write_text(dynamics.dump_spec(ring(size)), "utf-8")
         for k in args.workers:
-            out = work / f"ring{size}-w{k}"
-            m = measure(["run", str(spec), "-o", str(out), "--format", "json", "--workers", str(k)])
+            # The same relative output folder from a folder per worker count: the recorded
+            # command is then the same too.
+            folder = work / f"w{k}"
+            folder.mkdir(exist_ok=True)
+            argv = ["run", str(spec), "-o", f"ring{size}", "--format", "json", "--workers", str(k)]
+            m = measure(argv, cwd=folder)
             results[(size, k)] = m
             stages = " / ".join(
                 f"{m.stages.get(s, float('nan')):.1f}"
@@ -130,7 +135,7 @@ def main() -> None:
             )
             if m.code != 0:
                 print(m.output[-3000:])
-        files = [work / f"ring{size}-w{k}" / "certificate.json" for k in args.workers]
+        files = [work / f"w{k}" / f"ring{size}" / "certificate.json" for k in args.workers]
         if len(files) > 1 and all(f.exists() for f in files):
             same = len({_without_created(f) for f in files}) == 1
             print(

@@ -18,7 +18,7 @@ from collections.abc import Callable, Sequence
 import flint
 
 from certify.check import AgentPrograms, CoverOutcome, CoverProver, CoverTask, prove_covers
-from certify.cluster import Executor
+from certify.cluster import Executor, tune_worker_memory
 from dynamics import Network
 
 __all__ = ["COVERS_PER_TASK", "cover_prover"]
@@ -74,6 +74,7 @@ class _CheckContext:
         return {"network": self.network}
 
     def __setstate__(self, state: dict[str, Network]) -> None:
+        tune_worker_memory()
         self.__init__(state["network"])  # type: ignore[misc]
 
     @property

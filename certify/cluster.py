@@ -32,6 +32,7 @@ __all__ = [
     "Executor",
     "InProcess",
     "open_executor",
+    "tune_worker_memory",
 ]
 
 #: The environment variable naming a scheduler to use when --scheduler is not given.
@@ -241,20 +242,61 @@ def _connect(address: str, source: str) -> Any:
         ) from None
 
 
+#: Dask settings of the clusters --workers starts: no fixed glibc trim threshold in the
+#: workers (see :func:`tune_worker_memory`), and neither the statistical profiler nor the
+#: 20 ms event-loop tick interrupting a single-threaded worker's computation.
+LOCAL_CLUSTER_CONFIG: dict[str, object] = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+}
+
+
 def _local_cluster(workers: int) -> tuple[Any, Any]:
     import logging
 
+    import dask
     from distributed import Client, LocalCluster
 
-    cluster = LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address="127.0.0.1:0",
-        silence_logs=logging.ERROR,
-    )
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",
+            silence_logs=logging.ERROR,
+        )
     return cluster, Client(cluster, set_as_default=False)
+
+
+_TUNED = [False]
+
+#: glibc's mallopt parameters.
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+
+
+def tune_worker_memory() -> None:
+    """Give a worker process glibc's large-allocation behaviour back, once.
+
+    Dask's nanny starts workers with ``MALLOC_TRIM_THRESHOLD_=65536``; any fixed trim
+    threshold also pins glibc's mmap threshold at 128 KiB, so every large NumPy temporary of
+    the search is mapped, faulted in and unmapped again (measured: the bounds search 1.3x
+    slower). Clusters that ``--workers`` starts do not set it; on an external cluster the
+    tasks' shared objects call this where they are unpickled, and it raises both thresholds.
+    Written by hand with ctypes: no library exposes ``mallopt``. Elsewhere than glibc it does
+    nothing.
+    """
+    if _TUNED[0] or "MALLOC_TRIM_THRESHOLD_" not in os.environ:
+        return
+    _TUNED[0] = True
+    import ctypes
+    import ctypes.util
+
+    with suppress(OSError, AttributeError, TypeError):
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        libc.mallopt(_M_MMAP_THRESHOLD, 64 << 20)
+        libc.mallopt(_M_TRIM_THRESHOLD, 256 << 20)
 
 
 @contextmanager

@@ -76,6 +76,9 @@ def _unit(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
 
 _Boxes = dict[tuple[int, Cell], tuple[np.ndarray, ...]]
 
+#: Nodes of a step whose promises are checked with one evaluation of f.
+NODES_PER_EVALUATION = 16
+
 
 def _cell_box(ab: Abstraction, i: int, cell: Cell, cache: _Boxes) -> tuple[np.ndarray, ...]:
     """Cell box lo, hi, reference point (nearest) and its outward-rounded box, as floats.
@@ -328,11 +331,19 @@ def _batch(
     path = _integrate(joint_rhs, np.stack([X0, REF]), dt, nodes, rtol=1e-10)
     worst = np.zeros((S, N))
     margin = np.full((S, N), np.inf)
-    for y in path:
-        x, chi = y[0], y[1]
-        v = ab.flows.evaluate(chi, REF) - ab.flows.evaluate(x) + drift
-        np.maximum(worst, np.linalg.norm(v, axis=2) / v_max, out=worst)
-        np.minimum(margin, outer - np.linalg.norm(x - centers, axis=2), out=margin)
+    # NODES_PER_EVALUATION nodes at once: that many times S network states per call of f.
+    for first in range(0, path.shape[0], NODES_PER_EVALUATION):
+        x = path[first : first + NODES_PER_EVALUATION, 0]
+        chi = path[first : first + NODES_PER_EVALUATION, 1]
+        k = x.shape[0]
+        refs = np.broadcast_to(REF, (k, *REF.shape)).reshape(k * S, N, -1)
+        v = ab.flows.evaluate(chi.reshape(k * S, N, -1), refs) - ab.flows.evaluate(
+            x.reshape(k * S, N, -1)
+        )
+        v = v.reshape(x.shape) + drift
+        np.maximum(worst, np.max(np.linalg.norm(v, axis=3), axis=0) / v_max, out=worst)
+        reach = np.min(outer - np.linalg.norm(x - centers, axis=3), axis=0)
+        np.minimum(margin, reach, out=margin)
     final = path[-1]
     # The joint pass integrates chi again at the looser tolerance: the difference estimates
     # its integration error.

@@ -31,7 +31,7 @@ import numpy as np
 from certify.abstraction.cells import Cell, CellDecomposition
 from certify.abstraction.flows import AgentFlows, enclose_flow
 from certify.certificate.record import CertificateRecord, read_certificate
-from certify.cluster import Executor, InProcess
+from certify.cluster import Executor, InProcess, tune_worker_memory
 from certify.errors import CertificateFieldError
 from certify.numbers import binary64_enclosure
 from dynamics import Network
@@ -89,6 +89,7 @@ class Abstraction:
         return {k: v for k, v in self.__dict__.items() if k not in skip}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        tune_worker_memory()
         self.__dict__.update(state)
         self.flows = AgentFlows(self.network)
         self._refs = [{} for _ in self.network.agents]

@@ -22,7 +22,7 @@ from certify.bounds.confirmation import CheckerConfirmation, ConfirmedCover, Cov
 from certify.bounds.domain_failure import is_domain_fault, undefined_message
 from certify.bounds.reach import ReachSets, construct_reach_sets
 from certify.bounds.search import BallDomain, SearchSettings, attained, maximise
-from certify.cluster import Executor, InProcess
+from certify.cluster import Executor, InProcess, tune_worker_memory
 from certify.errors import NotCertifiableError
 from certify.kernel.local_problem import LocalProblem, Quantity, group_agents
 from certify.kernel.sets import Ball
@@ -193,6 +193,7 @@ class BoundsContext:
         return {"network": self.network}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        tune_worker_memory()
         self.__init__(state["network"])  # type: ignore[misc]
 
     @property
@@ -342,7 +343,7 @@ def compute_bounds(
     fine = SearchSettings(tol=settings.tol, max_boxes=settings.max_boxes)
     # M's cover is built over balls slightly larger than the final sets and its lower end is
     # re-attained inside them: a little tighter search keeps M's reported gap within tol.
-    refine = SearchSettings(tol=0.6 * settings.tol, max_boxes=settings.max_boxes)
+    refine = SearchSettings(tol=0.8 * settings.tol, max_boxes=settings.max_boxes)
     # A looser search first, over the balls of the coarse rates: it only places the balls the
     # tight one is run over (close to the final sets), so its covers are never confirmed.
     first = SearchSettings(tol=2 * settings.tol, max_boxes=settings.max_boxes)
