@@ -169,6 +169,11 @@ class DaskExecutor:
                     done(weights[k] if weights is not None else 1)
             return list(self.client.gather(futures))
         except Exception as exc:
+            if type(exc).__name__ == "KilledWorker":
+                raise ClusterLostError(
+                    f"A task on the Dask cluster at {self.address} ended the worker that ran it "
+                    f"more than 3 times (out of memory?): {exc}; nothing was written."
+                ) from None
             if _is_lost(exc):
                 reason = getattr(exc, "reason", None) or " ".join(str(exc).split())[:120]
                 raise ClusterLostError(
