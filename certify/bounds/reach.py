@@ -216,15 +216,19 @@ def _step(
             return None
         return [Fraction(c) for c, _ in confirmed], [p for _, p in confirmed]
 
+    def refine_below_coarse(search: RadiusBound) -> list[int]:
+        """Take ``search``'s rate over ends(M_c) wherever it is at most M_c; those agents."""
+        values, _, found = search(proof_radii)
+        taken = []
+        for i, (b, mi) in enumerate(zip(values, verified, strict=True)):
+            if math.isfinite(float(b)) and Fraction(float(b)) <= mi:
+                rates[i], proofs[i] = Fraction(float(b)), found[i]
+                taken.append(i)
+        return taken
+
     # The covers are confirmed only once it is known which round is stated: the round over
     # ends(B), when kept, proves its rates over its own balls by itself.
-    first = estimate or refine
-    values, _, found = first(proof_radii)
-    refined = []
-    for i, (b, mi) in enumerate(zip(values, verified, strict=True)):
-        if math.isfinite(float(b)) and Fraction(float(b)) <= mi:
-            rates[i], proofs[i] = Fraction(float(b)), found[i]
-            refined.append(i)
+    refined = refine_below_coarse(estimate or refine)
     shrink = min(
         (float(r / mi) for r, mi in zip(rates, verified, strict=True) if mi > 0), default=1.0
     )
@@ -236,13 +240,8 @@ def _step(
             return kept[0], ends(rates), kept[1]
     if estimate is not None:
         # The estimate's covers are too loose to state: refine over ends(M_c) instead.
-        rates, proofs = list(verified), list(verified_proofs)
-        values, _, found = refine(proof_radii)
-        refined = []
-        for i, (b, mi) in enumerate(zip(values, verified, strict=True)):
-            if math.isfinite(float(b)) and Fraction(float(b)) <= mi:
-                rates[i], proofs[i] = Fraction(float(b)), found[i]
-                refined.append(i)
+        rates[:], proofs[:] = verified, verified_proofs
+        refined = refine_below_coarse(refine)
     if refined:
         confirmed = stated(refined, [proofs[i] for i in refined], [rates[i] for i in refined])
         for i, (rate, proof) in zip(refined, confirmed, strict=True):
