@@ -18,7 +18,7 @@ from collections.abc import Callable, Sequence
 import flint
 
 from certify.check import AgentPrograms, CoverOutcome, CoverProver, CoverTask, prove_covers
-from certify.cluster import Executor, tune_worker_memory
+from certify.cluster import Executor, SharedNetwork
 from dynamics import Network
 
 __all__ = ["COVERS_PER_TASK", "cover_prover"]
@@ -63,19 +63,14 @@ def _reduce_arb(x: flint.arb) -> tuple[Callable[[_Parts], flint.arb], tuple[_Par
 copyreg.pickle(flint.arb, _reduce_arb)
 
 
-class _CheckContext:
+class _CheckContext(SharedNetwork):
     """The network a worker proves covers of, with its arb programs compiled once."""
 
+    network: Network
+
     def __init__(self, network: Network) -> None:
-        self.network = network
+        super().__init__(network)
         self._programs: AgentPrograms | None = None
-
-    def __getstate__(self) -> dict[str, object]:
-        return {"network": self.network}
-
-    def __setstate__(self, state: dict[str, Network]) -> None:
-        tune_worker_memory()
-        self.__init__(state["network"])  # type: ignore[misc]
 
     @property
     def programs(self) -> AgentPrograms:

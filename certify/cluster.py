@@ -31,6 +31,7 @@ __all__ = [
     "DaskExecutor",
     "Executor",
     "InProcess",
+    "SharedNetwork",
     "open_executor",
     "tune_worker_memory",
 ]
@@ -190,6 +191,25 @@ class DaskExecutor:
         if self.cluster is not None:
             with suppress(Exception):
                 self.cluster.close(timeout=CONNECT_TIMEOUT)
+
+
+class SharedNetwork:
+    """A shared object that travels as its network alone.
+
+    Subclasses compile what their tasks need from ``network`` lazily (interval programs, arb
+    programs); unpickled on a worker, the object starts afresh from the network, so each
+    worker compiles once and nothing compiled is ever pickled.
+    """
+
+    def __init__(self, network: Any) -> None:
+        self.network = network
+
+    def __getstate__(self) -> dict[str, object]:
+        return {"network": self.network}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        tune_worker_memory()
+        self.__init__(state["network"])  # type: ignore[misc]
 
 
 def _is_lost(exc: BaseException) -> bool:

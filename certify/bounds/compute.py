@@ -22,7 +22,7 @@ from certify.bounds.confirmation import CheckerConfirmation, ConfirmedCover, Cov
 from certify.bounds.domain_failure import is_domain_fault, undefined_message
 from certify.bounds.reach import ReachSets, construct_reach_sets
 from certify.bounds.search import BallDomain, SearchSettings, attained, maximise
-from certify.cluster import Executor, InProcess, tune_worker_memory
+from certify.cluster import Executor, InProcess, SharedNetwork
 from certify.errors import NotCertifiableError
 from certify.kernel.local_problem import LocalProblem, Quantity, group_agents
 from certify.kernel.sets import Ball
@@ -172,12 +172,14 @@ class _SearchTask:
     confirm: bool
 
 
-class BoundsContext:
+class BoundsContext(SharedNetwork):
     """What a bounds task needs besides its own data: the network and what is compiled from it.
 
     Sent to each worker once; the interval programs of the groups and the checker's view
     (for the confirmation) are compiled on a worker's first task and kept for the others.
     """
+
+    network: Network
 
     def __init__(
         self,
@@ -185,16 +187,9 @@ class BoundsContext:
         groups: list[LocalProblem] | None = None,
         confirm: CheckerConfirmation | None = None,
     ) -> None:
-        self.network = network
+        super().__init__(network)
         self._groups = groups
         self._confirm = confirm
-
-    def __getstate__(self) -> dict[str, object]:
-        return {"network": self.network}
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        tune_worker_memory()
-        self.__init__(state["network"])  # type: ignore[misc]
 
     @property
     def groups(self) -> list[LocalProblem]:
