@@ -13,7 +13,7 @@ from dynamics.coupling import Dynamics, ExplicitDynamics, PairwiseCoupling, _che
 from dynamics.domain import DomainCondition, merge_conditions
 from dynamics.errors import ModelError
 from dynamics.numbers import is_list_like, to_exact
-from dynamics.symbols import neighbor_symbols, own_symbols
+from dynamics.symbols import neighbor_symbols, own_symbols, symbol
 
 __all__ = ["Agent", "check_identifier"]
 
@@ -52,6 +52,9 @@ class Agent:
     lam
         Optional lambda(i) in (0, 1) of Theorem discretizations:for:planning; ``None`` uses
         the network's default.
+    parameters
+        Names of the network's uncertain parameters (ranges) that an explicit f_i may use;
+        their symbols stay in f_i. A template's own list applies to template agents.
 
     Raises
     ------
@@ -66,6 +69,7 @@ class Agent:
     neighbors: tuple[str, ...]
     dynamics: Dynamics
     lam: Fraction | None = None
+    parameters: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         check_identifier(self.name, "name", "agent name")
@@ -109,6 +113,11 @@ class Agent:
             if not 0 < lam < 1:
                 raise ModelError("lambda", f"must satisfy 0 < lambda < 1, got {float(lam):g}.")
             object.__setattr__(self, "lam", lam)
+        if not is_list_like(self.parameters):
+            raise ModelError("parameters", f"expected a list of names, got {self.parameters!r}.")
+        for k, p in enumerate(self.parameters):
+            check_identifier(p, f"parameters[{k}]", "parameter name")
+        object.__setattr__(self, "parameters", tuple(sorted(set(self.parameters))))
         self._check_dynamics()
 
     def _check_dynamics(self) -> None:
@@ -128,8 +137,9 @@ class Agent:
                 "f",
                 f"has {dyn.f.shape[0]} components but the state has {n} ({', '.join(self.state)}).",
             )
-        _check_symbols(dyn.f, set(self.symbols), "f")
-        _check_symbols([c.expr for c in dyn.domain], set(self.symbols), "domain")
+        allowed = set(self.symbols) | {symbol(p) for p in self.parameters}
+        _check_symbols(dyn.f, allowed, "f")
+        _check_symbols([c.expr for c in dyn.domain], allowed, "domain")
 
     @property
     def n(self) -> int:
@@ -150,6 +160,23 @@ class Agent:
     def symbols(self) -> tuple[sympy.Symbol, ...]:
         """All symbols f_i may use: own components, then the stacked neighbour states."""
         return self.own_symbols + tuple(s for block in self.neighbor_symbols for s in block)
+
+    @cached_property
+    def parameter_names(self) -> tuple[str, ...]:
+        """The uncertain parameters f_i (or its domain) uses, sorted by name.
+
+        They are the extra variables of every bound of the agent, after the states.
+        """
+        if isinstance(self.dynamics, PairwiseCoupling):
+            return self.dynamics.parameters
+        used = set().union(*(e.free_symbols for e in self.f))
+        used |= set().union(*(c.expr.free_symbols for c in self.domain))
+        return tuple(p for p in self.parameters if symbol(p) in used)
+
+    @property
+    def parameter_symbols(self) -> tuple[sympy.Symbol, ...]:
+        """Symbols of :attr:`parameter_names`."""
+        return tuple(symbol(p) for p in self.parameter_names)
 
     @cached_property
     def f(self) -> sympy.ImmutableMatrix:

@@ -20,7 +20,7 @@ import sympy
 from dynamics.domain import DomainCondition, merge_conditions
 from dynamics.errors import ExpressionError, ModelError
 from dynamics.expressions import parse_condition, parse_expression
-from dynamics.symbols import TEMPLATE_NEIGHBOR, neighbor_symbols, own_symbols
+from dynamics.symbols import TEMPLATE_NEIGHBOR, neighbor_symbols, own_symbols, symbol
 
 __all__ = ["Dynamics", "ExplicitDynamics", "PairwiseCoupling"]
 
@@ -112,6 +112,9 @@ class PairwiseCoupling:
     ----------
     state
         Component names (``("x", "y")``).
+    parameters
+        Names of uncertain parameters (ranges of the network) that p and s may use; their
+        symbols stay in the expressions.
     pair
         p as n expressions in the own components and the template neighbour's
         components ``<component>_j``.
@@ -126,6 +129,7 @@ class PairwiseCoupling:
     pair: sympy.ImmutableMatrix
     self_term: sympy.ImmutableMatrix = field(default=None)
     domain: tuple[DomainCondition, ...] = ()
+    parameters: tuple[str, ...] = ()
 
     def __init__(
         self,
@@ -133,8 +137,10 @@ class PairwiseCoupling:
         pair: Sequence[sympy.Expr] | sympy.MatrixBase,
         self_term: Sequence[sympy.Expr] | sympy.MatrixBase | None = None,
         domain: Sequence[DomainCondition] = (),
+        parameters: Sequence[str] = (),
     ) -> None:
         state = tuple(state)
+        parameters = tuple(sorted(parameters))
         n = len(state)
         pair_col = _as_column(pair, "pair")
         self_col = (
@@ -148,7 +154,7 @@ class PairwiseCoupling:
                     name,
                     f"has {col.shape[0]} components but the state has {n} ({', '.join(state)}).",
                 )
-        own = set(own_symbols(state))
+        own = set(own_symbols(state)) | {symbol(p) for p in parameters}
         _check_symbols(pair_col, own | set(neighbor_symbols(state, TEMPLATE_NEIGHBOR)), "pair")
         _check_symbols(self_col, own, "self")
         conditions = _as_domain(domain, "domain")
@@ -157,6 +163,7 @@ class PairwiseCoupling:
             own | set(neighbor_symbols(state, TEMPLATE_NEIGHBOR)),
             "domain",
         )
+        object.__setattr__(self, "parameters", parameters)
         object.__setattr__(self, "domain", conditions)
         object.__setattr__(self, "state", state)
         object.__setattr__(self, "pair", pair_col)
@@ -170,8 +177,12 @@ class PairwiseCoupling:
         self_term: Sequence[str] | None = None,
         parameters: Mapping[str, Fraction] | None = None,
         domain: Sequence[str] = (),
+        uncertain: Sequence[str] = (),
     ) -> PairwiseCoupling:
         """Build a template from expression strings (parsed safely, never evaluated).
+
+        ``parameters`` are substituted by their values; the names in ``uncertain`` (the
+        network's parameter ranges) stay symbols.
 
         Examples
         --------
@@ -184,6 +195,7 @@ class PairwiseCoupling:
             k: sympy.Rational(Fraction(v).numerator, Fraction(v).denominator)
             for k, v in (parameters or {}).items()
         }
+        names.update({k: symbol(k) for k in uncertain})
         own = dict(zip(state, own_symbols(state), strict=True))
         nbr = {str(s): s for s in neighbor_symbols(state, TEMPLATE_NEIGHBOR)}
         conditions: list[DomainCondition] = []
@@ -204,7 +216,11 @@ class PairwiseCoupling:
             raise ModelError("domain", "expected a list of conditions such as 'x - 1 > 0'.")
         for k, text in enumerate(domain):
             conditions.extend(parse_condition(text, {**names, **own, **nbr}, field=f"domain[{k}]"))
-        return cls(state, pair_exprs, self_exprs, conditions)
+        used = set().union(*(e.free_symbols for e in [*pair_exprs, *(self_exprs or [])]))
+        used |= set().union(*(c.expr.free_symbols for c in conditions))
+        return cls(
+            state, pair_exprs, self_exprs, conditions, [k for k in uncertain if symbol(k) in used]
+        )
 
     def expand(self, neighbors: Sequence[str]) -> sympy.ImmutableMatrix:
         """The explicit column f_i for an agent with the given ordered neighbours."""

@@ -3,19 +3,21 @@
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from functools import cached_property
 from types import MappingProxyType
 
 import networkx as nx
+import sympy
 
 from dynamics.agent import Agent, check_identifier
-from dynamics.coupling import PairwiseCoupling
+from dynamics.coupling import ExplicitDynamics, PairwiseCoupling
+from dynamics.domain import DomainCondition
 from dynamics.errors import ModelError
 from dynamics.expressions import FUNCTIONS
 from dynamics.numbers import is_list_like, to_exact
-from dynamics.symbols import TEMPLATE_NEIGHBOR
+from dynamics.symbols import TEMPLATE_NEIGHBOR, symbol
 
 __all__ = ["Network", "check_state"]
 
@@ -54,6 +56,10 @@ class Network:
         Technical duration with 0 < tau < T (reachset:includedin:sigma:inflated).
     parameters
         Named constants (exact), already substituted into every f_i; kept for reference.
+    ranges
+        Uncertain parameters: name -> (lo, hi), exact with lo <= hi. Their symbols stay in
+        the f_i that use them, and every bound is a supremum over the states' sets and over
+        the box P of these ranges as well.
     lam
         Default lambda(i) in (0, 1) for agents that do not set their own; ``None`` leaves it
         to the design stage.
@@ -74,6 +80,7 @@ class Network:
     parameters: Mapping[str, Fraction] = field(default_factory=dict)
     lam: Fraction | None = None
     coupling: PairwiseCoupling | None = None
+    ranges: Mapping[str, tuple[Fraction, Fraction]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         check_identifier(self.name, "name", "network name")
@@ -118,6 +125,29 @@ class Network:
                 )
             params[key] = to_exact(value, where)
         object.__setattr__(self, "parameters", MappingProxyType(params))
+        if not isinstance(self.ranges, Mapping):
+            raise ModelError("parameters", "expected a mapping from names to ranges (lo, hi).")
+        ranges: dict[str, tuple[Fraction, Fraction]] = {}
+        for key, value in self.ranges.items():
+            where = f"parameters.{key}"
+            check_identifier(key, where, "parameter name")
+            if key in FUNCTIONS or key in state:
+                raise ModelError(
+                    where,
+                    f"the parameter name {key!r} is already a "
+                    f"{'function' if key in FUNCTIONS else 'state component'}.",
+                )
+            if key in params:
+                raise ModelError(where, f"the parameter {key!r} is both a number and a range.")
+            if not is_list_like(value) or len(value) != 2:  # type: ignore[arg-type]
+                raise ModelError(where, f"expected a range (lo, hi), got {value!r}.")
+            lo, hi = (to_exact(v, f"{where}.{e}") for v, e in zip(value, ("lo", "hi"), strict=True))  # type: ignore[arg-type]
+            if lo > hi:
+                raise ModelError(
+                    where, f"the range has lo = {float(lo):g} > hi = {float(hi):g}; swap them."
+                )
+            ranges[key] = (lo, hi)
+        object.__setattr__(self, "ranges", MappingProxyType(dict(sorted(ranges.items()))))
 
     def _check_agents(self, state: tuple[str, ...]) -> None:
         if not is_list_like(self.agents):
@@ -142,10 +172,26 @@ class Network:
                 )
             index[agent.name] = k
         self._check_symbol_names(state, index)
+        used: set[str] = set()
         for k, agent in enumerate(agents):
             for m, j in enumerate(agent.neighbors):
                 if j not in index:
                     raise ModelError(f"agents[{k}].neighbors[{m}]", f"{j!r} is not an agent.")
+            for name in agent.parameter_names:
+                if name not in self.ranges:
+                    raise ModelError(
+                        f"agents[{k}]",
+                        f"agent {agent.name!r} uses the uncertain parameter {name!r}, which has "
+                        "no range in the network's parameters.",
+                    )
+                used.add(name)
+        for name in self.ranges:
+            if name not in used:
+                raise ModelError(
+                    f"parameters.{name}",
+                    f"a range is given for {name!r}, but no f, template or domain uses it; "
+                    "remove it or write it as a number.",
+                )
         object.__setattr__(self, "agents", agents)
 
     def _check_symbol_names(self, state: tuple[str, ...], index: Mapping[str, int]) -> None:
@@ -158,7 +204,7 @@ class Network:
                     f"the component name {c!r} clashes with the component "
                     f"{c!r} of agent {foreign[c]!r}; rename one of them.",
                 )
-        for key in self.parameters:
+        for key in [*self.parameters, *self.ranges]:
             if key in foreign:
                 raise ModelError(
                     f"parameters.{key}",
@@ -178,12 +224,14 @@ class Network:
         # rebuilt on demand, and the read-only parameter view is not picklable.
         state = {f: getattr(self, f) for f in self.__dataclass_fields__}
         state["parameters"] = dict(self.parameters)
+        state["ranges"] = dict(self.ranges)
         return state
 
     def __setstate__(self, state: dict[str, object]) -> None:
         for key, value in state.items():
             object.__setattr__(self, key, value)
         object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+        object.__setattr__(self, "ranges", MappingProxyType(dict(self.ranges)))
 
     def __len__(self) -> int:
         return len(self.agents)
@@ -211,6 +259,45 @@ class Network:
         """Agent names in order."""
         return tuple(a.name for a in self.agents)
 
+    @property
+    def is_robust(self) -> bool:
+        """Whether some parameter is uncertain (a range rather than a number)."""
+        return bool(self.ranges)
+
+    def realised(self, values: Mapping[str, Fraction]) -> Network:
+        """The network with each uncertain parameter fixed to its value in ``values``.
+
+        Every range must be given a value inside it; the result has no ranges, and its
+        f_i are those of the family at that parameter point.
+
+        Raises
+        ------
+        ModelError
+            Naming ``parameters.<name>`` for a missing, unknown or out-of-range value.
+        """
+        fixed: dict[str, Fraction] = {}
+        for key, value in values.items():
+            if key not in self.ranges:
+                known = ", ".join(self.ranges) or "none"
+                raise ModelError(
+                    f"parameters.{key}",
+                    f"{key!r} is not an uncertain parameter of network {self.name!r} "
+                    f"(uncertain: {known}).",
+                )
+            exact = to_exact(value, f"parameters.{key}")
+            lo, hi = self.ranges[key]
+            if not lo <= exact <= hi:
+                raise ModelError(
+                    f"parameters.{key}",
+                    f"the value {float(exact):g} is outside the range "
+                    f"[{float(lo):g}, {float(hi):g}].",
+                )
+            fixed[key] = exact
+        for key in self.ranges:
+            if key not in fixed:
+                raise ModelError(f"parameters.{key}", f"no value is given for {key!r}.")
+        return _realise(self, fixed)
+
     def lambda_of(self, agent: Agent | str) -> Fraction | None:
         """lambda(i): the agent's own value, else the network default (``None`` if neither)."""
         a = self.agent(agent) if isinstance(agent, str) else agent
@@ -234,3 +321,46 @@ class Network:
     def edges(self) -> list[tuple[str, str]]:
         """All edges (j, i) of the communication graph, grouped by the reading agent i."""
         return [(j, a.name) for a in self.agents for j in a.neighbors]
+
+
+def _substituted(
+    conditions: tuple[DomainCondition, ...], mapping: dict[sympy.Symbol, sympy.Expr]
+) -> list[DomainCondition]:
+    return [c.xreplace(mapping) for c in conditions]
+
+
+def _realise(network: Network, fixed: Mapping[str, Fraction]) -> Network:
+    """``network`` with the uncertain parameters replaced by the exact values ``fixed``."""
+    mapping: dict[sympy.Symbol, sympy.Expr] = {
+        symbol(k): sympy.Rational(v.numerator, v.denominator) for k, v in fixed.items()
+    }
+    templates: dict[int, PairwiseCoupling] = {}
+
+    def template(c: PairwiseCoupling) -> PairwiseCoupling:
+        if id(c) not in templates:
+            templates[id(c)] = PairwiseCoupling(
+                c.state,
+                c.pair.xreplace(mapping),
+                c.self_term.xreplace(mapping),
+                _substituted(c.domain, mapping),
+            )
+        return templates[id(c)]
+
+    agents = []
+    for agent in network.agents:
+        dyn = agent.dynamics
+        if isinstance(dyn, PairwiseCoupling):
+            new_dyn: ExplicitDynamics | PairwiseCoupling = template(dyn)
+        else:
+            new_dyn = ExplicitDynamics(dyn.f.xreplace(mapping), _substituted(dyn.domain, mapping))
+        agents.append(replace(agent, dynamics=new_dyn, parameters=()))
+    return Network(
+        name=network.name,
+        state=network.state,
+        agents=tuple(agents),
+        T=network.T,
+        tau=network.tau,
+        parameters={**network.parameters, **fixed},
+        lam=network.lam,
+        coupling=None if network.coupling is None else template(network.coupling),
+    )

@@ -5,7 +5,8 @@ The schema (names are a public contract)::
     name: ring4
     state: [x, y]
     horizon: {T: 1.0, tau: 0.25}
-    parameters: {k: 0.8}                  # optional
+    parameters: {k: 0.8, c: [0.9, 1.1]}  # optional; a range [lo, hi] (or {lo: .., hi: ..})
+                                          # makes the certificate hold for every value in it
     design: {lambda: 0.5}                 # optional
     coupling:                             # optional: f_i = self + sum_j pair
       pair: ["k*sin(x_j - x)", "k*sin(y_j - y)"]
@@ -51,7 +52,7 @@ from dynamics.errors import ModelError, SpecError
 from dynamics.expressions import expression_text, parse_condition, parse_expression
 from dynamics.network import Network, check_state
 from dynamics.numbers import format_exact, to_exact
-from dynamics.symbols import TEMPLATE_NEIGHBOR, neighbor_symbols, own_symbols
+from dynamics.symbols import TEMPLATE_NEIGHBOR, neighbor_symbols, own_symbols, symbol
 
 __all__ = [
     "EXAMPLE_PREFIX",
@@ -292,7 +293,19 @@ def _build(data: object) -> Network:
         raise ModelError(
             "parameters", f"expected a mapping from names to numbers, got {_kind(params_raw)}."
         )
-    params = {str(k): to_exact(v, f"parameters.{k}") for k, v in params_raw.items()}
+    params: dict[str, Fraction] = {}
+    ranges: dict[str, tuple[Fraction, Fraction]] = {}
+    for key, value in params_raw.items():
+        where = f"parameters.{key}"
+        check_identifier(key, where, "parameter name")
+        if isinstance(value, list | Mapping):
+            lo, hi = _range(value, where)
+            if lo < hi:
+                ranges[str(key)] = (lo, hi)
+            else:  # a range of one point is that number
+                params[str(key)] = lo
+        else:
+            params[str(key)] = to_exact(value, where)
     design = _mapping(top.get("design") or {}, "design", ("lambda",), ())
     names_raw = _list(top["agents"], "agents", "agents")
     agent_names = [a.get("name") if isinstance(a, Mapping) else None for a in names_raw]
@@ -307,7 +320,8 @@ def _build(data: object) -> Network:
                 f"agent name {agent_name!r} is already used by agents[{first_use[agent_name]}].",
             )
         first_use[str(agent_name)] = k
-    param_names = {k: _rational(v) for k, v in params.items()}
+    param_names: dict[str, sympy.Expr] = {k: _rational(v) for k, v in params.items()}
+    param_names.update({k: symbol(k) for k in ranges})
     coupling = None
     if top.get("coupling") is not None:
         raw = _mapping(top["coupling"], "coupling", _COUPLING_KEYS, ("pair",))
@@ -318,6 +332,7 @@ def _build(data: object) -> Network:
                 raw.get("self"),
                 parameters=params,
                 domain=raw.get("domain") or [],
+                uncertain=tuple(ranges),
             )
         except ModelError as exc:
             raise exc.within("coupling") from None
@@ -326,7 +341,9 @@ def _build(data: object) -> Network:
     for k, raw_agent in enumerate(names_raw):
         where = f"agents[{k}]"
         try:
-            agents.append(_build_agent(raw_agent, state, param_names, coupling, known, design))
+            agents.append(
+                _build_agent(raw_agent, state, param_names, coupling, known, design, tuple(ranges))
+            )
         except ModelError as exc:
             err = exc.within(where)
             name = raw_agent.get("name") if isinstance(raw_agent, Mapping) else None
@@ -342,7 +359,28 @@ def _build(data: object) -> Network:
         parameters=params,
         lam=None if design.get("lambda") is None else to_exact(design["lambda"], "design.lambda"),
         coupling=coupling,
+        ranges=ranges,
     )
+
+
+def _range(value: object, where: str) -> tuple[Fraction, Fraction]:
+    """An uncertain parameter's range, written ``[lo, hi]`` or ``{lo: .., hi: ..}``."""
+    if isinstance(value, Mapping):
+        spec = _mapping(value, where, ("lo", "hi"), ("lo", "hi"))
+        lo_raw, hi_raw = spec["lo"], spec["hi"]
+        names = (f"{where}.lo", f"{where}.hi")
+    else:
+        items = _list(value, where, "two numbers [lo, hi]")
+        if len(items) != 2:
+            raise ModelError(where, f"a range is [lo, hi], got a list of {len(items)} items.")
+        lo_raw, hi_raw = items
+        names = (f"{where}[0]", f"{where}[1]")
+    lo, hi = to_exact(lo_raw, names[0]), to_exact(hi_raw, names[1])
+    if lo > hi:
+        raise ModelError(
+            where, f"the range has lo = {float(lo):g} > hi = {float(hi):g}; write it as [lo, hi]."
+        )
+    return lo, hi
 
 
 def _str(value: object, where: str) -> str:
@@ -358,6 +396,7 @@ def _build_agent(
     coupling: PairwiseCoupling | None,
     known: frozenset[str],
     design: Mapping[str, Any],
+    uncertain: tuple[str, ...] = (),
 ) -> Agent:
     spec = _mapping(raw, "", _AGENT_KEYS, ("name", "x0", "v_max"))
     name = _str(spec["name"], "name")
@@ -410,6 +449,7 @@ def _build_agent(
         neighbors=tuple(neighbors),
         dynamics=dynamics,
         lam=None if lam is None else to_exact(lam, "lambda"),
+        parameters=uncertain if not isinstance(dynamics, PairwiseCoupling) else (),
     )
 
 
@@ -453,8 +493,12 @@ def network_to_mapping(network: Network) -> dict[str, Any]:
     """
     out: dict[str, Any] = {"name": network.name, "state": list(network.state)}
     out["horizon"] = {"T": format_exact(network.T), "tau": format_exact(network.tau)}
-    if network.parameters:
-        out["parameters"] = {k: format_exact(v) for k, v in network.parameters.items()}
+    if network.parameters or network.ranges:
+        values: dict[str, Any] = {k: format_exact(v) for k, v in network.parameters.items()}
+        values.update(
+            {k: [format_exact(lo), format_exact(hi)] for k, (lo, hi) in network.ranges.items()}
+        )
+        out["parameters"] = values
     if network.lam is not None:
         out["design"] = {"lambda": format_exact(network.lam)}
     if network.coupling is not None:

@@ -143,7 +143,17 @@ def _domain(
             for d, value in enumerate(ball.center):
                 c_lo[row, b, d], c_hi[row, b, d] = binary64_enclosure(value)
             r_lo[row, b], r_hi[row, b] = binary64_enclosure(ball.radius)
-    return BallDomain(c_lo, c_hi, r_lo, r_hi)
+    if not group.parameters:
+        return BallDomain(c_lo, c_hi, r_lo, r_hi)
+    boxes = np.empty((4, a, group.parameters))
+    for row, index in enumerate(rows):
+        for k, name in enumerate(group.parameter_names[index]):
+            lo, hi = network.ranges[name]
+            (boxes[0, row, k], boxes[2, row, k]), (boxes[3, row, k], boxes[1, row, k]) = (
+                binary64_enclosure(lo),
+                binary64_enclosure(hi),
+            )
+    return BallDomain(c_lo, c_hi, r_lo, r_hi, *boxes)
 
 
 def _agent_names(network: Network, index: int, label: str) -> str:

@@ -155,7 +155,7 @@ class CheckerConfirmation:
         agent = self.network.agents[claim.agent]
         blocks = [claim.agent, *(self.network.index(j) for j in agent.neighbors)]
         centers = [list(self.network.agents[b].x0) for b in blocks]
-        return root_box(centers, claim.radii)
+        return root_box(centers, claim.radii, self.programs.parameter_box(claim.agent))
 
 
 def _larger(a: flint.arb | None, b: flint.arb | None) -> flint.arb | None:

@@ -15,6 +15,7 @@ from fractions import Fraction
 import numpy as np
 
 from certify.kernel.interval_program import DOMAIN_FAULT, IntervalProgram
+from certify.numbers import binary64_enclosure
 from dynamics import DomainCondition, Network, expression_text
 
 __all__ = ["is_domain_fault", "undefined_message"]
@@ -23,6 +24,7 @@ __all__ = ["is_domain_fault", "undefined_message"]
 SAMPLES = 256
 
 _ADVICE = "shorten the horizon T or lower v_max so that the reach sets stay where f is defined."
+_ADVICE_RANGES = "narrow the parameter ranges so that f is defined for every value in them."
 
 
 def is_domain_fault(fault: str | None) -> bool:
@@ -30,9 +32,31 @@ def is_domain_fault(fault: str | None) -> bool:
     return fault is not None and DOMAIN_FAULT in fault
 
 
-def _candidates(centers: list[np.ndarray], radii: Sequence[float]) -> np.ndarray:
-    """Points of the product of balls: centre, axis ends, pseudo-random points inside."""
+def _candidates(
+    centers: list[np.ndarray], radii: Sequence[float], box: np.ndarray | None = None
+) -> np.ndarray:
+    """Points of the product of balls: centre, axis ends, pseudo-random points inside.
+
+    With uncertain parameters (``box``: rows lo, hi of the binary64 numbers inside P), each
+    state point is taken at the centre of P, at P's corners (the first points) and at
+    pseudo-random points of P.
+    """
     rng = np.random.default_rng(0)
+    states = _state_candidates(centers, radii, rng)
+    if box is None or not box.shape[1]:
+        return states
+    lo, hi = box
+    corners = [
+        np.where(np.array(bits, dtype=bool), hi, lo) for bits in np.ndindex(*([2] * lo.shape[0]))
+    ]
+    params = [0.5 * (lo + hi), *corners[:64]]
+    params += [lo + (hi - lo) * rng.random(lo.shape[0]) for _ in range(16)]
+    return np.array([np.concatenate([x, p]) for p in params for x in states])
+
+
+def _state_candidates(
+    centers: list[np.ndarray], radii: Sequence[float], rng: np.random.Generator
+) -> np.ndarray:
     centre = np.concatenate(centers)
     points = [centre]
     offset = 0
@@ -71,19 +95,37 @@ def undefined_message(
     """The refusal for agent ``index`` whose f is not shown to be defined on a set.
 
     ``radii`` are the radii of the balls (centred at the initial states) of the agent and of
-    its neighbours, in order; ``fault`` the label of the condition that was not proven.
+    its neighbours, in order; ``fault`` the label of the condition that was not proven. With
+    uncertain parameters the points range over P as well, and the message names the
+    parameter values where f fails.
     """
     agent = network.agents[index]
     blocks = [index, *(network.index(j) for j in agent.neighbors)]
     centers = [np.array([float(v) for v in network.agents[b].x0]) for b in blocks]
-    points = _candidates(centers, [float(r) for r in radii])
+    box = np.array(
+        [
+            [binary64_enclosure(network.ranges[p][0])[1] for p in agent.parameter_names],
+            [binary64_enclosure(network.ranges[p][1])[0] for p in agent.parameter_names],
+        ]
+    ).reshape(2, -1)
+    points = _candidates(centers, [float(r) for r in radii], box)
     conditions: tuple[DomainCondition, ...] = agent.domain
-    program = IntervalProgram([c.expr for c in conditions], agent.symbols)
+    symbols = agent.symbols + agent.parameter_symbols
+    program = IntervalProgram([c.expr for c in conditions], symbols)
     out = program.evaluate(points, points)
     head = f"Agent {agent.name!r}: f is not defined on {what}"
+    if agent.parameter_names:
+        head += " for every parameter value in its ranges"
+
+    def advice(c: DomainCondition) -> str:
+        used = c.expr.free_symbols
+        if not used & set(agent.parameter_symbols):
+            return _ADVICE
+        if used & set(agent.symbols):
+            return f"{_ADVICE_RANGES[:-1]}, or {_ADVICE}"
+        return _ADVICE_RANGES
 
     def at(p: np.ndarray, c: DomainCondition) -> str:
-        symbols = agent.symbols
         return ", ".join(
             f"{s} = {p[m]:.9g}" for m, s in enumerate(symbols) if s in c.expr.free_symbols
         )
@@ -94,12 +136,12 @@ def undefined_message(
         if bad.any():
             first = int(np.argmax(bad))
             p = points[first]
-            if first == 0:  # the centre: the initial states themselves
+            if first == 0 and not agent.parameter_names:  # the centre: the initial states
                 return (
                     f"{head}: {c.source} needs {c.text()}, which fails at the initial state "
                     f"({at(p, c)}); change x0 or f so that f is defined there."
                 )
-            return f"{head}: {c.source} needs {c.text()}, which fails at {at(p, c)}; {_ADVICE}"
+            return f"{head}: {c.source} needs {c.text()}, which fails at {at(p, c)}; {advice(c)}"
     for k, c in enumerate(conditions):
         # A quantity that must not vanish rarely vanishes at a sampled point (cos(x) at a pole
         # of tan is irrational); that it takes both signs on the set is shown instead.
@@ -109,6 +151,6 @@ def undefined_message(
             p, q = points[int(np.argmax(positive))], points[int(np.argmax(negative))]
             return (
                 f"{head}: {c.source} needs {c.text()}, but {expression_text(c.expr)} takes both "
-                f"signs there (at {at(p, c)} and at {at(q, c)}); {_ADVICE}"
+                f"signs there (at {at(p, c)} and at {at(q, c)}); {advice(c)}"
             )
     return f"{head}: {fault}, which cannot be shown there; {_ADVICE}"

@@ -46,14 +46,17 @@ def polish(
     radii: np.ndarray,
     starts: np.ndarray,
     max_iter: int = 60,
+    parameter_box: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """Locally maximise phi from ``starts`` (shape (A, m)) within each agent's balls.
 
-    ``centers`` has shape (A, blocks, n), ``radii`` shape (A, blocks). Returns the points
-    found (shape (A, m)); on solver failure the starts are returned unchanged.
+    ``centers`` has shape (A, blocks, n), ``radii`` shape (A, blocks); ``parameter_box``
+    (lo, hi), each of shape (A, P), bounds the uncertain parameters (the variables after
+    the states). Returns the points found (shape (A, m)); on solver failure the starts are
+    returned unchanged.
     """
     agents, blocks, n = centers.shape
-    m = blocks * n
+    m = starts.shape[1]
     phi, _ = _phi_function(problem, quantity)
     X = casadi.MX.sym("X", m, agents)
     has_u = quantity is not Quantity.M
@@ -69,8 +72,16 @@ def polish(
     g = casadi.vec(casadi.vertcat(*constraints))
     variables = casadi.vertcat(casadi.vec(X), casadi.vec(U)) if has_u else casadi.vec(X)
     x0 = starts.ravel()
+    lbx = np.full(m * agents, -np.inf)
+    ubx = np.full(m * agents, np.inf)
+    if parameter_box is not None and parameter_box[0].shape[1]:
+        sm = blocks * n
+        lbx.reshape(agents, m)[:, sm:] = parameter_box[0]
+        ubx.reshape(agents, m)[:, sm:] = parameter_box[1]
     if has_u:
         x0 = np.concatenate([x0, np.full(n * agents, 1 / np.sqrt(n))])
+        lbx = np.concatenate([lbx, np.full(n * agents, -np.inf)])
+        ubx = np.concatenate([ubx, np.full(n * agents, np.inf)])
     nlp = {"x": variables, "f": -casadi.sum2(values), "g": g}
     options: dict[str, Any] = {
         "ipopt.print_level": 0,
@@ -85,7 +96,7 @@ def polish(
     try:
         solver = casadi.nlpsol("polish", "ipopt", nlp, options)
         lbg = -np.inf * np.ones(g.shape[0])
-        result = solver(x0=x0, lbg=lbg, ubg=np.zeros(g.shape[0]))
+        result = solver(x0=x0, lbg=lbg, ubg=np.zeros(g.shape[0]), lbx=lbx, ubx=ubx)
     except RuntimeError:
         return starts
     sol = np.asarray(result["x"]).ravel()[: m * agents]

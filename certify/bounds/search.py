@@ -47,16 +47,37 @@ class SearchSettings:
 
 @dataclass(frozen=True)
 class BallDomain:
-    """Products of closed balls, one product per agent of a group.
+    """Products of closed balls, one product per agent of a group, times a parameter box.
 
     ``center_lo/center_hi`` have shape (A, blocks, n) and enclose the exact centres;
     ``radius_lo/radius_hi`` have shape (A, blocks) and enclose the exact radii.
+    ``param_lo/param_hi`` (shape (A, P)) enclose the box P of the agents' uncertain
+    parameters from outside, ``inner_lo/inner_hi`` are the binary64 numbers nearest to
+    its ends inside it (where points of the set are taken). Without parameters P = 0.
     """
 
     center_lo: np.ndarray
     center_hi: np.ndarray
     radius_lo: np.ndarray
     radius_hi: np.ndarray
+    param_lo: np.ndarray | None = None
+    param_hi: np.ndarray | None = None
+    inner_lo: np.ndarray | None = None
+    inner_hi: np.ndarray | None = None
+
+    @property
+    def state_variables(self) -> int:
+        """Number of state variables, blocks * n (the parameters follow them)."""
+        return int(self.center_lo.shape[1] * self.center_lo.shape[2])
+
+    def parameter_box(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(outer lo, outer hi, inner lo, inner hi), each of shape (A, P)."""
+        if self.param_lo is None:
+            empty = np.zeros((self.center_lo.shape[0], 0))
+            return empty, empty, empty, empty
+        assert self.param_hi is not None and self.inner_lo is not None  # noqa: S101
+        assert self.inner_hi is not None  # noqa: S101
+        return self.param_lo, self.param_hi, self.inner_lo, self.inner_hi
 
 
 @dataclass
@@ -83,14 +104,19 @@ def initial_boxes(domain: BallDomain) -> tuple[np.ndarray, np.ndarray]:
     lo = (c - rr).lo
     hi = (c + rr).hi
     a = lo.shape[0]
-    return lo.reshape(a, -1), hi.reshape(a, -1)
+    p_lo, p_hi, _, _ = domain.parameter_box()
+    return (
+        np.concatenate([lo.reshape(a, -1), p_lo], axis=1),
+        np.concatenate([hi.reshape(a, -1), p_hi], axis=1),
+    )
 
 
 def _misses(lo: np.ndarray, hi: np.ndarray, owner: np.ndarray, d: BallDomain) -> np.ndarray:
-    """Boxes that provably miss the product of balls of their agent."""
+    """Boxes that provably miss the product of balls of their agent (boxes lie in P)."""
     a_blocks, n = d.center_lo.shape[1], d.center_lo.shape[2]
-    blo = lo.reshape(-1, a_blocks, n)
-    bhi = hi.reshape(-1, a_blocks, n)
+    sm = d.state_variables
+    blo = lo[:, :sm].reshape(-1, a_blocks, n)
+    bhi = hi[:, :sm].reshape(-1, a_blocks, n)
     c = _iv(d.center_lo[owner], d.center_hi[owner])
     below = (_iv(blo) - c).lo  # box entirely above the centre by at least this
     above = (c - _iv(bhi)).lo
@@ -106,9 +132,12 @@ def _misses(lo: np.ndarray, hi: np.ndarray, owner: np.ndarray, d: BallDomain) ->
 
 
 def _project(points: np.ndarray, owner: np.ndarray, d: BallDomain) -> np.ndarray:
-    """Points moved radially into their agent's balls (approximately; verified later)."""
+    """Points moved radially into their agent's balls and into P (verified later)."""
     a_blocks, n = d.center_lo.shape[1], d.center_lo.shape[2]
-    p = points.reshape(-1, a_blocks, n).copy()
+    sm = d.state_variables
+    _, _, in_lo, in_hi = d.parameter_box()
+    params = np.minimum(np.maximum(points[:, sm:], in_lo[owner]), in_hi[owner])
+    p = points[:, :sm].reshape(-1, a_blocks, n).copy()
     c = 0.5 * (d.center_lo[owner] + d.center_hi[owner])
     r = d.radius_lo[owner] * (1 - 1e-9)
     v = p - c
@@ -116,20 +145,24 @@ def _project(points: np.ndarray, owner: np.ndarray, d: BallDomain) -> np.ndarray
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         scale = np.where(norm > r, r / np.maximum(norm, 1e-300), 1.0)
     p = c + v * scale[..., None]
-    return np.asarray(p.reshape(points.shape))
+    return np.concatenate([p.reshape(points.shape[0], sm), params], axis=1)
 
 
 def _inside(points: np.ndarray, owner: np.ndarray, d: BallDomain) -> np.ndarray:
-    """Rigorous test that each point lies in the closed product of balls of its agent."""
+    """Rigorous test that each point lies in the closed product of balls of its agent and
+    its parameters in P (binary64 numbers between the inner ends lie in P)."""
     a_blocks, n = d.center_lo.shape[1], d.center_lo.shape[2]
-    p = points.reshape(-1, a_blocks, n)
+    sm = d.state_variables
+    _, _, in_lo, in_hi = d.parameter_box()
+    in_box = ((points[:, sm:] >= in_lo[owner]) & (points[:, sm:] <= in_hi[owner])).all(axis=1)
+    p = points[:, :sm].reshape(-1, a_blocks, n)
     diff = _iv(p) - _iv(d.center_lo[owner], d.center_hi[owner])
     sq = diff * diff
     s = ival.Interval(sq.lo[..., 0], sq.hi[..., 0])
     for k in range(1, n):
         s = s + ival.Interval(sq.lo[..., k], sq.hi[..., k])
     r = _iv(d.radius_lo[owner], d.radius_hi[owner])
-    return np.asarray((s.hi <= (r * r).lo).all(axis=1))
+    return np.asarray((s.hi <= (r * r).lo).all(axis=1) & in_box)
 
 
 def _entry_enclosures(
@@ -159,14 +192,15 @@ def _entry_enclosures(
     """
     full, values, n_entries = problem.programs(quantity)
     m = lo.shape[1]
+    sm = domain.state_variables
     blocks, n = domain.center_lo.shape[1], domain.center_lo.shape[2]
     nat = full.evaluate(lo, hi)
     c = 0.5 * (lo + hi)
     c = np.minimum(np.maximum(c, lo), hi)
     at_c = values.evaluate(c, c)
     dx = _iv(lo, hi) - _iv(c)
-    centre = _iv(domain.center_lo[owner].reshape(-1, m), domain.center_hi[owner].reshape(-1, m))
-    offset = centre - _iv(c)  # C_b - c_b, per variable
+    centre = _iv(domain.center_lo[owner].reshape(-1, sm), domain.center_hi[owner].reshape(-1, sm))
+    offset = centre - _iv(c[:, :sm])  # C_b - c_b, per state variable
     radius_hi = domain.radius_hi[owner]
     e_lo = nat.lo[:, :n_entries].copy()  # box program: entries, gradients, (Hessian)
     e_hi = nat.hi[:, :n_entries].copy()
@@ -201,6 +235,9 @@ def _entry_enclosures(
             box_up, box_down, ball_up, ball_down = _linear_terms(
                 g_iv, dx, offset, radius_hi, blocks, n
             )
+            # The parameters' part of the linear term, over the box only.
+            up_terms.append(_parameter_term(g_iv, dx, sm, True))
+            down_terms.append(_parameter_term(g_iv, dx, sm, False))
             up = sum_up(np.stack([*up_terms, *np.minimum(box_up, ball_up).T], axis=1), axis=1)
             down = sum_down(
                 np.stack([*down_terms, *np.maximum(box_down, ball_down).T], axis=1), axis=1
@@ -241,6 +278,16 @@ def sum_down(x: np.ndarray, axis: int) -> np.ndarray:
     return -sum_up(-x, axis)
 
 
+def _parameter_term(g: ival.Interval, dx: ival.Interval, sm: int, upper: bool) -> np.ndarray:
+    """Bound of sum_v g_v (x_v - c_v) over the box's parameter sides (variables sm..)."""
+    if g.lo.shape[1] == sm:
+        return np.zeros(g.lo.shape[0])
+    lin = g[:, sm:] * dx[:, sm:]
+    if upper:
+        return sum_up(np.asarray(lin.hi), axis=1)
+    return sum_down(np.asarray(lin.lo), axis=1)
+
+
 def _linear_terms(
     g: ival.Interval,
     dx: ival.Interval,
@@ -252,9 +299,12 @@ def _linear_terms(
     """Per block: bounds of g.(x_b - c_b) over the box and over the ball, shape (B, blocks).
 
     Over the box: the interval sum of g_v dx_v. Over the ball B(C_b; R_b):
-    g_b.(C_b - c_b) +- R_b |g_b|.
+    g_b.(C_b - c_b) +- R_b |g_b|. Only the state variables (the first blocks * n) count.
     """
     batch = dx.lo.shape[0]
+    sm = blocks * n
+    if g.lo.shape[1] > sm:
+        g, dx = g[:, :sm], dx[:, :sm]
     lin_box = g * dx
     lin_off = g * offset
     sq = g * g
@@ -293,6 +343,7 @@ def _taylor_upper(
     r = np.maximum(np.abs(np.asarray(dx.lo)), np.abs(np.asarray(dx.hi)))
     g = ival.Interval(at_c.lo[:, 1 : 1 + m], at_c.hi[:, 1 : 1 + m])
     box_up, _, ball_up, _ = _linear_terms(g, dx, offset, radius_hi, blocks, n)
+    params = _parameter_term(g, dx, blocks * n, True)[:, None]
     pairs_u, pairs_v = np.triu_indices(m)
     rr = np.asarray((_iv(r[:, pairs_u]) * _iv(r[:, pairs_v])).hi)
     diagonal = pairs_u == pairs_v
@@ -300,7 +351,8 @@ def _taylor_upper(
     coeff = np.where(diagonal[None, :], 0.5 * np.maximum(h_hi, 0.0), h_mag)  # 0.5 x is exact
     quad = np.asarray((_iv(coeff) * _iv(rr)).hi)
     total = sum_up(
-        np.concatenate([at_c.hi[:, :1], np.minimum(box_up, ball_up), quad], axis=1), axis=1
+        np.concatenate([at_c.hi[:, :1], np.minimum(box_up, ball_up), params, quad], axis=1),
+        axis=1,
     )
     bad = nat.output_invalid[:, start:].any(axis=1) | at_c.invalid | np.isnan(total)
     return np.where(bad, np.inf, total)
@@ -617,7 +669,10 @@ def _polish_witnesses(
     from certify.bounds.polish import polish
 
     centers = 0.5 * (domain.center_lo + domain.center_hi)
-    points = polish(problem, quantity, centers, domain.radius_lo, witness)
+    _, _, in_lo, in_hi = domain.parameter_box()
+    points = polish(
+        problem, quantity, centers, domain.radius_lo, witness, parameter_box=(in_lo, in_hi)
+    )
     owner = np.arange(points.shape[0])
     offer(_project(points, owner, domain), owner)
 

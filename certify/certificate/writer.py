@@ -56,18 +56,34 @@ def _float(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def _cover(b: Bound) -> dict[str, Any]:
-    return {"domain_radii": [_exact(r) for r in b.radii], "tree": b.tree}
+_Box = dict[str, list[int | str]]
 
 
-def _bound(b: Bound) -> dict[str, Any]:
+def _cover(b: Bound, box: _Box) -> dict[str, Any]:
+    """A cover's record: its balls' radii, the parameter box it covers (if any), the tree."""
+    out: dict[str, Any] = {"domain_radii": [_exact(r) for r in b.radii]}
+    if box:
+        out["domain_parameters"] = box
+    out["tree"] = b.tree
+    return out
+
+
+def _bound(b: Bound, box: _Box) -> dict[str, Any]:
     return {
         "lower": b.lower,
         "upper": b.upper,
         "gap": _float(b.gap),
         "witness": list(b.witness),
         "boxes": b.boxes,
-        "cover": _cover(b),
+        "cover": _cover(b, box),
+    }
+
+
+def parameter_box(network: Network, agent: Agent) -> _Box:
+    """The ranges of the uncertain parameters of ``agent``, as the certificate writes them."""
+    return {
+        p: [_exact(network.ranges[p][0]), _exact(network.ranges[p][1])]
+        for p in agent.parameter_names
     }
 
 
@@ -104,8 +120,9 @@ def _agent_record(
     point: DesignPoint,
     check: DesignCheck,
     reach: ReachSets,
+    box: _Box,
 ) -> dict[str, Any]:
-    """Agent i's part of the certificate."""
+    """Agent i's part of the certificate (``box``: its parameter ranges, if any)."""
     a = data[i]
     mb = m_bold_float(data, i)
     mub = math.sqrt(sum(float(point.mu[(j, i)]) ** 2 for j in a.neighbors))
@@ -114,7 +131,7 @@ def _agent_record(
             "radius_start": _exact(reach.radii[i][k]),
             "rate": _exact(reach.rates[i][k]),
             "proof_radius": _exact(reach.proof_radii[i][k]),
-            "cover": _cover(reach.proofs[i][k]) if reach.proofs[i][k] is not None else None,
+            "cover": _cover(reach.proofs[i][k], box) if reach.proofs[i][k] is not None else None,
         }
         for k in range(reach.steps)
     ]
@@ -128,9 +145,9 @@ def _agent_record(
         "r": _exact(point.lam[i] * agent.v_max * point.dt),
         "reach": {"R": ab.reach.to_json(), "inflated": ab.inflated.to_json()},
         "reach_steps": steps,
-        "M": _bound(ab.M),
-        "L1": _bound(ab.L1),
-        "L2": _bound(ab.L2),
+        "M": _bound(ab.M, box),
+        "L1": _bound(ab.L1, box),
+        "L2": _bound(ab.L2, box),
         "M_bold": mb,
         "mu_bold": mub,
         "conditions": _conditions(check, agent.name),
@@ -152,7 +169,7 @@ def build_certificate(
     reach = bounds.reach
     T, tau = network.T, network.tau
     agents = [
-        _agent_record(i, agent, ab, data, point, check, reach)
+        _agent_record(i, agent, ab, data, point, check, reach, parameter_box(network, agent))
         for i, (agent, ab) in enumerate(zip(network.agents, bounds.agents, strict=True))
     ]
     mu = [
@@ -174,6 +191,13 @@ def build_certificate(
         "dt": _exact(point.dt),
         "ell": point.ell,
         "objective": objective,
+    }
+    if network.ranges:
+        # The claim holds for every parameter point of this box (and the spec says so too).
+        cert["parameter_ranges"] = {
+            k: {"lo": _exact(lo), "hi": _exact(hi)} for k, (lo, hi) in network.ranges.items()
+        }
+    cert |= {
         "reach_construction": {
             "kind": "growth-balls",
             "epsilon": _exact(reach.radii[0][0]),

@@ -1,7 +1,8 @@
 """Replay of recorded covers: every leaf box proven, every pruned box shown to miss the set.
 
 A cover is a bisection tree in preorder over the bounding box of a product of balls (one
-ball per variable block: the agent's, then each neighbour's): ``L`` is a leaf, ``P`` a
+ball per variable block: the agent's, then each neighbour's), times the box of the agent's
+uncertain parameters when it has any (their ranges, in the order of their names): ``L`` is a leaf, ``P`` a
 pruned box, ``<d>.`` a split of variable d at the midpoint of the box (left half first).
 The root box is the checker's own: each exact ball end rounded outward to binary64.
 
@@ -95,14 +96,20 @@ class CoverOutcome:
 
 
 def root_box(
-    centers: Sequence[Sequence[Fraction]], radii: Sequence[Fraction]
+    centers: Sequence[Sequence[Fraction]],
+    radii: Sequence[Fraction],
+    parameters: Sequence[tuple[Fraction, Fraction]] = (),
 ) -> tuple[list[float], list[float]]:
-    """The bounding box of the product of balls, each end rounded outward to binary64."""
+    """The bounding box of the product of balls times the parameter box, each end rounded
+    outward to binary64."""
     lo, hi = [], []
     for c, r in zip(centers, radii, strict=True):
         for x in c:
             lo.append(math.nextafter(float(x - r), -math.inf))
             hi.append(math.nextafter(float(x + r), math.inf))
+    for p_lo, p_hi in parameters:
+        lo.append(math.nextafter(float(p_lo), -math.inf))
+        hi.append(math.nextafter(float(p_hi), math.inf))
     return lo, hi
 
 
@@ -293,7 +300,8 @@ def _prove(
             if task.claim < 0:
                 outcomes[t].problem = "a norm bound is negative."
             continue
-        lo0, hi0 = root_box(centers, task.radii)
+        box = compiled.parameter_box(task.agent)
+        lo0, hi0 = root_box(centers, task.radii, box)
         try:
             lo, hi, pruned = leaves_of(task.tree, lo0, hi0)
         except MalformedCoverError as exc:
@@ -319,7 +327,7 @@ def _prove(
                 np.flatnonzero(keep),
                 lo[keep],
                 hi[keep],
-                [ball(x) for c in centers for x in c],
+                [ball(x) for c in centers for x in c] + [flint.arb(0)] * len(box),
                 [ball(r) for r in task.radii],
             )
         )

@@ -13,6 +13,9 @@ entry e of phi (:mod:`certify.check.quantities`) over X meet the balls:
 - **Taylor** (M only): phi(x) <= phi(c) + max grad phi(c).(x - c) + 1/2 (x - c)^T H(X) (x - c),
   the linear term as above and the quadratic one from |x_v - c_v| <= rad_v.
 
+Uncertain parameters are variables after the states with no ball: their part of the linear
+term is taken over the box alone.
+
 phi's upper bound then follows from the entries (:func:`certify.check.spectral.lambda_max_upper`).
 A form that needs a quantity which is not finite on a box (a derivative that does not exist
 at a kink of ``abs``, a singular expression) gives no bound there; the others still may.
@@ -58,7 +61,8 @@ class BoxBatch:
     lo, hi
         Float arrays (B, m): the boxes.
     centers
-        Object array (B, m): the exact centre C of the ball of each variable's block.
+        Object array (B, m): the exact centre C of the ball of each variable's block (0 for
+        the parameters, which have no ball).
     radii
         Object array (B, blocks): the ball radii R_b.
     """
@@ -115,6 +119,10 @@ def _linear_max(g: list[ArbArray], batch: BoxBatch, n: int, blocks: int, upper: 
             term[:] = [-smaller(-x.lower(), -y) for x, y in zip(box_term, ball_term, strict=True)]
         total = term if total is None else total + term
     assert total is not None  # noqa: S101 - at least one block
+    # The parameters' sides: the linear term over the box only.
+    for v in range(blocks * n, len(g)):
+        lin = g[v] * batch.dx[v]
+        total = total + map_arb(_upper if upper else _lower, lin)
     return total
 
 

@@ -18,6 +18,7 @@ if every condition is proven on it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from fractions import Fraction
 from functools import lru_cache
 
 import sympy
@@ -36,23 +37,29 @@ __all__ = [
 ]
 
 
-def canonical_symbols(n: int, degree: int) -> tuple[sympy.Symbol, ...]:
-    """The variables of a bound: ``o0..`` for the own state, ``n{k}_{c}`` for neighbour k."""
+def canonical_symbols(n: int, degree: int, parameters: int = 0) -> tuple[sympy.Symbol, ...]:
+    """The variables of a bound: ``o0..`` for the own state, ``n{k}_{c}`` for neighbour k,
+    then ``p0..`` for the agent's uncertain parameters in the order of their names."""
     own = [sympy.Symbol(f"o{c}", real=True) for c in range(n)]
     nbr = [sympy.Symbol(f"n{k}_{c}", real=True) for k in range(degree) for c in range(n)]
-    return tuple(own + nbr)
+    par = [sympy.Symbol(f"p{k}", real=True) for k in range(parameters)]
+    return tuple(own + nbr + par)
+
+
+def _mapping(agent: Agent) -> dict[sympy.Symbol, sympy.Symbol]:
+    params = agent.parameter_symbols
+    canon = canonical_symbols(agent.n, len(agent.neighbors), len(params))
+    return dict(zip(agent.symbols + params, canon, strict=True))
 
 
 def canonical_f(agent: Agent) -> sympy.ImmutableMatrix:
     """f_i of ``agent`` in canonical variables (agents written alike give equal matrices)."""
-    canon = canonical_symbols(agent.n, len(agent.neighbors))
-    return sympy.ImmutableMatrix(agent.f.xreplace(dict(zip(agent.symbols, canon, strict=True))))
+    return sympy.ImmutableMatrix(agent.f.xreplace(_mapping(agent)))
 
 
 def canonical_domain(agent: Agent) -> tuple[DomainCondition, ...]:
     """The domain conditions of ``agent``'s f_i in canonical variables."""
-    canon = canonical_symbols(agent.n, len(agent.neighbors))
-    mapping = dict(zip(agent.symbols, canon, strict=True))
+    mapping = _mapping(agent)
     return tuple(c.xreplace(mapping) for c in agent.domain)
 
 
@@ -81,7 +88,9 @@ class QuantityPrograms:
     kind
         ``"M"``, ``"L1"`` or ``"L2"``.
     n, blocks
-        State dimension and number of variable blocks (1 + degree); m = n * blocks variables.
+        State dimension and number of variable blocks (1 + degree).
+    parameters
+        Number of uncertain parameters, the variables after the n * blocks states.
     entries
         The E entries (phi for M; the upper triangle of G for L), row by row.
     gradients
@@ -105,11 +114,12 @@ class QuantityPrograms:
     phi_and_gradient: ArbProgram | None
     domain: DomainPrograms | None
     trivial: bool
+    parameters: int = 0
 
     @property
     def m(self) -> int:
         """Number of variables."""
-        return self.n * self.blocks
+        return self.n * self.blocks + self.parameters
 
 
 @lru_cache(maxsize=256)
@@ -119,13 +129,18 @@ def quantity_programs(
     degree: int,
     kind: str,
     domain: tuple[DomainCondition, ...] = (),
+    parameters: int = 0,
 ) -> QuantityPrograms:
-    """Compile phi's entries and derivatives for ``kind`` of the canonical ``f``."""
-    syms = canonical_symbols(n, degree)
+    """Compile phi's entries and derivatives for ``kind`` of the canonical ``f``.
+
+    The Jacobian blocks of L_1 and L_2 are taken in the states only; the parameters are
+    variables of the supremum like the states.
+    """
+    syms = canonical_symbols(n, degree, parameters)
     if kind == "M":
         entries = [sum((e**2 for e in f), sympy.Integer(0))]
     else:
-        block = syms[:n] if kind == "L2" else syms[n:]
+        block = syms[:n] if kind == "L2" else syms[n : n * (degree + 1)]
         if not block:
             entries = [sympy.Integer(0)] * (n * (n + 1) // 2)
         else:
@@ -152,6 +167,7 @@ def quantity_programs(
         if domain
         else None,
         trivial=all(e == 0 for e in entries),
+        parameters=parameters,
     )
 
 
@@ -189,10 +205,18 @@ class AgentPrograms:
     def key(self, index: int) -> tuple[object, ...]:
         """Agents with equal keys have the same f on the same domain (one batch)."""
         f, domain = self._canonical(index)
-        return (f, domain, len(self.network.agents[index].neighbors))
+        agent = self.network.agents[index]
+        return (f, domain, len(agent.neighbors), len(agent.parameter_names))
 
     def programs(self, index: int, kind: str) -> QuantityPrograms:
         """The compiled programs of agent ``index``'s quantity ``kind``."""
         f, domain = self._canonical(index)
-        degree = len(self.network.agents[index].neighbors)
-        return quantity_programs(f, self.network.n, degree, kind, domain)
+        agent = self.network.agents[index]
+        return quantity_programs(
+            f, self.network.n, len(agent.neighbors), kind, domain, len(agent.parameter_names)
+        )
+
+    def parameter_box(self, index: int) -> list[tuple[Fraction, Fraction]]:
+        """The exact ranges of agent ``index``'s uncertain parameters, in variable order."""
+        network = self.network
+        return [network.ranges[p] for p in network.agents[index].parameter_names]

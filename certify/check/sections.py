@@ -1,12 +1,14 @@
 """The checks of a certificate, section by section, from its embedded spec and numbers.
 
 1. the SHA-256 of the embedded normalised spec; agents, x0, v_max, neighbours against it;
-   T, tau; dt = T / ell exactly and dt < tau;
+   the parameter box P of the uncertain parameters against it; T, tau; dt = T / ell exactly
+   and dt < tau;
 2. the reach sets: radii r_{k+1} = r_k + (rate_k + v_max) h exactly from r_0 = eps > 0, each
    step's rate proven over balls containing the step's sets by its recorded cover
    (sup |f_i| <= rate); R_i([0,T]) and the inflated set as stated (constant:ci);
 3. each bound's upper end over every box of its recorded cover (pruned boxes must miss the
-   set), and its lower end at its witness point;
+   set; with uncertain parameters every cover spans P too), and its lower end at its
+   witness point (whose parameters must lie in P);
 4. (deltat:interval), (dmax:interval) B1 and B2 exactly, with the stated slacks no larger
    than the true ones; (diameters:restrictions) on every edge, and hence every cycle
    product >= 1 (the potentials p_i = d_max(i)); r_i = lambda v_max dt.
@@ -34,7 +36,7 @@ from certify.check.quantities import AgentPrograms
 from certify.check.reading import ball, exact
 from certify.check.report import CheckReport
 from certify.check.witness import attained_phi
-from dynamics import Network, SpecError, network_from_mapping
+from dynamics import Agent, Network, SpecError, network_from_mapping
 
 __all__ = ["CoverProver", "check_sections", "spec_hash"]
 
@@ -195,6 +197,7 @@ def check_sections(cert: dict[str, Any], prover: CoverProver | None = None) -> C
         report.fail("", "agents", "the agents differ from the spec's (names or order).")
         return report
     index = {name: k for k, name in enumerate(network.names)}
+    _check_ranges(report, cert, network)
     _check_agents_fields(report, network, agents)
     if report.failures:
         return report
@@ -358,6 +361,8 @@ def _check_reach(
             stated = tuple(exact(x, "domain_radii") for x in cover.get("domain_radii", []))
             if stated != radii:
                 report.fail(spec_agent.name, label, "the cover is not over the proof balls.")
+                continue
+            if not _over_ranges(report, spec_agent, network, cover, label):
                 continue
             covers.add(
                 k,
@@ -572,6 +577,8 @@ def _check_bounds(
             ):
                 report.fail(agent.name, label, "the cover's domain does not contain the sets.")
                 continue
+            if not _over_ranges(report, agent, network, cover, label):
+                continue
             covers.add(
                 k,
                 label,
@@ -582,6 +589,63 @@ def _check_bounds(
             _check_witness(
                 report, covers.programs, k, label, lower, b.get("witness", []), centers, needed
             )
+
+
+def _over_ranges(
+    report: CheckReport, agent: Agent, network: Network, cover: dict[str, Any], label: str
+) -> bool:
+    """Whether the cover states exactly the spec's ranges of the agent's parameters.
+
+    The checker proves every cover over the spec's parameter box whatever the cover states;
+    a cover recorded over another box means the certificate was changed after it was made.
+    """
+    stated = cover.get("domain_parameters", {})
+    expected = {p: network.ranges[p] for p in agent.parameter_names}
+    ok = isinstance(stated, dict) and list(stated) == list(expected)
+    if ok:
+        for p, (lo, hi) in expected.items():
+            pair = stated[p]
+            if not (
+                isinstance(pair, list)
+                and len(pair) == 2
+                and exact(pair[0], "domain_parameters") == lo
+                and exact(pair[1], "domain_parameters") == hi
+            ):
+                ok = False
+    if not ok:
+        shown = {p: [float(lo), float(hi)] for p, (lo, hi) in expected.items()}
+        report.fail(
+            agent.name,
+            label,
+            f"the cover is over the parameter box {stated!r}, not the spec's ranges {shown}.",
+        )
+    return ok
+
+
+def _check_ranges(report: CheckReport, cert: dict[str, Any], network: Network) -> None:
+    """The stated parameter box P is the spec's (absent when every parameter is a number)."""
+    stated = cert.get("parameter_ranges")
+    if not network.ranges:
+        if stated is not None:
+            report.fail("", "parameter_ranges", "stated, but the spec has no parameter range.")
+        return
+    ok = isinstance(stated, dict) and list(stated) == list(network.ranges)
+    for p, (lo, hi) in network.ranges.items():
+        entry = stated.get(p) if isinstance(stated, dict) else None
+        if not (
+            ok
+            and isinstance(entry, dict)
+            and exact(entry.get("lo"), f"parameter_ranges.{p}.lo") == lo
+            and exact(entry.get("hi"), f"parameter_ranges.{p}.hi") == hi
+        ):
+            report.fail(
+                "",
+                "parameter_ranges",
+                f"the stated range of {p!r} is not the spec's [{float(lo):g}, {float(hi):g}].",
+            )
+            return
+    if not ok:
+        report.fail("", "parameter_ranges", "the stated ranges are not the spec's.")
 
 
 def _check_gap(
@@ -621,13 +685,20 @@ def _check_witness(
     agent = network.agents[k].name
     if lower <= 0:
         return
-    if len(witness) != n * len(centers):
+    box = programs.parameter_box(k)
+    if len(witness) != n * len(centers) + len(box):
         report.fail(agent, label, "the lower bound has no witness point.")
         return
     point = [exact(w, f"{label}.witness") for w in witness]
     for b, (c, r) in enumerate(zip(centers, radii, strict=True)):
         if sum((point[b * n + j] - c[j]) ** 2 for j in range(n)) > r * r:
             report.fail(agent, label, "the witness of the lower bound lies outside the set.")
+            return
+    for p, (p_lo, p_hi) in zip(point[n * len(centers) :], box, strict=True):
+        if not p_lo <= p <= p_hi:
+            report.fail(
+                agent, label, "the witness of the lower bound has a parameter outside its range."
+            )
             return
     phi = attained_phi(network, k, label, point, programs)
     if phi is None:

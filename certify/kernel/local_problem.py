@@ -43,36 +43,45 @@ class Quantity(Enum):
     L2 = "L2"
 
 
-def canonical_symbols(n: int, degree: int) -> tuple[sympy.Symbol, ...]:
-    """Canonical variables: own components ``_o0..``, then neighbour k's ``_n{k}_0..``."""
+def canonical_symbols(n: int, degree: int, parameters: int = 0) -> tuple[sympy.Symbol, ...]:
+    """Canonical variables: own components ``_o0..``, then neighbour k's ``_n{k}_0..``, then
+    the agent's uncertain parameters ``_p0..`` (in the order of their names)."""
     own = [sympy.Symbol(f"_o{c}", real=True) for c in range(n)]
     nbr = [sympy.Symbol(f"_n{k}_{c}", real=True) for k in range(degree) for c in range(n)]
-    return tuple(own + nbr)
+    par = [sympy.Symbol(f"_p{k}", real=True) for k in range(parameters)]
+    return tuple(own + nbr + par)
+
+
+def _canonical_mapping(agent: Agent) -> dict[sympy.Symbol, sympy.Symbol]:
+    params = agent.parameter_symbols
+    canon = canonical_symbols(agent.n, len(agent.neighbors), len(params))
+    return dict(zip(agent.symbols + params, canon, strict=True))
 
 
 def _canonical_f(agent: Agent, network: Network) -> sympy.ImmutableMatrix:
     n, degree = agent.n, len(agent.neighbors)
-    canon = canonical_symbols(n, degree)
+    params = agent.parameter_symbols
+    canon = canonical_symbols(n, degree, len(params))
+    renamed = dict(zip(params, canon[n + degree * n :], strict=True))
     if isinstance(agent.dynamics, PairwiseCoupling):
         coupling = agent.dynamics
-        own = coupling.self_term.xreplace(dict(zip(agent.own_symbols, canon[:n], strict=True)))
-        total = sympy.Matrix(own)
+        own_map = {**dict(zip(agent.own_symbols, canon[:n], strict=True)), **renamed}
+        total = sympy.Matrix(coupling.self_term.xreplace(own_map))
         template = neighbor_symbols(agent.state, "j")
         for k in range(degree):
-            mapping = dict(zip(agent.own_symbols, canon[:n], strict=True))
+            mapping = dict(own_map)
             mapping.update(zip(template, canon[n + k * n : n + (k + 1) * n], strict=True))
             total += coupling.pair.xreplace(mapping)
         return sympy.ImmutableMatrix(total)
-    return agent.f.xreplace(dict(zip(agent.symbols, canon, strict=True)))
+    return agent.f.xreplace(_canonical_mapping(agent))
 
 
 def _canonical_domain(agent: Agent) -> tuple[DomainCondition, ...]:
-    canon = canonical_symbols(agent.n, len(agent.neighbors))
-    mapping = dict(zip(agent.symbols, canon, strict=True))
+    mapping = _canonical_mapping(agent)
     return tuple(c.xreplace(mapping) for c in agent.domain)
 
 
-_Key = tuple[sympy.ImmutableMatrix, int, int, tuple[DomainCondition, ...]]
+_Key = tuple[sympy.ImmutableMatrix, int, int, tuple[DomainCondition, ...], int]
 _COMPILED: dict[_Key, dict[Quantity, tuple[IntervalProgram, IntervalProgram, int]]] = {}
 _FLOWS: dict[_Key, IntervalProgram] = {}
 
@@ -92,6 +101,10 @@ class LocalProblem:
     blocks
         For each agent, the network indices of its variable blocks (itself, then its
         neighbours in order), computed once here for every later stage.
+    parameters
+        Number of uncertain parameters (variables after the states).
+    parameter_names
+        For each agent, the names of its uncertain parameters, in variable order.
     """
 
     f: sympy.ImmutableMatrix
@@ -100,6 +113,8 @@ class LocalProblem:
     agents: list[int] = field(default_factory=list)
     domain: tuple[DomainCondition, ...] = ()
     blocks: dict[int, tuple[int, ...]] = field(default_factory=dict)
+    parameters: int = 0
+    parameter_names: dict[int, tuple[str, ...]] = field(default_factory=dict)
     _programs: dict[Quantity, tuple[IntervalProgram, IntervalProgram, int]] = field(
         default_factory=dict, repr=False
     )
@@ -111,7 +126,7 @@ class LocalProblem:
 
     @property
     def _key(self) -> _Key:
-        return (self.f, self.n, self.degree, self.domain)
+        return (self.f, self.n, self.degree, self.domain, self.parameters)
 
     def flow_program(self) -> IntervalProgram:
         """The interval program of f itself (n outputs), compiled once."""
@@ -122,14 +137,20 @@ class LocalProblem:
     @property
     def symbols(self) -> tuple[sympy.Symbol, ...]:
         """Canonical variables."""
-        return canonical_symbols(self.n, self.degree)
+        return canonical_symbols(self.n, self.degree, self.parameters)
+
+    @property
+    def state_variables(self) -> int:
+        """Number of state variables, (degree + 1) n; the parameters come after them."""
+        return self.n * (self.degree + 1)
 
     def entries(self, quantity: Quantity) -> list[sympy.Expr]:
         """The expressions whose ranges determine phi for ``quantity``."""
         syms = self.symbols
         if quantity is Quantity.M:
             return [sum((e**2 for e in self.f), sympy.Integer(0))]
-        block = syms[: self.n] if quantity is Quantity.L2 else syms[self.n :]
+        # The Lipschitz constants are in the states only; the parameters are searched over.
+        block = syms[: self.n] if quantity is Quantity.L2 else syms[self.n : self.state_variables]
         A = real_jacobian(self.f, list(block))
         G = A * A.T
         return [G[a, b] for a in range(self.n) for b in range(a, self.n)]
@@ -176,14 +197,22 @@ def group_agents(network: Network) -> list[LocalProblem]:
                     agent.n,
                     len(agent.neighbors),
                     domain=_canonical_domain(agent),
+                    parameters=len(agent.parameter_names),
                 )
         else:
             f = _canonical_f(agent, network)
             domain = _canonical_domain(agent)
             key = ("explicit", f, domain, len(agent.neighbors))
             if key not in groups:
-                groups[key] = LocalProblem(f, agent.n, len(agent.neighbors), domain=domain)
+                groups[key] = LocalProblem(
+                    f,
+                    agent.n,
+                    len(agent.neighbors),
+                    domain=domain,
+                    parameters=len(agent.parameter_names),
+                )
         groups[key].agents.append(index)
+        groups[key].parameter_names[index] = agent.parameter_names
         groups[key].blocks[index] = tuple(neighbor_blocks(network, index))
     return list(groups.values())
 
