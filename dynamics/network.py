@@ -128,7 +128,7 @@ class Network:
         if not isinstance(self.ranges, Mapping):
             raise ModelError("parameters", "expected a mapping from names to ranges (lo, hi).")
         ranges: dict[str, tuple[Fraction, Fraction]] = {}
-        for key, value in self.ranges.items():
+        for key, pair in self.ranges.items():
             where = f"parameters.{key}"
             check_identifier(key, where, "parameter name")
             if key in FUNCTIONS or key in state:
@@ -139,9 +139,10 @@ class Network:
                 )
             if key in params:
                 raise ModelError(where, f"the parameter {key!r} is both a number and a range.")
-            if not is_list_like(value) or len(value) != 2:  # type: ignore[arg-type]
-                raise ModelError(where, f"expected a range (lo, hi), got {value!r}.")
-            lo, hi = (to_exact(v, f"{where}.{e}") for v, e in zip(value, ("lo", "hi"), strict=True))  # type: ignore[arg-type]
+            items: tuple[object, ...] = tuple(pair) if is_list_like(pair) else ()
+            if len(items) != 2:
+                raise ModelError(where, f"expected a range (lo, hi), got {pair!r}.")
+            lo, hi = to_exact(items[0], f"{where}.lo"), to_exact(items[1], f"{where}.hi")
             if lo > hi:
                 raise ModelError(
                     where, f"the range has lo = {float(lo):g} > hi = {float(hi):g}; swap them."
@@ -264,11 +265,12 @@ class Network:
         """Whether some parameter is uncertain (a range rather than a number)."""
         return bool(self.ranges)
 
-    def realised(self, values: Mapping[str, Fraction]) -> Network:
+    def realised(self, values: Mapping[str, Fraction], inside: bool = True) -> Network:
         """The network with each uncertain parameter fixed to its value in ``values``.
 
-        Every range must be given a value inside it; the result has no ranges, and its
-        f_i are those of the family at that parameter point.
+        Every range must be given a value (inside it, unless ``inside`` is false: a plant
+        outside the certified family); the result has no ranges, and its f_i are those of
+        the family at that parameter point.
 
         Raises
         ------
@@ -286,7 +288,7 @@ class Network:
                 )
             exact = to_exact(value, f"parameters.{key}")
             lo, hi = self.ranges[key]
-            if not lo <= exact <= hi:
+            if inside and not lo <= exact <= hi:
                 raise ModelError(
                     f"parameters.{key}",
                     f"the value {float(exact):g} is outside the range "

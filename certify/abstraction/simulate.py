@@ -21,10 +21,12 @@ This is evidence, not proof: |v_i| is checked at sampled times along trajectorie
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from fractions import Fraction
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -38,13 +40,18 @@ __all__ = ["Simulation", "Violation", "simulate"]
 
 @dataclass(frozen=True)
 class Violation:
-    """A broken promise: which transition (with the run's seed), agent, what, by how much."""
+    """A broken promise: which transition (with the run's seed), agent, what, by how much.
+
+    ``parameters`` spells the plant's parameter point of the transition (empty when the
+    network has no uncertain parameters).
+    """
 
     transition: int
     agent: str
     kind: str
     value: float
     detail: str
+    parameters: str = ""
 
 
 @dataclass
@@ -61,6 +68,7 @@ class Simulation:
     min_reach_margin: float = math.inf
     violations: list[Violation] = field(default_factory=list)
     seconds: float = 0.0
+    points: list[dict[str, float]] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -166,14 +174,30 @@ class _BatchTask:
     seed: int
     adversarial: float
     steps: int
+    values: tuple[tuple[str, Fraction], ...] = ()
 
 
 def _run_batch(ab: Abstraction, task: _BatchTask) -> Simulation:
-    """One batch's observations (its own stream: ``default_rng([seed, index])``)."""
+    """One batch's observations (its own stream: ``default_rng([seed, index])``).
+
+    With a parameter point, the plant (and the controller, which knows it) is realised at
+    it; realised plants are kept with ``ab`` for the batches that share the point.
+    """
     part = Simulation(task.count, task.seed, 0)
     rng = np.random.default_rng([task.seed, task.index])
     boxes = _worker_boxes(ab)
-    _batch(ab, task.count, task.first, rng, task.adversarial, task.steps, part, boxes)
+    plant = ab
+    if task.values:
+        cache: dict[tuple[tuple[str, Fraction], ...], Abstraction]
+        cache = ab.__dict__.setdefault("_realised", {})
+        if task.values not in cache:
+            cache[task.values] = ab.realised(dict(task.values))
+        plant = cache[task.values]
+        part.points.append({k: float(v) for k, v in task.values})
+    _batch(plant, task.count, task.first, rng, task.adversarial, task.steps, part, boxes)
+    if task.values:
+        where = ", ".join(f"{k} = {float(v):.6g}" for k, v in task.values)
+        part.violations = [replace(v, parameters=where) for v in part.violations]
     return part
 
 
@@ -192,6 +216,7 @@ def _merge(result: Simulation, part: Simulation) -> None:
     result.integration_error = max(result.integration_error, part.integration_error)
     result.min_reach_margin = min(result.min_reach_margin, part.min_reach_margin)
     result.violations.extend(part.violations)
+    result.points.extend(p for p in part.points if p not in result.points)
 
 
 def simulate(
@@ -202,6 +227,7 @@ def simulate(
     steps: int = 200,
     batch: int = 2000,
     executor: Executor | None = None,
+    parameters: Mapping[str, Fraction] | None = None,
 ) -> Simulation:
     """Sample and integrate ``transitions`` closed-loop transitions; see the module doc.
 
@@ -209,19 +235,84 @@ def simulate(
     once), each batch with its own random stream derived from ``seed`` and its number, so
     the batches can run anywhere (``executor``, default this process) and the result is the
     same.
+
+    When the certified network has parameter ranges, each batch draws the plant's true
+    parameters: the corners of the box P first (at most 16), then uniform points of P
+    (at least 4 such batches when there are enough transitions); ``parameters`` fixes them
+    instead (values outside P are allowed: they test a plant the certificate does not
+    cover). The controller uses the realised values too.
     """
     start = time.perf_counter()
     result = Simulation(transitions, seed, 0)
     # At most about 50,000 states per batch keep the stored path (201 nodes) small.
     per_batch = max(1, min(batch, 50_000 // (len(ab.network.agents) * ab.network.n)))
+    draws = _parameter_points(ab, seed, parameters)
+    if len(draws) > 1:  # at least one batch per drawn point, of even sizes
+        count = max(-(-transitions // per_batch), min(transitions, len(draws)))
+        edges = [transitions * k // count for k in range(count + 1)]
+    else:
+        edges = [*range(0, transitions, per_batch), transitions]
+        count = len(edges) - 1
     tasks = [
-        _BatchTask(k, first, min(per_batch, transitions - first), seed, adversarial, steps)
-        for k, first in enumerate(range(0, transitions, per_batch))
+        _BatchTask(
+            k,
+            edges[k],
+            edges[k + 1] - edges[k],
+            seed,
+            adversarial,
+            steps,
+            draws[k] if k < len(draws) else _uniform_point(ab, seed, k),
+        )
+        for k in range(count)
+        if edges[k + 1] > edges[k]
     ]
+    if not ab.certified_network.ranges and parameters is None:
+        tasks = [replace(t, values=()) for t in tasks]
     for part in (executor or InProcess()).map(_run_batch, ab, tasks):
         _merge(result, part)
     result.seconds = time.perf_counter() - start
     return result
+
+
+_Point = tuple[tuple[str, Fraction], ...]
+
+#: Corners of the parameter box drawn at most, and uniform points after them.
+MAX_CORNERS = 16
+UNIFORM_DRAWS = 4
+
+
+def _parameter_points(
+    ab: Abstraction, seed: int, fixed: Mapping[str, Fraction] | None
+) -> list[_Point]:
+    """The plant's parameter points of the first batches (one each)."""
+    ranges = ab.certified_network.ranges
+    if fixed is not None:
+        return [tuple(sorted((k, Fraction(v)) for k, v in fixed.items()))]
+    if not ranges:
+        return [()]
+    names = list(ranges)
+    corners = [
+        tuple((k, ranges[k][b]) for k, b in zip(names, bits, strict=True))
+        for bits in itertools.product((0, 1), repeat=len(names))
+    ]
+    if len(corners) > MAX_CORNERS:
+        rng = np.random.default_rng([seed, 1 << 20])
+        chosen = rng.choice(len(corners), MAX_CORNERS, replace=False)
+        corners = [corners[int(c)] for c in sorted(chosen)]
+    return corners + [_uniform_point(ab, seed, len(corners) + k) for k in range(UNIFORM_DRAWS)]
+
+
+def _uniform_point(ab: Abstraction, seed: int, index: int) -> _Point:
+    """A uniform point of the parameter box, from the stream of batch ``index``."""
+    ranges = ab.certified_network.ranges
+    if not ranges:
+        return ()
+    rng = np.random.default_rng([seed, index, 1 << 20])
+    point = []
+    for k, (lo, hi) in ranges.items():
+        x = Fraction(float(lo + (hi - lo) * Fraction(float(rng.random()))))
+        point.append((k, min(max(x, lo), hi)))
+    return tuple(point)
 
 
 def _sample_starts(

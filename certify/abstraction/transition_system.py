@@ -22,7 +22,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from typing import Any
 
@@ -55,6 +55,20 @@ class AbstractionError(ValueError):
     """The certificate cannot be turned into an abstraction (a field is missing or wrong)."""
 
 
+def midpoints(network: Network) -> dict[str, Fraction]:
+    """The midpoint of every parameter range of ``network`` (its nominal plant)."""
+    return {k: (lo + hi) / 2 for k, (lo, hi) in network.ranges.items()}
+
+
+def realise_network(family: Network, values: Mapping[str, Fraction]) -> Network:
+    """``family`` at parameter point ``values``, which may lie outside its ranges."""
+    if not family.ranges:
+        if values:
+            family.realised(values)  # names no range: raises, naming the parameter
+        return family
+    return family.realised(values, inside=False)
+
+
 @dataclass
 class Abstraction:
     """Cell decompositions, reference points and lazy post sets of every agent.
@@ -62,7 +76,14 @@ class Abstraction:
     Attributes
     ----------
     network
-        The network of the certificate's embedded spec.
+        The plant: the network of the certificate's embedded spec, with each uncertain
+        parameter fixed at its realised value (the controller knows its own plant after
+        calibration, so the feedback law and the post sets use the same values).
+    family
+        The network as certified, with its parameter ranges (equal to ``network`` when
+        every parameter is a number).
+    parameters
+        The realised values of the family's uncertain parameters (empty without ranges).
     dt
         The time step.
     lam, d_max, r
@@ -81,22 +102,86 @@ class Abstraction:
     enclosure_steps: int = 128
     verdict: str = ""
     _refs: list[dict[Cell, Point]] = field(default_factory=list, repr=False)
+    family: Network | None = field(default=None, repr=False)
+    parameters: Mapping[str, Fraction] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.family is None:
+            self.family = self.network
+
+    @property
+    def certified_network(self) -> Network:
+        """The network with its ranges (:attr:`family`)."""
+        assert self.family is not None  # noqa: S101 - set in __post_init__
+        return self.family
+
+    def realised(self, values: Mapping[str, Fraction]) -> Abstraction:
+        """The same discretization driving the plant at parameter point ``values``.
+
+        Values outside the certified ranges are allowed (a test of what happens when the
+        plant is not in the certified family); the cells and reference points are shared.
+
+        Raises
+        ------
+        dynamics.ModelError
+            For a name that is not an uncertain parameter, or a missing value.
+        """
+        family = self.certified_network
+        plant = realise_network(family, values)
+        return replace(
+            self, network=plant, flows=AgentFlows(plant), parameters=dict(values), _refs=self._refs
+        )
+
+    def with_plant(self, plant: Network) -> Abstraction:
+        """The same discretization driving another plant with the same agents and graph.
+
+        Raises
+        ------
+        AbstractionError
+            When ``plant`` differs in its state, agents, neighbours or input bounds.
+        """
+        own = self.certified_network
+        if plant.state != own.state or plant.names != own.names:
+            raise AbstractionError(
+                "The plant's state or agents differ from the certificate's spec "
+                f"(state {list(plant.state)}, {len(plant)} agents)."
+            )
+        for a, b in zip(plant.agents, own.agents, strict=True):
+            if a.neighbors != b.neighbors or a.v_max != b.v_max:
+                raise AbstractionError(
+                    f"Agent {a.name!r} of the plant has other neighbours or another v_max than "
+                    "in the certificate's spec."
+                )
+        base = replace(self, network=plant, family=plant, parameters={})
+        return (
+            base.realised(midpoints(plant))
+            if plant.ranges
+            else replace(base, flows=AgentFlows(plant))
+        )
 
     def __getstate__(self) -> dict[str, object]:
         # Sent to worker processes without its compiled flows and cached reference points:
         # both are rebuilt there on demand.
-        skip = ("flows", "_refs", "_simulation_boxes")
+        skip = ("flows", "_refs", "_simulation_boxes", "_realised")
         return {k: v for k, v in self.__dict__.items() if k not in skip}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         tune_worker_memory()
         self.__dict__.update(state)
         self.flows = AgentFlows(self.network)
+        self.__dict__.pop("_realised", None)
         self._refs = [{} for _ in self.network.agents]
 
     @classmethod
-    def from_certificate(cls, cert: Mapping[str, Any] | CertificateRecord) -> Abstraction:
+    def from_certificate(
+        cls,
+        cert: Mapping[str, Any] | CertificateRecord,
+        parameters: Mapping[str, Fraction] | None = None,
+    ) -> Abstraction:
         """Build the abstraction that ``cert`` (a certificate or its record) describes.
+
+        With parameter ranges, the plant is realised at ``parameters`` (default: the
+        midpoint of every range).
 
         Raises
         ------
@@ -129,17 +214,22 @@ class Abstraction:
                     rec.reach_center, rec.reach_radius, min(inner, rec.reach_radius), d_max[-1]
                 )
             )
-        return cls(
+        out = cls(
             network,
             dt,
             tuple(lam),
             tuple(d_max),
             tuple(r),
             tuple(cells),
-            AgentFlows(network),
+            AgentFlows(network) if not network.ranges else None,  # type: ignore[arg-type]
             verdict=record.verdict,
             _refs=[{} for _ in network.agents],
         )
+        if network.ranges:
+            return out.realised(parameters if parameters is not None else midpoints(network))
+        if parameters:
+            network.realised(parameters)  # names no range: raises, naming the parameter
+        return out
 
     # -- cells -----------------------------------------------------------------------------
 

@@ -75,7 +75,8 @@ class BallDomain:
         if self.param_lo is None:
             empty = np.zeros((self.center_lo.shape[0], 0))
             return empty, empty, empty, empty
-        assert self.param_hi is not None and self.inner_lo is not None  # noqa: S101
+        assert self.param_hi is not None  # noqa: S101 - all four are given together
+        assert self.inner_lo is not None  # noqa: S101
         assert self.inner_hi is not None  # noqa: S101
         return self.param_lo, self.param_hi, self.inner_lo, self.inner_hi
 
@@ -235,9 +236,9 @@ def _entry_enclosures(
             box_up, box_down, ball_up, ball_down = _linear_terms(
                 g_iv, dx, offset, radius_hi, blocks, n
             )
-            # The parameters' part of the linear term, over the box only.
-            up_terms.append(_parameter_term(g_iv, dx, sm, True))
-            down_terms.append(_parameter_term(g_iv, dx, sm, False))
+            if m > sm:  # the parameters' part of the linear term, over the box only
+                up_terms.append(_parameter_term(g_iv, dx, sm, True))
+                down_terms.append(_parameter_term(g_iv, dx, sm, False))
             up = sum_up(np.stack([*up_terms, *np.minimum(box_up, ball_up).T], axis=1), axis=1)
             down = sum_down(
                 np.stack([*down_terms, *np.maximum(box_down, ball_down).T], axis=1), axis=1
@@ -343,7 +344,7 @@ def _taylor_upper(
     r = np.maximum(np.abs(np.asarray(dx.lo)), np.abs(np.asarray(dx.hi)))
     g = ival.Interval(at_c.lo[:, 1 : 1 + m], at_c.hi[:, 1 : 1 + m])
     box_up, _, ball_up, _ = _linear_terms(g, dx, offset, radius_hi, blocks, n)
-    params = _parameter_term(g, dx, blocks * n, True)[:, None]
+    params = [_parameter_term(g, dx, blocks * n, True)[:, None]] if m > blocks * n else []
     pairs_u, pairs_v = np.triu_indices(m)
     rr = np.asarray((_iv(r[:, pairs_u]) * _iv(r[:, pairs_v])).hi)
     diagonal = pairs_u == pairs_v
@@ -351,7 +352,7 @@ def _taylor_upper(
     coeff = np.where(diagonal[None, :], 0.5 * np.maximum(h_hi, 0.0), h_mag)  # 0.5 x is exact
     quad = np.asarray((_iv(coeff) * _iv(rr)).hi)
     total = sum_up(
-        np.concatenate([at_c.hi[:, :1], np.minimum(box_up, ball_up), params, quad], axis=1),
+        np.concatenate([at_c.hi[:, :1], np.minimum(box_up, ball_up), *params, quad], axis=1),
         axis=1,
     )
     bad = nat.output_invalid[:, start:].any(axis=1) | at_c.invalid | np.isnan(total)

@@ -2,8 +2,9 @@
 
 A cover is a bisection tree in preorder over the bounding box of a product of balls (one
 ball per variable block: the agent's, then each neighbour's), times the box of the agent's
-uncertain parameters when it has any (their ranges, in the order of their names): ``L`` is a leaf, ``P`` a
-pruned box, ``<d>.`` a split of variable d at the midpoint of the box (left half first).
+uncertain parameters when it has any (their ranges, in the order of their names): ``L`` is
+a leaf, ``P`` a pruned box, ``<d>.`` a split of variable d at the midpoint of the box (left
+half first).
 The root box is the checker's own: each exact ball end rounded outward to binary64.
 
 :func:`prove_covers` verifies many covers at once. Covers of agents with the same canonical

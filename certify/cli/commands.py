@@ -13,6 +13,7 @@ import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from fractions import Fraction
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
 
@@ -30,7 +31,8 @@ from certify.cli.parser import DEMO_EXAMPLE, build_parser
 from certify.cluster import Executor, InProcess
 from certify.errors import ClusterLostError, ExitCode, NotCertifiableError, UsageError
 from certify.files import write_text_atomic
-from dynamics import Network, SpecError, example_names, load_network
+from dynamics import ModelError, Network, SpecError, example_names, load_network
+from dynamics.numbers import format_exact
 from reports import network_summary
 
 if TYPE_CHECKING:  # the producer is imported only by the commands that run it
@@ -317,22 +319,67 @@ def _read_json(path: Path, what: str = "certificate") -> Any:
         raise UsageError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}.") from None
 
 
-def _abstraction(path: Path) -> Any:
-    from certify.abstraction.transition_system import Abstraction, AbstractionError
+def _parameters(args: argparse.Namespace) -> dict[str, Fraction] | None:
+    """The values of ``--parameters`` (all occurrences), or None when not given."""
+    given = getattr(args, "parameters", None)
+    if not given:
+        return None
+    values: dict[str, Fraction] = {}
+    for part in given:
+        values.update(part)
+    return values
+
+
+def _abstraction(path: Path, args: argparse.Namespace | None = None) -> Any:
+    """The certificate's abstraction, realised at ``--parameters``, driving ``--plant``."""
+    from certify.abstraction.transition_system import Abstraction, AbstractionError, midpoints
 
     cert = _read_json(path)
+    values = _parameters(args) if args is not None else None
+    plant_spec = getattr(args, "plant", None)
     try:
-        return Abstraction.from_certificate(cert)
+        ab = Abstraction.from_certificate(cert, None if plant_spec else values)
+        if plant_spec:
+            plant = _load(plant_spec)
+            ab = ab.with_plant(plant)
+            if values is not None or plant.ranges:
+                ab = ab.realised(values if values is not None else midpoints(plant))
     except (AbstractionError, SpecError) as exc:
         raise UsageError(f"{path}: {exc}") from None
+    except ModelError as exc:
+        raise UsageError(f"--parameters: {exc.field}: {exc.message}") from None
+    return ab
+
+
+def _note_parameters(console: Any, ab: Any, values: dict[str, Fraction] | None) -> None:
+    """Say which plant is simulated when it is not the certified one."""
+    family = ab.certified_network
+    if values is not None:
+        outside = [
+            k
+            for k, v in values.items()
+            if k in family.ranges and not family.ranges[k][0] <= v <= family.ranges[k][1]
+        ]
+        if outside:
+            console.print(
+                f"[yellow]note[/yellow]: {', '.join(outside)} outside the certified range: this "
+                "plant is not covered by the certificate, violations are possible."
+            )
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from certify.abstraction.simulate import simulate
 
     path = Path(args.certificate)
-    ab = _abstraction(path)
+    ab = _abstraction(path, args)
     console = terminal()
+    values = _parameters(args)
+    _note_parameters(console, ab, values)
+    if args.plant:
+        console.print(
+            f"[yellow]note[/yellow]: simulating the plant {args.plant} under this certificate's "
+            "discretization; the certificate says nothing about a plant it was not made for."
+        )
     verdict = ab.verdict
     if verdict != "certified":
         console.print(
@@ -340,7 +387,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             "numbers anyway."
         )
     with _executor(args) as executor:
-        result = simulate(ab, args.transitions, args.seed, executor=executor)
+        result = simulate(ab, args.transitions, args.seed, executor=executor, parameters=values)
     net = ab.network
     console.print(
         f"simulated {result.transitions} closed-loop transitions of {net.name} "
@@ -355,6 +402,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         f"(integration error estimate {result.integration_error:.1e}); "
         f"smallest distance to the reach-ball boundary {result.min_reach_margin:.4g}"
     )
+    if ab.certified_network.ranges:
+        shown = "; ".join(
+            ", ".join(f"{k} = {v:.6g}" for k, v in p.items()) for p in result.points[:8]
+        )
+        more = f" and {len(result.points) - 8} more" if len(result.points) > 8 else ""
+        console.print(
+            f"plant parameters ({len(result.points)} point(s), the controller uses the same): "
+            f"{shown}{more}"
+        )
     if result.ok:
         console.print("[bold green]NO VIOLATION[/bold green]: every agent reached its target "
                       "cell with |v_i| < v_max(i), inside its reach set.")  # fmt: skip
@@ -365,12 +421,25 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     summary = ", ".join(f"{k}: {c}" for k, c in kinds.items())
     console.print(f"[bold red]{len(result.violations)} VIOLATION(S)[/bold red] ({summary})")
     for v in result.violations[:10]:
+        at = f" at {v.parameters}" if v.parameters else ""
         console.print(
-            f"  transition {v.transition}, agent {v.agent}: {v.kind} ({v.detail}: {v.value:.6g})"
+            f"  transition {v.transition}, agent {v.agent}{at}: {v.kind} "
+            f"({v.detail}: {v.value:.6g})"
         )
+    extra = "".join(
+        f" --{flag} {value}"
+        for flag, value in (
+            ("plant", getattr(args, "plant", None)),
+            (
+                "parameters",
+                ",".join(f"{k}={format_exact(v)}" for k, v in (values or {}).items()) or None,
+            ),
+        )
+        if value
+    )
     console.print(
         f"reproduce: certify simulate {path} --transitions {result.transitions} "
-        f"--seed {result.seed}"
+        f"--seed {result.seed}{extra}"
     )
     return ExitCode.NOT_CERTIFIED
 
@@ -378,7 +447,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _cmd_abstraction(args: argparse.Namespace) -> int:
     import json
 
-    ab = _abstraction(Path(args.certificate))
+    ab = _abstraction(Path(args.certificate), args)
     out = Path(args.output)
     if out.parent and not out.parent.exists():
         raise UsageError(f"-o {out}: the folder {out.parent} does not exist.")

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable, Mapping
+from fractions import Fraction
 from typing import Any, NoReturn
 
 from certify.errors import UsageError
@@ -45,6 +46,33 @@ def _positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
     return value
+
+
+def _parameter_values(text: str) -> dict[str, Fraction]:
+    """``k=0.75`` or ``k=0.75,c=1/3``: exact values (decimals and fractions as written)."""
+    values: dict[str, Fraction] = {}
+    for item in text.split(","):
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep or not name.isidentifier():
+            raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {item!r}")
+        try:
+            values[name] = Fraction(value.strip())
+        except (ValueError, ZeroDivisionError):
+            raise argparse.ArgumentTypeError(
+                f"the value of {name} must be a finite number, got {value!r}"
+            ) from None
+    return values
+
+
+def _add_parameters(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument(
+        "--parameters",
+        type=_parameter_values,
+        action="append",
+        metavar="NAME=VALUE",
+        help=f"fix uncertain parameters of the plant ({what}); repeat or separate by commas",
+    )
 
 
 def _add_cluster(parser: argparse.ArgumentParser) -> None:
@@ -226,6 +254,12 @@ def _add_simulate(sub: Any, handlers: Mapping[str, Handler]) -> None:
         "--transitions", type=_positive_int, default=1000, help="transitions (default 1000)"
     )
     sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    _add_parameters(sim, "default: corners of the ranges, then uniform draws")
+    sim.add_argument(
+        "--plant",
+        metavar="SPEC",
+        help="simulate this plant (same agents and graph) under the certificate's discretization",
+    )
     _add_cluster(sim)
     sim.set_defaults(run=handlers["simulate"])
 
@@ -267,6 +301,7 @@ def _add_abstraction(sub: Any, handlers: Mapping[str, Handler]) -> None:
         default=100_000,
         help="most configurations per agent enumerated with --explicit (default 100000)",
     )
+    _add_parameters(abst, "default: the midpoints of the ranges")
     _add_cluster(abst)
     abst.set_defaults(run=handlers["abstraction"])
 
