@@ -14,14 +14,16 @@ from pathlib import Path
 from typing import Any
 
 from certify.bounds.compute import BoundSettings, BoundsResult, compute_bounds
-from certify.certificate.writer import build_certificate
+from certify.certificate.writer import build_certificate, product_log10_states
 from certify.cluster import Executor
 from certify.design.conditions import AgentData, DesignCheck, DesignPoint, verify_design
 from certify.design.file import load_design
 from certify.design.program import DesignResult, agent_data, design_network
+from certify.errors import NotCertifiableError
 from dynamics import Network
+from dynamics.numbers import format_exact
 
-__all__ = ["Certification", "certify_network"]
+__all__ = ["Certification", "certify_network", "nominal_design"]
 
 
 @dataclass(frozen=True)
@@ -87,4 +89,49 @@ def certify_network(
     check = verify_design(point, data, network.tau)
     cert = build_certificate(network, bounds, data, point, check, objective, design, command)
     seconds["certificate"] = time.perf_counter() - clock
+    if network.ranges and design is not None:
+        clock = time.perf_counter()
+        try:
+            cert["nominal_design"] = nominal_design(
+                network, cert["product_log10_states"], settings, objective, rho, executor
+            )
+            cert["informative"].append("nominal_design")
+        except NotCertifiableError:  # the comparison is informative; the claim stands alone
+            pass
+        seconds["nominal"] = time.perf_counter() - clock
     return Certification(network, bounds, data, point, check, design, cert, seconds)
+
+
+def nominal_design(
+    network: Network,
+    log10_states: float,
+    settings: BoundSettings | None = None,
+    objective: str = "product",
+    rho: float | None = None,
+    executor: Executor | None = None,
+) -> dict[str, Any]:
+    """The optimal design of the nominal network (every range at its midpoint), for scale.
+
+    Returns the certificate's informative ``nominal_design`` record: the nominal values,
+    the design's ell and product state count, and log10 of how many times more states the
+    robust design has. The nominal numbers are not part of the claim (they are not checked).
+    """
+    values = {k: (lo + hi) / 2 for k, (lo, hi) in network.ranges.items()}
+    plant = network.realised(values)
+    bounds = compute_bounds(plant, settings, None, executor)
+    data = agent_data(
+        plant,
+        [Fraction(a.M.upper) for a in bounds.agents],
+        [Fraction(a.L1.upper) for a in bounds.agents],
+        [Fraction(a.L2.upper) for a in bounds.agents],
+        [a.reach.radius for a in bounds.agents],
+    )
+    point = design_network(plant, data, objective, rho).point
+    radii = [a.reach.radius for a in bounds.agents]
+    states = product_log10_states(plant, radii, list(point.d_max))
+    return {
+        "parameters": {k: format_exact(v) for k, v in values.items()},
+        "ell": point.ell,
+        "product_log10_states": states,
+        "log10_ratio": log10_states - states,
+    }

@@ -228,6 +228,7 @@ ALLOWED_INFORMATIVE = frozenset(
         "cycle_certificate",
         "design_search",
         "default_design",
+        "nominal_design",
     }
 )
 
