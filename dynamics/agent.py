@@ -1,4 +1,4 @@
-"""One agent of the network: its state, initial condition, input bound and drift f_i."""
+"""One agent of the network: its state, initial condition(s), input bound and drift f_i."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import sympy
 from dynamics.coupling import Dynamics, ExplicitDynamics, PairwiseCoupling, _check_symbols
 from dynamics.domain import DomainCondition, merge_conditions
 from dynamics.errors import ModelError
-from dynamics.numbers import is_list_like, to_exact
+from dynamics.numbers import format_exact, is_list_like, to_exact
 from dynamics.symbols import neighbor_symbols, own_symbols
 
 __all__ = ["Agent", "check_identifier"]
@@ -52,6 +52,10 @@ class Agent:
     lam
         Optional lambda(i) in (0, 1) of Theorem discretizations:for:planning; ``None`` uses
         the network's default.
+    x0_radius
+        Radius of the set of initial states: the agent starts anywhere in the closed ball
+        B(X_i0; x0_radius), and a certificate holds for every such start. An exact number
+        >= 0; 0 (the default) is the single initial state X_i0.
 
     Raises
     ------
@@ -66,6 +70,7 @@ class Agent:
     neighbors: tuple[str, ...]
     dynamics: Dynamics
     lam: Fraction | None = None
+    x0_radius: Fraction = Fraction(0)
 
     def __post_init__(self) -> None:
         check_identifier(self.name, "name", "agent name")
@@ -88,6 +93,14 @@ class Agent:
         if v_max <= 0:
             raise ModelError("v_max", f"must be positive, got {float(v_max):g}.")
         object.__setattr__(self, "v_max", v_max)
+        x0_radius = to_exact(self.x0_radius, "x0_radius")
+        if x0_radius < 0:
+            raise ModelError(
+                "x0_radius",
+                f"must be at least 0 (the radius of the ball of initial states), "
+                f"got {format_exact(x0_radius)}.",
+            )
+        object.__setattr__(self, "x0_radius", x0_radius)
         if not is_list_like(self.neighbors):
             raise ModelError(
                 "neighbors", f"expected a list of agent names, got {self.neighbors!r}."

@@ -14,6 +14,7 @@ The schema (names are a public contract)::
     agents:
       - name: a1
         x0: [0.0, 0.0]
+        x0_radius: 0.05                   # optional: start anywhere within 0.05 of x0
         v_max: 1.0
         neighbors: [a2, a4]               # optional, ordered
         f: ["k*(x_a2 - x)", "k*(y_a2 - y)"]   # optional when coupling is given
@@ -74,7 +75,7 @@ FORMATS = {".yaml": "yaml", ".yml": "yaml", ".json": "json", ".toml": "toml"}
 MAX_SPEC_BYTES = 64 * 1024 * 1024
 
 _TOP_KEYS = ("name", "state", "horizon", "parameters", "design", "coupling", "agents")
-_AGENT_KEYS = ("name", "x0", "v_max", "neighbors", "f", "domain", "lambda")
+_AGENT_KEYS = ("name", "x0", "x0_radius", "v_max", "neighbors", "f", "domain", "lambda")
 _COUPLING_KEYS = ("pair", "self", "domain")
 
 
@@ -402,6 +403,7 @@ def _build_agent(
             "f", "the agent has no f and the spec has no coupling template; give one of them."
         )
     lam = spec.get("lambda")
+    x0_radius = spec.get("x0_radius")
     return Agent(
         name=name,
         state=state,
@@ -410,6 +412,7 @@ def _build_agent(
         neighbors=tuple(neighbors),
         dynamics=dynamics,
         lam=None if lam is None else to_exact(lam, "lambda"),
+        x0_radius=Fraction(0) if x0_radius is None else to_exact(x0_radius, "x0_radius"),
     )
 
 
@@ -471,9 +474,11 @@ def network_to_mapping(network: Network) -> dict[str, Any]:
         entry: dict[str, Any] = {
             "name": agent.name,
             "x0": [format_exact(v) for v in agent.x0],
-            "v_max": format_exact(agent.v_max),
-            "neighbors": list(agent.neighbors),
         }
+        if agent.x0_radius != 0:  # absent when 0: specs without it normalise as before
+            entry["x0_radius"] = format_exact(agent.x0_radius)
+        entry["v_max"] = format_exact(agent.v_max)
+        entry["neighbors"] = list(agent.neighbors)
         if not (agent.uses_template and agent.dynamics == network.coupling):
             entry["f"] = [expression_text(e) for e in agent.f]
             if isinstance(agent.dynamics, ExplicitDynamics):

@@ -512,7 +512,7 @@ def bounds_to_json(result: BoundsResult) -> dict[str, object]:
         "reach": {
             "construction": "growth-balls",
             "steps": reach.steps,
-            "epsilon": str(reach.radii[0][0]),
+            "epsilon": str(reach.epsilon),
         },
         "seconds": round(result.seconds, 3),
         "agents": [

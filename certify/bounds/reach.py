@@ -1,11 +1,13 @@
 """Over-approximated reach sets: balls growing at each agent's speed bound (docs/theory.md).
 
-R_i([0, t]) = int B(X_i0; r_i(t)) with r_i(0) = eps and r_i growing at rate rho_i = M_i + v_max(i)
-on each of S equal steps of [0, T]. On step k the rates must be a post-fixed point: the
-rigorous bound of |f_i| over the balls the step ends with must not exceed M_{i,k}. Then
-while every agent is inside its ball, |dx_i/dt| <= rho_i, so no agent can be the first to
-leave (first-exit-time argument): the sets contain every trajectory under every admissible
-input. More steps reach longer horizons, each with its own enclosure.
+R_i([0, t]) = int B(X_i0; r_i(t)) with r_i(0) = eps + x0_radius(i) and r_i growing at rate
+rho_i = M_i + v_max(i) on each of S equal steps of [0, T]: the closed ball of initial states
+B(X_i0; x0_radius(i)) lies in the open ball of radius eps + x0_radius(i). On step k the rates
+must be a post-fixed point: the rigorous bound of |f_i| over the balls the step ends with must
+not exceed M_{i,k}. Then while every agent is inside its ball, |dx_i/dt| <= rho_i, so no agent
+can be the first to leave (first-exit-time argument): the sets contain every trajectory from
+every initial state under every admissible input. More steps reach longer horizons, each with
+its own enclosure.
 """
 
 from __future__ import annotations
@@ -26,7 +28,8 @@ from dynamics import Network
 
 __all__ = ["EPSILON", "ReachSets", "construct_reach_sets"]
 
-#: The initial radius eps > 0 of every reach set (exact: 2^-20).
+#: The margin eps > 0 of every reach set over its initial states (exact: 2^-20): r_i(0) is
+#: eps + x0_radius(i).
 EPSILON = Fraction(1, 2**20)
 
 #: bound(radii) -> per-agent rigorous upper bounds of |f_i| over balls of the given radii,
@@ -48,7 +51,7 @@ class ReachSets:
     centers
         X_i0 per agent.
     radii
-        radii[i][k] = r_i(t_k), k = 0..S, t_k = k T / S; r_i(0) = eps.
+        radii[i][k] = r_i(t_k), k = 0..S, t_k = k T / S; r_i(0) = eps + x0_radius(i).
     rates
         rates[i][k] = M_{i,k}, the verified speed bound of f_i on step k.
     v_max
@@ -61,6 +64,8 @@ class ReachSets:
         step k, so M_{j,k} is a post-fixed point (a bound over larger sets is one too).
     proofs
         proofs[i][k]: the proof object behind rates[i][k] (the cover), or None.
+    epsilon
+        The margin eps of the open balls over the closed balls of initial states.
     """
 
     centers: tuple[tuple[Fraction, ...], ...]
@@ -70,6 +75,7 @@ class ReachSets:
     T: Fraction
     proof_radii: tuple[tuple[Fraction, ...], ...] = ()
     proofs: tuple[tuple[Any, ...], ...] = ()
+    epsilon: Fraction = EPSILON
 
     @property
     def steps(self) -> int:
@@ -316,7 +322,7 @@ def construct_reach_sets(
     last: NotCertifiableError | None = None
     for s in tries:
         h = network.T / s
-        radii = [[EPSILON] for _ in network.agents]
+        radii = [[EPSILON + a.x0_radius] for a in network.agents]
         rates: list[list[Fraction]] = [[] for _ in network.agents]
         proof_radii: list[list[Fraction]] = [[] for _ in network.agents]
         proofs: list[list[Any]] = [[] for _ in network.agents]
@@ -340,6 +346,7 @@ def construct_reach_sets(
             T=network.T,
             proof_radii=tuple(tuple(r) for r in proof_radii),
             proofs=tuple(tuple(p) for p in proofs),
+            epsilon=EPSILON,
         )
     if last is None:  # pragma: no cover - tries is never empty
         raise NotCertifiableError("No reach-set enclosure was attempted.")

@@ -176,7 +176,7 @@ def build_certificate(
         "objective": objective,
         "reach_construction": {
             "kind": "growth-balls",
-            "epsilon": _exact(reach.radii[0][0]),
+            "epsilon": _exact(reach.epsilon),
             "steps": reach.steps,
         },
         "bounds_settings": {"tol": bounds.settings.tol, "max_boxes": bounds.settings.max_boxes},
