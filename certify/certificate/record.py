@@ -68,11 +68,16 @@ class ReachStepRecord:
 
 @dataclass(frozen=True)
 class AgentRecord:
-    """Everything the certificate states about one agent."""
+    """Everything the certificate states about one agent.
+
+    ``x0_radius`` is the radius of the closed ball of initial states around ``x0`` that the
+    certificate covers (0, a single initial state, when the certificate does not state it).
+    """
 
     index: int
     name: str
     x0: tuple[Fraction, ...]
+    x0_radius: Fraction
     v_max: Fraction
     lam: Fraction
     neighbors: tuple[str, ...]
@@ -158,6 +163,11 @@ class CertificateRecord:
     def n(self) -> int:
         """State dimension."""
         return len(self.state)
+
+    @property
+    def uncertain_start(self) -> bool:
+        """Whether some agent starts anywhere in a ball of positive radius around its x0."""
+        return any(a.x0_radius != 0 for a in self.agents)
 
     @property
     def certified(self) -> bool:
@@ -306,6 +316,7 @@ def _agent(rd: _Reader, index: int, obj: Any) -> AgentRecord:
             rd.exact(v, f"{where}.x0[{k}]")
             for k, v in enumerate(rd.items(g(obj, "x0", where), f"{where}.x0"))
         ),
+        x0_radius=rd.exact(obj.get("x0_radius", 0), f"{where}.x0_radius"),
         v_max=rd.exact(g(obj, "v_max", where), f"{where}.v_max"),
         lam=rd.exact(g(obj, "lambda", where), f"{where}.lambda"),
         neighbors=tuple(

@@ -118,9 +118,10 @@ def _agent_record(
         }
         for k in range(reach.steps)
     ]
-    return {
-        "name": agent.name,
-        "x0": [_exact(v) for v in agent.x0],
+    out: dict[str, Any] = {"name": agent.name, "x0": [_exact(v) for v in agent.x0]}
+    if agent.x0_radius != 0:  # absent when 0, so certificates of point starts are unchanged
+        out["x0_radius"] = _exact(agent.x0_radius)
+    return out | {
         "v_max": _exact(agent.v_max),
         "lambda": _exact(point.lam[i]),
         "neighbors": list(agent.neighbors),

@@ -1,8 +1,10 @@
 """The checks of a certificate, section by section, from its embedded spec and numbers.
 
-1. the SHA-256 of the embedded normalised spec; agents, x0, v_max, neighbours against it;
-   T, tau; dt = T / ell exactly and dt < tau;
-2. the reach sets: radii r_{k+1} = r_k + (rate_k + v_max) h exactly from r_0 = eps > 0, each
+1. the SHA-256 of the embedded normalised spec; agents, x0, x0_radius, v_max, neighbours
+   against it; T, tau; dt = T / ell exactly and dt < tau;
+2. the reach sets: radii r_{k+1} = r_k + (rate_k + v_max) h exactly from
+   r_0 = eps + x0_radius with eps > 0 (the open ball of radius r_0 contains the closed ball
+   of initial states), each
    step's rate proven over balls containing the step's sets by its recorded cover
    (sup |f_i| <= rate); R_i([0,T]) and the inflated set as stated (constant:ci);
 3. each bound's upper end over every box of its recorded cover (pruned boxes must miss the
@@ -279,6 +281,14 @@ def _check_agents_fields(
         x0 = tuple(exact(v, f"{name}.x0") for v in a.get("x0", []))
         if x0 != spec_agent.x0:
             report.fail(name, "x0", f"{a.get('x0')} differs from the spec's X_0.")
+        x0_radius = exact(a.get("x0_radius", 0), f"{name}.x0_radius")
+        if x0_radius != spec_agent.x0_radius:
+            report.fail(
+                name,
+                "x0_radius",
+                f"the agent's radius of initial states {a.get('x0_radius', 0)} differs from the "
+                f"spec's {spec_agent.x0_radius}.",
+            )
         if exact(a.get("v_max"), f"{name}.v_max") != spec_agent.v_max:
             report.fail(name, "v_max", f"{a.get('v_max')} differs from the spec.")
         if list(a.get("neighbors", [])) != list(spec_agent.neighbors):
@@ -314,12 +324,16 @@ def _check_reach(
                 spec_agent.name, "reach sets", f"{len(rows)} steps recorded, {steps} stated."
             )
             return zero, zero
-        r = [eps]
+        # The closed ball of initial states B(X_0; x0_radius) lies in the open growth ball.
+        r = [eps + spec_agent.x0_radius]
         rr, pr, cv = [], [], []
         for s, row in enumerate(rows):
             if exact(row["radius_start"], "radius_start") != r[-1]:
+                start = "eps + x0_radius" if s == 0 else "the end of the previous step"
                 report.fail(
-                    spec_agent.name, "reach sets", f"step {s} does not start at r = {r[-1]}."
+                    spec_agent.name,
+                    "reach sets",
+                    f"step {s} starts at r = {row['radius_start']}, not at {start} = {r[-1]}.",
                 )
             rate = exact(row["rate"], "rate")
             r.append(r[-1] + (rate + spec_agent.v_max) * h)
