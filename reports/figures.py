@@ -143,6 +143,8 @@ def _cells_2d(ax: Axes, a: AgentRecord, colour: str) -> None:
 def reach_figure(view: CertificateRecord, path: Path, extra: Sequence[str] = ()) -> Path | None:
     """Reach sets R_i([0,T]) with each x0, and cells at d_max for the spotlighted agents.
 
+    Agents with uncertain initial states also show their ball of initial states.
+
     2-D states are drawn in the plane, 3-D states projected onto the first two components,
     1-D states as intervals, one row per agent. Higher dimensions return None.
     """
@@ -158,6 +160,19 @@ def reach_figure(view: CertificateRecord, path: Path, extra: Sequence[str] = ())
     ax.add_collection(
         PatchCollection(discs, facecolor="#cfe2f3", edgecolor="#3d6f9e", linewidths=0.5, alpha=0.35)
     )
+    starts = [a for a in view.agents if a.x0_radius > 0]
+    for k, a in enumerate(starts):  # the balls of initial states, when uncertain
+        ax.add_patch(
+            Circle(
+                (float(a.x0[0]), float(a.x0[1])),
+                float(a.x0_radius),
+                facecolor="#1f3b57",
+                edgecolor="none",
+                alpha=0.3,
+                zorder=2,
+                label="initial states (x0_radius)" if k == 0 else None,
+            )
+        )
     xy = np.array([[float(a.x0[0]), float(a.x0[1])] for a in view.agents])
     ax.scatter(
         xy[:, 0], xy[:, 1], s=6 if len(xy) > 60 else 14, color="#1f3b57", zorder=3, label="$x_0$"
@@ -201,6 +216,9 @@ def _reach_1d(
     for row, a in enumerate(agents):
         c, r = float(a.x0[0]), float(a.reach_radius)
         ax.plot([c - r, c + r], [row, row], color="#3d6f9e", linewidth=3, alpha=0.5)
+        if a.x0_radius > 0:  # the interval of initial states, when uncertain
+            r0 = float(a.x0_radius)
+            ax.plot([c - r0, c + r0], [row, row], color="#1f3b57", linewidth=5, alpha=0.6)
         ax.plot([c], [row], "o", color="#1f3b57", markersize=3)
         if a in spot:
             colour = colours[spot.index(a)]

@@ -68,7 +68,10 @@ def network_summary(network: Network, max_agents: int = 20) -> Group:
         if _where(c.domain):
             head.add_row("  where", Text(_where(c.domain).strip().removeprefix("where ")))
     table = Table(show_lines=False, header_style="bold")
-    for col in ("agent", "x0", "v_max", "lambda", "neighbors", "f_i"):
+    # The radius of the initial states gets a column only when some agent has one.
+    radius = any(a.x0_radius != 0 for a in network.agents)
+    columns = ("agent", "x0", *(("x0_radius",) if radius else ()), "v_max", "lambda")
+    for col in (*columns, "neighbors", "f_i"):
         table.add_column(col, overflow="fold")
     shown = network.agents if max_agents <= 0 else network.agents[:max_agents]
     for agent in shown:
@@ -81,6 +84,7 @@ def network_summary(network: Network, max_agents: int = 20) -> Group:
         table.add_row(
             agent.name,
             "(" + ", ".join(format_number(v) for v in agent.x0) + ")",
+            *((format_number(agent.x0_radius),) if radius else ()),
             format_number(agent.v_max),
             "-" if lam is None else format_number(lam),
             ", ".join(agent.neighbors) or "(none)",

@@ -25,6 +25,7 @@ from reports.sections.common import (
     power10,
     rich,
     slack_cell,
+    x0_radius_text,
     x0_text,
 )
 
@@ -64,6 +65,10 @@ def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) ->
         "Upper bounds are rounded up and slacks down, so every printed number is still a valid "
         "claim; the percentage after a bound is its gap to a value attained at a point of the "
         "set (how tight it is). R is the radius of the reach ball R_i([0,T]) around x0.",
+        " The column x0 radius is the radius of the closed ball of initial states around x0 "
+        "that the certificate covers."
+        if view.uncertain_start
+        else "",
     )
     if view.objective != "given":
         paragraph(
@@ -72,9 +77,12 @@ def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) ->
             "construction: d_max is as large as the conditions allow, less a rounding margin "
             "of about one part in a million. A small slack here is expected, not a warning.",
         )
+    # The radius of the initial states gets a column only when some agent has one.
+    radius = view.uncertain_start
     bounds_rows: list[list[CellValue]] = [
         [
-            a.name, x0_text(a), exact_text(a.v_max, 4), exact_text(a.lam, 4),
+            a.name, x0_text(a), *([x0_radius_text(a)] if radius else []),
+            exact_text(a.v_max, 4), exact_text(a.lam, 4),
             up(a.reach_radius, 5), bound_cell(a.M), bound_cell(a.L1), bound_cell(a.L2),
         ]
         for a in shown
@@ -109,15 +117,25 @@ def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) ->
         ]
         for label, agg in (("min", min), ("median", statistics.median), ("max", max)):
             b = median_row(label, agg, bcols, ["up"] * 4)
-            bounds_rows.append([b[0], "", "", "", *b[1:]])
+            bounds_rows.append([b[0], *[""] * (4 if radius else 3), *b[1:]])
             d = median_row(label, agg, dcols, ["up", "up", "down", "near", "near"] + ["down"] * 3)
             cells_cell: str | Math = d[5] if d[5] == "–" else power10(float(d[5]))
             design_rows.append([*d[:5], cells_cell, *d[6:]])
     doc.add(
         Table.of(
-            ["agent", "x0", rich("v_max"), "λ", "R", "M (gap)", rich("L₁ (gap)"), rich("L₂ (gap)")],
+            [
+                "agent",
+                "x0",
+                *(["x0 radius"] if radius else []),
+                rich("v_max"),
+                "λ",
+                "R",
+                "M (gap)",
+                rich("L₁ (gap)"),
+                rich("L₂ (gap)"),
+            ],
             bounds_rows,
-            "llrrrrrr",
+            "llrrrrrrr" if radius else "llrrrrrr",
             caption="Bounds: rigorous upper ends with the gap to the attained lower ends.",
         )
     )

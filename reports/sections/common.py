@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import flint
 
 from certify.certificate.record import AgentRecord, CertificateRecord
+from dynamics import format_exact
 from reports.document import (
     Document,
     Inline,
@@ -15,7 +16,7 @@ from reports.document import (
     Paragraph,
     Text,
 )
-from reports.rounding import down, near, percent_up, up
+from reports.rounding import down, exact_text, near, percent_up, up
 
 __all__ = [
     "CONDITION_TEXT",
@@ -33,6 +34,7 @@ __all__ = [
     "power10",
     "rich",
     "slack_cell",
+    "x0_radius_text",
     "x0_text",
 ]
 
@@ -134,6 +136,12 @@ def x0_text(a: AgentRecord) -> str:
     return "(" + ", ".join(near(v, 5) for v in a.x0) + ")"
 
 
+def x0_radius_text(a: AgentRecord) -> str:
+    """The radius of the agent's initial states: exact, or rounded down (still covered)."""
+    text = exact_text(a.x0_radius, 6)
+    return down(a.x0_radius, 6) if text.startswith("≈") else text
+
+
 def bound_cell(b: object) -> str:
     from certify.certificate.record import BoundRecord
 
@@ -149,13 +157,19 @@ def slack_cell(a: AgentRecord, name: str) -> str:
 
 
 def agent_rows(view: CertificateRecord) -> tuple[list[str], list[list[str]]]:
-    """Header and rows of the full per-agent table (the CSV beside the report)."""
+    """Header and rows of the full per-agent table (the CSV beside the report).
+
+    The column ``x0_radius`` is there only when some agent has uncertain initial states.
+    """
+    radius = view.uncertain_start
     header = [
         "agent", "x0", "v_max", "lambda", "reach_radius",
         "M_upper", "M_lower", "M_gap", "L1_upper", "L1_lower", "L1_gap",
         "L2_upper", "L2_lower", "L2_gap", "M_bold", "mu_bold", "d_max", "r",
         "log10_cells", "slack_dt_interval", "slack_d_max_B1", "slack_d_max_B2",
     ]  # fmt: skip
+    if radius:
+        header.insert(2, "x0_radius")
     rows = []
     for a in view.agents:
         slacks = [a.condition(n).slack for n in ("dt_interval", "d_max_B1", "d_max_B2")]
@@ -174,4 +188,6 @@ def agent_rows(view: CertificateRecord) -> tuple[list[str], list[list[str]]]:
                 *("" if s is None else repr(s) for s in slacks),
             ]
         )  # fmt: skip
+        if radius:
+            rows[-1].insert(2, str(format_exact(a.x0_radius)))
     return header, rows

@@ -88,11 +88,16 @@ def cycles(doc: Document, view: CertificateRecord) -> None:
 
 def not_claimed(doc: Document, view: CertificateRecord) -> None:
     doc.heading(1, "What this certificate does not claim")
+    if view.uncertain_start:
+        dynamics = "f_i, neighbour list, x0, x0_radius or v_max"
+        start = "from every initial state within x0_radius of X_0 (and from no other)"
+    else:
+        dynamics, start = "f_i, neighbour list, x0 or v_max", "from the stated initial states"
     items = [
         "It holds only for the dynamics in the embedded spec (hash above). A change to any "
-        "f_i, neighbour list, x0 or v_max needs a new certificate.",
-        f"It covers the horizon [0, T] with T = {exact_text(view.T)} from the stated initial "
-        "states. The scheme is online: beyond T, re-certify from the states reached.",
+        f"{dynamics} needs a new certificate.",
+        f"It covers the horizon [0, T] with T = {exact_text(view.T)} {start}. The scheme is "
+        "online: beyond T, re-certify from the states reached.",
         "The free inputs must stay within the bounds |v_i(t)| ≤ v_max(i) at all times; the "
         "guarantee says nothing about agents that exceed them or that are disturbed by "
         "forces missing from f_i (no noise, delay or model error is accounted for).",

@@ -40,6 +40,14 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
             Code("certify check certificate.json"),
             ".",
         )
+        if view.uncertain_start:
+            paragraph(
+                doc,
+                "The initial states are uncertain: the certificate holds for every initial "
+                "state within x0_radius of X_0, that is for every agent i starting anywhere in "
+                "the closed ball of radius x0_radius(i) around its x0 (the radii are in the "
+                "bounds table below). The reach sets are grown from these balls.",
+            )
     else:
         paragraph(
             doc,
@@ -95,10 +103,11 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
                 ),
             )
         )
+    start = " from B(x0, x0_radius + ε)" if view.uncertain_start else ""
     rows += [
         (
             "reach sets",
-            f"growth balls, {view.steps} step(s), ε = {near(view.epsilon, 4)}",
+            f"growth balls{start}, {view.steps} step(s), ε = {near(view.epsilon, 4)}",
         ),
         ("bounds", f"branch and bound to gap {view.tol:g}, at most {view.max_boxes} boxes each"),
         ("spec SHA-256", (Code(view.spec_sha256),)),
