@@ -305,7 +305,11 @@ class Abstraction:
         return sets
 
     def initial_state(self) -> tuple[Cell, ...]:
-        """The product state of the cells containing every agent's x0."""
+        """The product state of the cells containing every agent's x0.
+
+        With uncertain initial states (x0_radius > 0) x0 is the centre of the agent's ball
+        of initial states, so this is one initial product state, not all of them.
+        """
         return tuple(d.locate(a.x0) for d, a in zip(self.cells, self.network.agents, strict=True))
 
     # -- export ----------------------------------------------------------------------------
