@@ -135,9 +135,10 @@ def _agent_record(
         }
         for k in range(reach.steps)
     ]
-    return {
-        "name": agent.name,
-        "x0": [_exact(v) for v in agent.x0],
+    out: dict[str, Any] = {"name": agent.name, "x0": [_exact(v) for v in agent.x0]}
+    if agent.x0_radius != 0:  # absent when 0, so certificates of point starts are unchanged
+        out["x0_radius"] = _exact(agent.x0_radius)
+    return out | {
         "v_max": _exact(agent.v_max),
         "lambda": _exact(point.lam[i]),
         "neighbors": list(agent.neighbors),
@@ -200,7 +201,7 @@ def build_certificate(
     cert |= {
         "reach_construction": {
             "kind": "growth-balls",
-            "epsilon": _exact(reach.radii[0][0]),
+            "epsilon": _exact(reach.epsilon),
             "steps": reach.steps,
         },
         "bounds_settings": {"tol": bounds.settings.tol, "max_boxes": bounds.settings.max_boxes},
