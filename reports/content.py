@@ -2,7 +2,8 @@
 
 Sections (one module each in :mod:`reports.sections`): verdict and summary, failures
 (rejected certificates), the theorem, per-agent tables, proof data for the tightest agent
-(and any named agent), the cycle condition, and what the certificate does not claim.
+(and any named agent), the cycle condition, what the certificate certifies and what it
+does not claim.
 Figures are referenced by file name; see :mod:`reports.figures`.
 """
 
@@ -14,7 +15,7 @@ from certify.certificate.record import CertificateRecord
 from reports.document import Document
 from reports.sections.agents import agent_tables
 from reports.sections.common import FULL_TABLE_LIMIT, ReportFigures, agent_rows, paragraph
-from reports.sections.cycles import cycles, not_claimed
+from reports.sections.cycles import claimed, cycles, not_claimed
 from reports.sections.proof import proof
 from reports.sections.summary import failures, summary
 from reports.sections.theorem import theorem
@@ -48,5 +49,6 @@ def build_document(
     for k, a in enumerate(spotlight_agents(view, agents)):
         proof(doc, view, a, tightest=k == 0)
     cycles(doc, view)
+    claimed(doc, view)
     not_claimed(doc, view)
     return doc

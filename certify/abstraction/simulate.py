@@ -318,23 +318,38 @@ def _uniform_point(ab: Abstraction, seed: int, index: int) -> _Point:
 def _sample_starts(
     ab: Abstraction, S: int, rng: np.random.Generator, hard: np.ndarray, boxes: _Boxes
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Each transition's start points x_i0 and reference points (with boxes)."""
+    """Each transition's start points x_i0 and reference points (with boxes).
+
+    When some agent's initial state is uncertain (x0_radius > 0), a quarter of the
+    non-adversarial transitions start the whole network in its initial sets: each x_i0
+    uniform in the closed ball B(X_i0; x0_radius(i)).
+    """
     N, n = len(ab.network.agents), ab.network.n
     centers = np.array([[float(x) for x in d.center] for d in ab.cells])
     X0 = np.empty((S, N, n))
     REF = np.empty((S, N, n))
     REF_LO = np.empty((S, N, n))
     REF_HI = np.empty((S, N, n))
+    radii = [float(a.x0_radius) for a in ab.network.agents]
+    initial = (~hard) & (rng.random(S) < 0.25) if any(radii) else np.zeros(S, dtype=bool)
     for i in range(N):
         d = ab.cells[i]
         u = _unit(rng, (S, n)) * (rng.random((S, 1)) ** (1 / n))
         pts = centers[i] + u * float(d.inner) * (1 - 1e-9)
+        starts = pts
+        if initial.any():  # (no draws otherwise: runs of point starts stay as they were)
+            x0 = np.array([float(x) for x in ab.network.agents[i].x0])
+            starts = x0 + _unit(rng, (S, n)) * (rng.random((S, 1)) ** (1 / n)) * radii[i]
         home = d.locate(d.center)
         for s in range(S):
-            cell = d.locate_float(tuple(float(x) for x in pts[s])) or home
-            if cell.layer != 0:
-                cell = home
-            X0[s, i] = _point_in_cell(ab, i, cell, rng, bool(hard[s]), boxes)
+            if initial[s]:
+                cell = d.locate_float(tuple(float(x) for x in starts[s])) or home
+                X0[s, i] = starts[s]
+            else:
+                cell = d.locate_float(tuple(float(x) for x in pts[s])) or home
+                if cell.layer != 0:
+                    cell = home
+                X0[s, i] = _point_in_cell(ab, i, cell, rng, bool(hard[s]), boxes)
             _, _, REF[s, i], REF_LO[s, i], REF_HI[s, i] = _cell_box(ab, i, cell, boxes)
     return X0, REF, REF_LO, REF_HI
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
 
@@ -158,6 +158,15 @@ class CertificateRecord:
     default_d_max: float | None
     default_log10_states: float | None
     default_log10_ratio: float | None
+    parameter_ranges: dict[str, tuple[Fraction, Fraction]] = field(default_factory=dict)
+    nominal_parameters: dict[str, Fraction] = field(default_factory=dict)
+    nominal_log10_states: float | None = None
+    nominal_log10_ratio: float | None = None
+
+    @property
+    def robust(self) -> bool:
+        """Whether the claim is for a family: some parameter is a range."""
+        return bool(self.parameter_ranges)
 
     @property
     def n(self) -> int:
@@ -441,4 +450,36 @@ def read_certificate(cert: Mapping[str, Any], source: str = "certificate") -> Ce
             if isinstance(default, Mapping) and "log10_ratio" in default
             else None
         ),
+        **_robust_fields(rd, cert),
     )
+
+
+def _robust_fields(rd: _Reader, cert: Mapping[str, Any]) -> dict[str, Any]:
+    """The parameter box and the nominal comparison of a robust certificate (else empty)."""
+    ranges: dict[str, tuple[Fraction, Fraction]] = {}
+    stated = cert.get("parameter_ranges") or {}
+    if not isinstance(stated, Mapping):
+        raise rd.fail("parameter_ranges", "expected a mapping from names to {lo, hi}.")
+    for k, entry in stated.items():
+        where = f"parameter_ranges.{k}"
+        ranges[str(k)] = (
+            rd.exact(rd.get(entry, "lo", where), f"{where}.lo"),
+            rd.exact(rd.get(entry, "hi", where), f"{where}.hi"),
+        )
+    nominal = cert.get("nominal_design")
+    if not isinstance(nominal, Mapping):
+        return {"parameter_ranges": ranges}
+    values = nominal.get("parameters") or {}
+    return {
+        "parameter_ranges": ranges,
+        "nominal_parameters": {
+            str(k): rd.exact(v, f"nominal_design.parameters.{k}") for k, v in values.items()
+        },
+        "nominal_log10_states": rd.real(
+            rd.get(nominal, "product_log10_states", "nominal_design"),
+            "nominal_design.product_log10_states",
+        ),
+        "nominal_log10_ratio": rd.real(
+            rd.get(nominal, "log10_ratio", "nominal_design"), "nominal_design.log10_ratio"
+        ),
+    }

@@ -32,6 +32,7 @@ __all__ = [
     "midpoint",
     "paragraph",
     "power10",
+    "ranges_text",
     "rich",
     "slack_cell",
     "x0_radius_text",
@@ -191,3 +192,11 @@ def agent_rows(view: CertificateRecord) -> tuple[list[str], list[list[str]]]:
         if radius:
             rows[-1].insert(2, str(format_exact(a.x0_radius)))
     return header, rows
+
+
+def ranges_text(view: CertificateRecord) -> str:
+    """The parameter box P, as ``k ∈ [0.7, 0.9], c ∈ [1, 2]``."""
+    return ", ".join(
+        f"{k} ∈ [{exact_text(lo)}, {exact_text(hi)}]"
+        for k, (lo, hi) in view.parameter_ranges.items()
+    )

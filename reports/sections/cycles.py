@@ -18,10 +18,11 @@ from reports.sections.common import (
     CYCLE_AGENTS,
     MAX_CYCLES,
     paragraph,
+    ranges_text,
     rich,
 )
 
-__all__ = ["cycles", "not_claimed"]
+__all__ = ["claimed", "cycles", "not_claimed"]
 
 
 def cycles(doc: Document, view: CertificateRecord) -> None:
@@ -86,6 +87,39 @@ def cycles(doc: Document, view: CertificateRecord) -> None:
     )
 
 
+def claimed(doc: Document, view: CertificateRecord) -> None:
+    """What the certificate certifies: the theorem's conclusion, for which models and starts."""
+    doc.heading(1, "What this certificate certifies")
+    family = (
+        f"for every parameter point p of the box P: {ranges_text(view)} (each bound is a "
+        "supremum over P too; the Lipschitz constants are in the states only)"
+        if view.robust
+        else "for the dynamics of the embedded spec"
+    )
+    start = (
+        "from every initial state within x0_radius(i) of X_0(i)"
+        if view.uncertain_start
+        else "from the stated initial states X_0"
+    )
+    items = [
+        f"The space-time discretization with Δt = {exact_text(view.dt)} and the cell diameters "
+        f"d_max(i) stated is well posed {family}, over [0, T] {start}: from every cell "
+        "configuration, agent i can move in one step Δt to every cell meeting the ball "
+        "B(χ_i(Δt); r_i) (planning:condition), with |v_i| < v_max(i).",
+        "Every trajectory under admissible inputs stays in the stated reach sets R_i "
+        "(growth balls, verified by a first-exit-time argument).",
+    ]
+    if view.robust:
+        items.append(
+            "Closed-loop validation (certify simulate) draws the plant's true parameters per "
+            "batch of transitions (the corners of P, then uniform points; --parameters fixes "
+            "them) and uses the same values in the feedback law and the post sets: the "
+            "controller is assumed to know its own plant after calibration. The certificate "
+            "guarantees that for every such p the feedback stays within v_max."
+        )
+    doc.bullets([rich(i) for i in items])
+
+
 def not_claimed(doc: Document, view: CertificateRecord) -> None:
     doc.heading(1, "What this certificate does not claim")
     if view.uncertain_start:
@@ -93,9 +127,14 @@ def not_claimed(doc: Document, view: CertificateRecord) -> None:
         start = "from every initial state within x0_radius of X_0 (and from no other)"
     else:
         dynamics, start = "f_i, neighbour list, x0 or v_max", "from the stated initial states"
+    family = (
+        f" (every model with {ranges_text(view)}, and no parameter outside these ranges)"
+        if view.robust
+        else ""
+    )
     items = [
-        "It holds only for the dynamics in the embedded spec (hash above). A change to any "
-        f"{dynamics} needs a new certificate.",
+        f"It holds only for the dynamics in the embedded spec (hash above){family}. A change "
+        f"to any {dynamics} needs a new certificate.",
         f"It covers the horizon [0, T] with T = {exact_text(view.T)} {start}. The scheme is "
         "online: beyond T, re-certify from the states reached.",
         "The free inputs must stay within the bounds |v_i(t)| ≤ v_max(i) at all times; the "

@@ -11,6 +11,7 @@ from reports.document import (
     Document,
     Figure,
     Inline,
+    Math,
     Strong,
     Table,
     Text,
@@ -21,6 +22,7 @@ from reports.sections.common import (
     ReportFigures,
     paragraph,
     power10,
+    ranges_text,
     rich,
 )
 
@@ -40,6 +42,14 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
             Code("certify check certificate.json"),
             ".",
         )
+        if view.robust:
+            paragraph(
+                doc,
+                "The parameters are uncertain: the certificate holds for the whole family of "
+                f"models with {ranges_text(view)}. For every parameter point p in this box P "
+                "the discretization below is well posed: every bound is a supremum over the "
+                "reach sets and over P, so the theorem holds at each p with the same design.",
+            )
         if view.uncertain_start:
             paragraph(
                 doc,
@@ -103,6 +113,25 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
                 ),
             )
         )
+    if view.robust:
+        rows.append(("uncertain parameters", ranges_text(view)))
+    if view.nominal_log10_states is not None and view.nominal_log10_ratio is not None:
+        at = ", ".join(f"{k} = {exact_text(v)}" for k, v in view.nominal_parameters.items())
+        rows.append(
+            (
+                "nominal design",
+                rich(
+                    f"at {at} (the midpoints; informative): about ",
+                    power10(view.nominal_log10_states, 4),
+                    " states; this robust design has ",
+                    Math(
+                        f"10^{{{view.nominal_log10_ratio:.1f}}}",
+                        f"10^({view.nominal_log10_ratio:.1f})",
+                    ),
+                    " times more states than the nominal one",
+                ),
+            )
+        )
     start = " from B(x0, x0_radius + ε)" if view.uncertain_start else ""
     rows += [
         (
@@ -116,7 +145,8 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
         ("tool versions", ", ".join(f"{k} {v}" for k, v in view.tool.items())),
         (
             "informative only",
-            "the paper's default, the bounds settings, created, reproduce and tool versions "
+            "the paper's default, the nominal design, the bounds settings, created, reproduce "
+            "and tool versions "
             "describe the run and are not checked; certify check re-verifies every other number",
         ),
     ]

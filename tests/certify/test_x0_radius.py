@@ -186,3 +186,24 @@ def test_check_names_the_start_it_expects(run: Certification) -> None:
     assert failure.agent == "a2"
     assert "step 0 starts at" in failure.detail
     assert f"eps + x0_radius = {EPSILON + Fraction(1, 10)}" in failure.detail
+
+
+def test_closed_loop_starts_in_the_initial_sets(run: Certification) -> None:
+    """Part of the simulated transitions start every agent in its ball of initial states."""
+    import importlib
+
+    import numpy as np
+
+    sim = importlib.import_module("certify.abstraction.simulate")
+    from certify.abstraction.transition_system import Abstraction
+
+    ab = Abstraction.from_certificate(run.certificate)
+    rng = np.random.default_rng(0)
+    hard = np.zeros(400, dtype=bool)
+    x0, *_ = sim._sample_starts(ab, 400, rng, hard, {})
+    inside = np.ones(400, dtype=bool)
+    for i, agent in enumerate(ab.network.agents):
+        centre = np.array([float(c) for c in agent.x0])
+        inside &= np.linalg.norm(x0[:, i] - centre, axis=1) <= float(agent.x0_radius) + 1e-12
+    assert 50 <= inside.sum() <= 150
+    assert sim.simulate(ab, 200, 0).ok
