@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import re
+from fractions import Fraction
+
 from typing import Any
 
 from hypothesis import strategies as st
@@ -183,4 +186,28 @@ def chain_spec(draw: st.DrawFn) -> dict[str, Any]:
             )
         agents.append(agent)
     spec["agents"] = agents
+    return spec
+
+
+def _uses(spec: dict[str, Any], name: str) -> bool:
+    texts = [*spec.get("coupling", {}).get("pair", []), *spec.get("coupling", {}).get("self", [])]
+    for agent in spec["agents"]:
+        texts.extend(agent.get("f", []))
+    return any(re.search(rf"\b{name}\b", t) for t in texts)
+
+
+@st.composite
+def robust_chain_spec(draw: st.DrawFn) -> dict[str, Any]:
+    """A :func:`chain_spec` network made uncertain: k a range (when some f uses it) and
+    random agents starting anywhere in a ball (x0_radius)."""
+    spec = draw(chain_spec())
+    k = Fraction(spec["parameters"]["k"])
+    if _uses(spec, "k"):
+        widen = draw(st.fractions(min_value="1/50", max_value="1/4", max_denominator=50))
+        spec["parameters"]["k"] = [str(k * (1 - widen)), str(k * (1 + widen))]
+    for agent in spec["agents"]:
+        if draw(st.booleans()):
+            agent["x0_radius"] = str(
+                draw(st.fractions(min_value=0, max_value="1/4", max_denominator=20))
+            )
     return spec
