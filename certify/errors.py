@@ -8,6 +8,7 @@ __all__ = [
     "CertificateFieldError",
     "ClusterLostError",
     "ExitCode",
+    "MarginError",
     "NotCertifiableError",
     "UsageError",
 ]
@@ -26,6 +27,10 @@ class ExitCode(IntEnum):
 
 class UsageError(ValueError):
     """The command line itself is wrong (unknown option, missing argument)."""
+
+
+class MarginError(ValueError):
+    """A safety margin outside [0, 1), or not a finite number; the message names ``margin``."""
 
 
 class NotCertifiableError(RuntimeError):

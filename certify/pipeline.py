@@ -16,7 +16,13 @@ from typing import Any
 from certify.bounds.compute import BoundSettings, BoundsResult, compute_bounds
 from certify.certificate.writer import build_certificate
 from certify.cluster import Executor
-from certify.design.conditions import AgentData, DesignCheck, DesignPoint, verify_design
+from certify.design.conditions import (
+    AgentData,
+    DesignCheck,
+    DesignPoint,
+    exact_margin,
+    verify_design,
+)
 from certify.design.file import load_design
 from certify.design.program import DesignResult, agent_data, design_network
 from dynamics import Network
@@ -50,19 +56,47 @@ def certify_network(
     command: str = "",
     progress: Callable[[str, int, int], None] | None = None,
     executor: Executor | None = None,
+    margin: Fraction | float = 0,
 ) -> Certification:
     """Bounds, then the optimal design (or the one in ``design_file``), verified exactly.
 
     The bounds' searches run on ``executor`` (default: in this process); the result does not
     depend on it.
 
+    Parameters
+    ----------
+    network
+        The network to certify.
+    settings
+        The bounds' search settings (default :class:`BoundSettings`).
+    objective
+        The design objective, one of :data:`certify.design.OBJECTIVES`.
+    rho
+        When given, lambda is optimised so that every reach ball holds at least ``rho`` cells.
+    design_file
+        A design to verify instead of optimising one.
+    command
+        The command line the certificate records.
+    progress
+        Called as ``progress(label, done, total)`` while the bounds are searched.
+    executor
+        Where the bounds' searches run.
+    margin
+        The safety margin m in [0, 1): every strict inequality of the theorem must hold with
+        relative slack at least m (dt <= (1 - m) dt_max(i), d_max(i) <= (1 - m) min{B1(i),
+        B2(i)}); the design is optimised under these and the certificate records m. A float
+        is read as the decimal it spells (0.05 is exactly 1/20).
+
     Raises
     ------
+    MarginError
+        When ``margin`` is not a number in [0, 1) (raised before any work is done).
     NotCertifiableError
         When the reach sets or bounds cannot be built, or no design is feasible.
     SpecError
         For an invalid design file.
     """
+    m = exact_margin(margin)
     clock = time.perf_counter()
     bounds = compute_bounds(network, settings, progress, executor)
     reach = bounds.stats.get("reach_seconds", 0.0)
@@ -80,11 +114,11 @@ def certify_network(
         point = load_design(design_file, network, data)
         objective = "given"
     else:
-        design = design_network(network, data, objective, rho)
+        design = design_network(network, data, objective, rho, margin=m)
         point = design.point
     seconds["design"] = time.perf_counter() - clock
     clock = time.perf_counter()
-    check = verify_design(point, data, network.tau)
+    check = verify_design(point, data, network.tau, m)
     cert = build_certificate(network, bounds, data, point, check, objective, design, command)
     seconds["certificate"] = time.perf_counter() - clock
     return Certification(network, bounds, data, point, check, design, cert, seconds)

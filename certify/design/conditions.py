@@ -5,17 +5,23 @@ arithmetic: a condition with square roots, x sqrt(A) + y sqrt(B) < C with x, y >
 squared (twice) with sign checks, never evaluated in floating point. The reported bound
 and slack of each condition are python-flint arb balls, of which the certificate keeps the
 rigorous lower end of the slack.
+
+A safety margin 0 < m < 1 asks for relative slack at least m instead: dt <= (1 - m) dt_max(i)
+and d_max(i) <= (1 - m) B(i). No limit depends on the value it bounds (dt_max not on dt, B1
+and B2 not on d_max(i) once dt and mu are fixed), so this is the theorem's inequality at the
+value divided by 1 - m, with the strict < replaced by <=.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 
 import flint
 
+from certify.errors import MarginError
 from certify.format import D_MAX_B1, D_MAX_B2, DT_INTERVAL
 from certify.numbers import to_arb
 
@@ -24,7 +30,9 @@ __all__ = [
     "ConditionCheck",
     "DesignCheck",
     "DesignPoint",
+    "exact_margin",
     "m_bold_float",
+    "sum_sqrt_at_most",
     "sum_sqrt_less",
     "verify_design",
 ]
@@ -87,29 +95,78 @@ class DesignPoint:
         return cls(ell, T / ell, tuple(lam), tuple(d for _ in data), mu)
 
 
+def exact_margin(margin: Fraction | float | int) -> Fraction:
+    """The safety margin as an exact number in [0, 1).
+
+    A float is read as the decimal it spells (``0.05`` is exactly 1/20), as numbers in spec
+    files are; a :class:`~fractions.Fraction` or an int is taken as it is.
+
+    Parameters
+    ----------
+    margin
+        The relative slack every strict inequality of the theorem must keep.
+
+    Returns
+    -------
+    Fraction
+        ``margin``, exactly.
+
+    Raises
+    ------
+    MarginError
+        When ``margin`` is not a finite number or lies outside [0, 1).
+    """
+    if isinstance(margin, bool) or not isinstance(margin, Fraction | float | int):
+        raise MarginError(
+            f"margin must be a number in [0, 1), got {type(margin).__name__} {margin!r}."
+        )
+    if isinstance(margin, float):
+        if not math.isfinite(margin):
+            raise MarginError(f"margin must be a finite number in [0, 1), got {margin!r}.")
+        value = Fraction(repr(margin))
+    else:
+        value = Fraction(margin)
+    if not 0 <= value < 1:
+        raise MarginError(f"margin must satisfy 0 <= margin < 1, got {margin!r}.")
+    return value
+
+
 @dataclass(frozen=True)
 class ConditionCheck:
-    """One inequality for one agent: whether it holds exactly, its bound and slack (arb)."""
+    """One inequality for one agent: whether it holds exactly, its bound and slack (arb).
+
+    ``holds`` is decided with the design's safety margin: the value is at most (1 - margin)
+    times the bound (strictly below the bound when the margin is 0).
+    """
 
     agent: str
     name: str
     holds: bool
     value: flint.arb
     bound: flint.arb
+    margin: Fraction = Fraction(0)
 
     @property
     def slack(self) -> flint.arb:
         """bound - value, as an arb ball."""
         return self.bound - self.value
 
+    @property
+    def margin_slack(self) -> flint.arb:
+        """(1 - margin) bound - value, as an arb ball (the slack when the margin is 0)."""
+        if not self.margin:
+            return self.slack
+        return to_arb(1 - self.margin) * self.bound - self.value
+
 
 @dataclass(frozen=True)
 class DesignCheck:
-    """All conditions of a design; ``ok`` when every one holds."""
+    """All conditions of a design; ``ok`` when every one holds with the safety ``margin``."""
 
     conditions: list[ConditionCheck]
     edges_ok: bool
     dt_ok: bool
+    margin: Fraction = Fraction(0)
 
     @property
     def ok(self) -> bool:
@@ -136,16 +193,40 @@ def sum_sqrt_less(x: Fraction, A: Fraction, y: Fraction, B: Fraction, C: Fractio
     return 4 * u * w < rest * rest
 
 
+def sum_sqrt_at_most(x: Fraction, A: Fraction, y: Fraction, B: Fraction, C: Fraction) -> bool:
+    """Exactly decide x sqrt(A) + y sqrt(B) <= C for x, y, A, B >= 0."""
+    if C < 0:
+        return False
+    u, w = x * x * A, y * y * B
+    rest = C * C - u - w
+    if rest < 0:
+        return False
+    return 4 * u * w <= rest * rest
+
+
 def verify_design(
-    point: DesignPoint, data: Sequence[AgentData], tau: Fraction | None = None
+    point: DesignPoint,
+    data: Sequence[AgentData],
+    tau: Fraction | None = None,
+    margin: Fraction = Fraction(0),
 ) -> DesignCheck:
     """Check (deltat:interval), (dmax:interval) B1 and B2, and (diameters:restrictions).
+
+    With a safety ``margin`` 0 < m < 1 each of the three per-agent conditions must hold with
+    relative slack at least m: dt <= (1 - m) dt_max(i), d_max(i) <= (1 - m) B1(i) and
+    d_max(i) <= (1 - m) B2(i); with m = 0 they are the theorem's strict inequalities.
 
     Cycle products (diameters:restrictions:consistency) follow from the edge conditions:
     d_max itself is a positive potential with d_max(j) <= mu(j, i) d_max(i) on every edge,
     so every cycle's product of mu is at least 1.
     """
     dt = point.dt
+    # value <= (1 - m) limit  iff  value / (1 - m) <= limit: every condition is checked at the
+    # scaled value, strictly when there is no margin.
+    keep = 1 - margin
+    decide: Callable[[Fraction, Fraction, Fraction, Fraction, Fraction], bool] = (
+        sum_sqrt_at_most if margin else sum_sqrt_less
+    )
     checks: list[ConditionCheck] = []
     edges_ok = all(
         point.d_max[j] <= mu * point.d_max[i] for (j, i), mu in point.mu.items()
@@ -153,33 +234,40 @@ def verify_design(
     for i, a in enumerate(data):
         lam, v, l1, l2 = point.lam[i], a.v_max, a.L1, a.L2
         d = point.d_max[i]
+        ds, dts = d / keep, dt / keep
         mb2 = sum(((data[j].M + data[j].v_max) ** 2 for j in a.neighbors), Fraction(0))
         mub2 = sum((point.mu.get((j, i), Fraction(0)) ** 2 for j in a.neighbors), Fraction(0))
         mb, mub = to_arb(mb2).sqrt(), to_arb(mub2).sqrt()
         # (deltat:interval): dt (L1 Mb + L2 lam v) < (1 - lam) v
-        holds = 0 < lam < 1 and sum_sqrt_less(
-            l1 * dt, mb2, Fraction(0), Fraction(0), (1 - lam) * v - l2 * lam * v * dt
+        holds = 0 < lam < 1 and decide(
+            l1 * dts, mb2, Fraction(0), Fraction(0), (1 - lam) * v - l2 * lam * v * dts
         )
         den = to_arb(l1) * mb + to_arb(l2 * lam * v)
         bound = to_arb((1 - lam) * v) / den if den > 0 else flint.arb("inf")
-        checks.append(ConditionCheck(a.name, DT_INTERVAL, holds and dt > 0, to_arb(dt), bound))
+        checks.append(
+            ConditionCheck(a.name, DT_INTERVAL, holds and dt > 0, to_arb(dt), bound, margin)
+        )
         # (dmax:interval) B1: d (1 + L2 dt) + L1 dt mub d < 2 (1 - lam) v dt
-        holds = sum_sqrt_less(
-            l1 * dt * d, mub2, Fraction(0), Fraction(0), 2 * (1 - lam) * v * dt - d * (1 + l2 * dt)
+        holds = decide(
+            l1 * dt * ds,
+            mub2,
+            Fraction(0),
+            Fraction(0),
+            2 * (1 - lam) * v * dt - ds * (1 + l2 * dt),
         )
         b1 = to_arb(2 * (1 - lam) * v * dt) / (1 + (to_arb(l1) * mub + to_arb(l2)) * to_arb(dt))
-        checks.append(ConditionCheck(a.name, D_MAX_B1, holds and d > 0, to_arb(d), b1))
+        checks.append(ConditionCheck(a.name, D_MAX_B1, holds and d > 0, to_arb(d), b1, margin))
         # (dmax:interval) B2: d + L1 dt mub d + 2 L1 Mb dt^2 < 2 (1 - lam) v dt - 2 L2 lam v dt^2
-        holds = sum_sqrt_less(
-            l1 * dt * d,
+        holds = decide(
+            l1 * dt * ds,
             mub2,
             2 * l1 * dt * dt,
             mb2,
-            2 * (1 - lam) * v * dt - 2 * l2 * lam * v * dt * dt - d,
+            2 * (1 - lam) * v * dt - 2 * l2 * lam * v * dt * dt - ds,
         )
         rate = to_arb(l1) * mb + to_arb(l2 * lam * v)
         num = to_arb(2 * (1 - lam) * v * dt) - 2 * rate * to_arb(dt * dt)
         b2 = num / (1 + to_arb(l1 * dt) * mub)
-        checks.append(ConditionCheck(a.name, D_MAX_B2, holds and d > 0, to_arb(d), b2))
+        checks.append(ConditionCheck(a.name, D_MAX_B2, holds and d > 0, to_arb(d), b2, margin))
     dt_ok = dt > 0 and (tau is None or dt < tau)
-    return DesignCheck(checks, edges_ok, dt_ok)
+    return DesignCheck(checks, edges_ok, dt_ok, margin)

@@ -13,6 +13,10 @@ slot, no per-agent constraint objects) whose dt-dependent coefficients are Param
 the search over dt = T / ell re-solves the same compiled problem. The solver's floats are
 only a proposal: :func:`round_design` turns them into exact rationals with margin, and
 :mod:`certify.design.conditions` verifies every strict inequality exactly.
+
+A safety margin 0 < m < 1 multiplies every right-hand side by 1 - m (the constraints stay
+second-order cones) and only time steps dt <= (1 - m) dt_max(i) are searched; when lambda
+is optimised, that dt condition is a constraint of the program, linear in lambda.
 """
 
 from __future__ import annotations
@@ -27,7 +31,13 @@ from fractions import Fraction
 import cvxpy as cp
 import numpy as np
 
-from certify.design.conditions import AgentData, DesignPoint, m_bold_float, verify_design
+from certify.design.conditions import (
+    AgentData,
+    DesignPoint,
+    exact_margin,
+    m_bold_float,
+    verify_design,
+)
 from certify.errors import NotCertifiableError
 from dynamics import Network
 
@@ -118,9 +128,30 @@ def dt_limits(data: list[AgentData]) -> np.ndarray:
 
 
 class DesignSearch:
-    """The parametrised convex program over d (and lambda), built once per network."""
+    """The parametrised convex program over d (and lambda), built once per network.
 
-    def __init__(self, data: list[AgentData], objective: str, rho: float | None, n: int) -> None:
+    Parameters
+    ----------
+    data
+        The agents' exact data.
+    objective
+        One of :data:`OBJECTIVES`.
+    rho
+        When given, lambda is optimised so that lambda v_max dt >= rho d_max.
+    n
+        The state dimension.
+    margin
+        The safety margin m in [0, 1): every right-hand side is multiplied by 1 - m.
+    """
+
+    def __init__(
+        self,
+        data: list[AgentData],
+        objective: str,
+        rho: float | None,
+        n: int,
+        margin: Fraction = Fraction(0),
+    ) -> None:
         if objective not in OBJECTIVES:
             raise ValueError(
                 f"Unknown objective {objective!r}; use one of {', '.join(OBJECTIVES)}."
@@ -152,7 +183,8 @@ class DesignSearch:
                 idx = np.array([a.neighbors[k] if len(a.neighbors) > k else count for a in data])
                 rows.append(padded[idx])
             constraints.append(cp.SOC(self.t, cp.vstack(rows), axis=0))
-        keep = 1 - MARGIN
+        # The solver keeps MARGIN from every bound, on top of the requested safety margin.
+        keep = (1 - MARGIN) * float(1 - margin)
         # (B1)/dt:  d/dt + L2 d + L1 ||d_N||  <  2 (1 - lam) v
         # (B2)/dt:  d/dt + L1 ||d_N||  <  2 (1 - lam) v - 2 (L1 Mb + L2 lam v) dt
         lhs1 = self.s * self.d + cp.multiply(l2, self.d) + cp.multiply(l1, self.t)
@@ -184,6 +216,13 @@ class DesignSearch:
                 lam >= 1e-6,
                 lam <= 1 - 1e-6,
             ]
+            if margin:
+                # (deltat:interval) with margin: dt (L1 Mb + L2 lam v) <= (1 - m) (1 - lam) v.
+                # Without a margin (B2) implies it.
+                constraints.append(
+                    self.h * (l1 * mb + cp.multiply(l2 * v, lam))
+                    <= keep * (v - cp.multiply(v, lam))
+                )
         if objective == "product":
             goal = cp.Maximize(cp.sum(cp.log(self.d)))
         elif objective == "minmax":
@@ -235,12 +274,19 @@ def _objective_value(objective: str, d: Sequence[Fraction], data: list[AgentData
 
 
 def round_design(
-    data: list[AgentData], ell: int, T: Fraction, d: np.ndarray, lam: np.ndarray, fixed_lam: bool
+    data: list[AgentData],
+    ell: int,
+    T: Fraction,
+    d: np.ndarray,
+    lam: np.ndarray,
+    fixed_lam: bool,
+    margin: Fraction = Fraction(0),
 ) -> DesignPoint | None:
     """Exact design from solver floats: d rounded down with margin, lambda exact, then verified.
 
     The conditions are homogeneous in d with positive coefficients, so shrinking every d
-    keeps them; the margin is shrunk further (up to 8 times) until the exact check passes.
+    keeps them; the margin is shrunk further (up to 8 times) until the exact check passes
+    (with the safety ``margin``).
     """
     lams = (
         [a.lam for a in data]
@@ -255,16 +301,18 @@ def round_design(
         if any(x <= 0 for x in ds):
             return None
         point = DesignPoint.from_diameters(ell, T, ds, lams, data)
-        if verify_design(point, data).ok:
+        if verify_design(point, data, margin=margin).ok:
             return point
     return None
 
 
-def default_design(data: list[AgentData], ell: int, T: Fraction) -> DesignPoint | None:
+def default_design(
+    data: list[AgentData], ell: int, T: Fraction, margin: Fraction = Fraction(0)
+) -> DesignPoint | None:
     """The paper's default at this ell: mu = 1 on every edge and one common d_max.
 
-    The largest common d satisfying every agent's B1 and B2 with mu_bold(i) = sqrt(N_i),
-    found by bisection on exact checks.
+    The largest common d satisfying every agent's B1 and B2 with mu_bold(i) = sqrt(N_i)
+    (each times 1 - ``margin``), found by bisection on exact checks.
     """
     dt = float(T / ell)
     caps = []
@@ -275,13 +323,13 @@ def default_design(data: list[AgentData], ell: int, T: Fraction) -> DesignPoint 
         b1 = 2 * (1 - lam) * v * dt / (1 + (l1 * mub + l2) * dt)
         b2 = (2 * (1 - lam) * v * dt - 2 * (l1 * mb + l2 * lam * v) * dt**2) / (1 + l1 * mub * dt)
         caps.append(min(b1, b2))
-    common = min(caps)
+    common = min(caps) * float(1 - margin)
     if common <= 0:
         return None
     for attempt in range(8):
         value = Fraction(math.nextafter(common * (1 - 1e-6 * 10**attempt), 0.0))
         point = DesignPoint.uniform(ell, T, value, [a.lam for a in data], data)
-        if verify_design(point, data).ok:
+        if verify_design(point, data, margin=margin).ok:
             return point
     return None
 
@@ -290,8 +338,10 @@ def default_design(data: list[AgentData], ell: int, T: Fraction) -> DesignPoint 
 MAX_ELL = 10**9
 
 
-def _smallest_ell(network: Network, limits: np.ndarray) -> int:
+def _smallest_ell(network: Network, limits: np.ndarray, margin: Fraction = Fraction(0)) -> int:
     """The smallest ell with dt = T/ell < tau and below every agent's (deltat:interval) limit.
+
+    ``limits`` are the limits the search uses: dt_max(i), times 1 - ``margin``.
 
     Raises
     ------
@@ -304,8 +354,9 @@ def _smallest_ell(network: Network, limits: np.ndarray) -> int:
         smallest = float(limits.min())
         if not smallest > float(T) / MAX_ELL:
             name = network.agents[int(np.argmin(limits))].name
+            kept = f" (with the safety margin {float(margin):g})" if margin else ""
             raise NotCertifiableError(
-                f"Agent {name!r}: (deltat:interval) needs dt < {smallest:.3g}, more than "
+                f"Agent {name!r}: (deltat:interval){kept} needs dt < {smallest:.3g}, more than "
                 f"{MAX_ELL:.0e} steps of the horizon T = {float(T):g}; shorten the horizon or "
                 "lower the coupling gains."
             )
@@ -321,6 +372,7 @@ def _first_verified(
     by_ell: dict[int, float | None],
     objective: str,
     lam_fixed: bool,
+    margin: Fraction = Fraction(0),
 ) -> tuple[float, DesignPoint] | None:
     """The best ranked solution that, rounded to exact numbers, passes the exact check.
 
@@ -329,7 +381,7 @@ def _first_verified(
     """
     for ell in ranked:
         d, lam = solutions[ell]
-        point = round_design(data, ell, network.T, d, lam, lam_fixed)
+        point = round_design(data, ell, network.T, d, lam, lam_fixed, margin)
         if point is not None:
             return (_objective_value(objective, point.d_max, data, network.n), point)
         by_ell[ell] = None
@@ -342,20 +394,27 @@ def design_network(
     objective: str = "product",
     rho: float | None = None,
     max_ell: int | None = None,
+    margin: Fraction | float = 0,
 ) -> DesignResult:
     """Search dt = T / ell for the best design under ``objective``; verify it exactly.
+
+    With a safety ``margin`` m in [0, 1), every condition of the theorem holds for the
+    design with relative slack at least m (see :func:`~certify.design.conditions.verify_design`).
 
     Raises
     ------
     NotCertifiableError
         When no ell admits a design; the message names the agent and the condition.
+    MarginError
+        When ``margin`` is not in [0, 1).
     """
     start = time.perf_counter()
+    m = exact_margin(margin)
     T, tau = network.T, network.tau
-    limits = dt_limits(data)
+    limits = dt_limits(data) * float(1 - m)
     dt_cap = min(float(tau), float(limits.min()))
-    ell_min = _smallest_ell(network, limits)
-    search = DesignSearch(data, objective, rho, network.n)
+    ell_min = _smallest_ell(network, limits, m)
+    search = DesignSearch(data, objective, rho, network.n, m)
     by_ell: dict[int, float | None] = {}
     solutions: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     times: list[float] = []
@@ -406,11 +465,11 @@ def design_network(
         (e for e, v in by_ell.items() if v is not None),
         key=lambda e: (-score(by_ell[e] or 0.0), e),
     )
-    best = _first_verified(network, data, ranked, solutions, by_ell, objective, rho is None)
+    best = _first_verified(network, data, ranked, solutions, by_ell, objective, rho is None, m)
     if best is None:
-        raise NotCertifiableError(explain_infeasible(network, data, limits))
+        raise NotCertifiableError(explain_infeasible(network, data, limits, m))
     value, point = best
-    default = default_design(data, point.ell, T)
+    default = default_design(data, point.ell, T, m)
     return DesignResult(
         point=point,
         objective=objective,
@@ -423,23 +482,36 @@ def design_network(
     )
 
 
-def explain_infeasible(network: Network, data: list[AgentData], limits: np.ndarray) -> str:
-    """Which agent and condition rule out every dt, with the numbers and what would help."""
+def explain_infeasible(
+    network: Network, data: list[AgentData], limits: np.ndarray, margin: Fraction = Fraction(0)
+) -> str:
+    """Which agent and condition rule out every dt, with the numbers and what would help.
+
+    ``limits`` are the dt limits the search used (dt_max(i) times 1 - ``margin``).
+    """
     tau = float(network.tau)
     i = int(np.argmin(limits))
     a = data[i]
     mb = _m_bold(data)[i]
+    kept = f"(1 - {float(margin):g}) " if margin else ""
+    relation = "<=" if margin else "<"
+    also = (
+        f" (the safety margin {float(margin):g} asks for relative slack at least "
+        f"{float(margin):g} in every condition; a smaller --margin may help)"
+        if margin
+        else ""
+    )
     if limits[i] <= float(network.T) / (math.floor(network.T / network.tau) + 1) or limits[i] < tau:
         return (
-            f"Agent {a.name!r}: the dt interval (deltat:interval) needs dt < "
-            f"(1 - lambda) v_max / (L_1 M_bold + L_2 lambda v_max) = {limits[i]:.4g} "
+            f"Agent {a.name!r}: the dt interval (deltat:interval) needs dt {relation} "
+            f"{kept}(1 - lambda) v_max / (L_1 M_bold + L_2 lambda v_max) = {limits[i]:.4g} "
             f"(L_1 = {float(a.L1):.4g}, M_bold = {mb:.4g}, L_2 = {float(a.L2):.4g}, "
             f"v_max = {float(a.v_max):.4g}, lambda = {float(a.lam):.4g}), and no dt = T/ell "
             f"with T = {float(network.T):g} satisfies it together with dt < tau and the d_max "
-            "bounds; raise v_max, lower lambda, weaken the coupling, or shorten T."
+            f"bounds{also}; raise v_max, lower lambda, weaken the coupling, or shorten T."
         )
     return (
         f"No dt = T/ell < tau = {tau:g} admits cell diameters satisfying (dmax:interval) for "
-        f"every agent (the tightest is {a.name!r} with dt_max = {limits[i]:.4g}); lower lambda, "
-        "raise v_max or weaken the coupling."
+        f"every agent (the tightest is {a.name!r} with {kept}dt_max = {limits[i]:.4g}){also}; "
+        "lower lambda, raise v_max or weaken the coupling."
     )
