@@ -17,7 +17,7 @@ from fractions import Fraction
 from typing import Any
 
 from certify.errors import CertificateFieldError
-from certify.format import CONDITIONS, FORMAT
+from certify.format import CONDITIONS, D_MAX_B1, D_MAX_B2, DT_INTERVAL, FORMAT
 from dynamics import Network, network_from_mapping
 
 __all__ = [
@@ -139,6 +139,9 @@ class CertificateRecord:
     dt: Fraction
     ell: int
     objective: str
+    #: The safety margin m in [0, 1): every condition holds with relative slack at least m
+    #: (0, the theorem's strict inequalities, when the certificate records none).
+    margin: Fraction
     steps: int
     epsilon: Fraction
     tol: float
@@ -184,6 +187,25 @@ class CertificateRecord:
             if a.name == name:
                 return a
         raise KeyError(name)
+
+    def achieved_margin(self, agent: AgentRecord, name: str) -> Fraction | None:
+        """A lower bound of the relative slack (limit - value) / limit of condition ``name``.
+
+        The value is dt for ``dt_interval`` and d_max for ``d_max_B1`` and ``d_max_B2``; the
+        limit is the stated bound, itself no larger than the true one, so 1 - value / bound
+        (exact) is at most the true relative slack. None when the condition has no upper
+        limit (an agent whose f does not depend on the states) or its bound is not positive.
+        """
+        bound = agent.condition(name).bound
+        if bound is None or not math.isfinite(bound) or bound <= 0:
+            return None
+        value = self.dt if name == DT_INTERVAL else Fraction(agent.d_max)
+        return 1 - value / Fraction(bound)
+
+    def d_max_margin(self, agent: AgentRecord) -> Fraction | None:
+        """A lower bound of (min{B1, B2} - d_max) / min{B1, B2}: the smaller of the two."""
+        margins = [self.achieved_margin(agent, n) for n in (D_MAX_B1, D_MAX_B2)]
+        return None if None in margins else min(m for m in margins if m is not None)
 
     def log10_cells(self, agent: AgentRecord, d_max: float | None = None) -> float:
         """log10 of agent's cell count: vol(R_i) / (d_max / sqrt(n))^n (as in the product).
@@ -402,6 +424,7 @@ def read_certificate(cert: Mapping[str, Any], source: str = "certificate") -> Ce
         dt=rd.exact(g(cert, "dt", ""), "dt"),
         ell=rd.integer(g(cert, "ell", ""), "ell"),
         objective=rd.text(g(cert, "objective", ""), "objective"),
+        margin=rd.exact(cert["margin"], "margin") if "margin" in cert else Fraction(0),
         steps=rd.integer(g(reach, "steps", "reach_construction"), "reach_construction.steps"),
         epsilon=rd.exact(g(reach, "epsilon", "reach_construction"), "reach_construction.epsilon"),
         tol=rd.real(g(settings, "tol", "bounds_settings"), "bounds_settings.tol"),

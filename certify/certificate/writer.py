@@ -2,8 +2,12 @@
 
 Numbers are spelled so that they are exact: a JSON number is the binary64 value it spells
 (the bounds' upper ends, d_max), a string is read with :class:`fractions.Fraction` (dt,
-lambda, mu, radii). The document is deterministic: the same spec gives byte-identical JSON
-apart from the ``created`` timestamp.
+lambda, mu, radii, margin). The document is deterministic: the same spec gives
+byte-identical JSON apart from the ``created`` timestamp.
+
+A safety margin m > 0 is recorded as ``margin`` after ``objective``; a certificate without
+it states margin 0 (the theorem's strict inequalities), so certificates of runs without a
+margin are the same as before the field existed.
 """
 
 from __future__ import annotations
@@ -17,7 +21,13 @@ from typing import Any
 
 from certify.bounds.compute import AgentBounds, Bound, BoundsResult
 from certify.bounds.reach import ReachSets
-from certify.design.conditions import AgentData, DesignCheck, DesignPoint, m_bold_float
+from certify.design.conditions import (
+    AgentData,
+    ConditionCheck,
+    DesignCheck,
+    DesignPoint,
+    m_bold_float,
+)
 from certify.design.program import DesignResult
 from certify.format import CONDITIONS, FORMAT, INFORMATIVE_FIELDS, spec_sha256
 from certify.numbers import binary64_below
@@ -94,6 +104,19 @@ def _conditions(check: DesignCheck, agent: str) -> dict[str, Any]:
             "holds": c.holds,
         }
     return out
+
+
+def _failure(c: ConditionCheck) -> dict[str, Any]:
+    """A failed condition and a rigorous upper bound of its slack at the safety margin.
+
+    The slack is (1 - m) bound - value (bound - value without a margin), negative here.
+    """
+    slack = c.margin_slack
+    return {
+        "agent": c.agent,
+        "condition": c.name,
+        "slack": -binary64_below(-slack) if slack.is_finite() else None,
+    }
 
 
 def _agent_record(
@@ -174,6 +197,7 @@ def build_certificate(
         "dt": _exact(point.dt),
         "ell": point.ell,
         "objective": objective,
+        **({"margin": _exact(check.margin)} if check.margin else {}),
         "reach_construction": {
             "kind": "growth-balls",
             "epsilon": _exact(reach.radii[0][0]),
@@ -184,14 +208,7 @@ def build_certificate(
         "product_log10_states": states,
         "agents": agents,
         "mu": mu,
-        "failed": [
-            {
-                "agent": c.agent,
-                "condition": c.name,
-                "slack": -binary64_below(-c.slack) if c.slack.is_finite() else None,
-            }
-            for c in check.failed()
-        ]
+        "failed": [_failure(c) for c in check.failed()]
         + ([] if check.edges_ok else [{"agent": "", "condition": "edges", "slack": None}])
         + ([] if check.dt_ok else [{"agent": "", "condition": "dt < tau", "slack": None}]),
     }

@@ -8,8 +8,10 @@
 3. each bound's upper end over every box of its recorded cover (pruned boxes must miss the
    set), and its lower end at its witness point;
 4. (deltat:interval), (dmax:interval) B1 and B2 exactly, with the stated slacks no larger
-   than the true ones; (diameters:restrictions) on every edge, and hence every cycle
-   product >= 1 (the potentials p_i = d_max(i)); r_i = lambda v_max dt.
+   than the true ones, and with the recorded safety margin m in [0, 1) (missing: 0):
+   dt <= (1 - m) dt_max(i), d_max(i) <= (1 - m) B1(i) and <= (1 - m) B2(i);
+   (diameters:restrictions) on every edge, and hence every cycle product >= 1 (the
+   potentials p_i = d_max(i)); r_i = lambda v_max dt.
 
 Covers are collected from sections 2 and 3 and proven in one batched pass
 (:func:`certify.check.covers.prove_covers`); identical covers (the last reach step's and
@@ -195,6 +197,7 @@ def check_sections(cert: dict[str, Any], prover: CoverProver | None = None) -> C
         report.fail("", "agents", "the agents differ from the spec's (names or order).")
         return report
     index = {name: k for k, name in enumerate(network.names)}
+    margin = _margin(report, cert)
     _check_agents_fields(report, network, agents)
     if report.failures:
         return report
@@ -206,7 +209,7 @@ def check_sections(cert: dict[str, Any], prover: CoverProver | None = None) -> C
     covers = _Covers(AgentPrograms(network), prover)
     radii_R, radii_inf = _check_reach(report, covers, cert, network, agents, M)
     mu = _check_edges(report, cert, network, d, index)
-    _check_conditions(report, network, agents, d, M, L1, L2, lam, mu, dt)
+    _check_conditions(report, network, agents, d, M, L1, L2, lam, mu, dt, margin)
     _check_bounds(report, covers, network, agents, radii_R, radii_inf)
     covers.prove(report, network)
     _check_summary(report, cert, network, d, radii_R)
@@ -227,6 +230,25 @@ ALLOWED_INFORMATIVE = frozenset(
         "default_design",
     }
 )
+
+
+def _margin(report: CheckReport, cert: dict[str, Any]) -> Fraction:
+    """The recorded safety margin m (0 when the certificate has none); it must be in [0, 1).
+
+    A margin outside [0, 1) is a failure, and the conditions are then checked without one.
+    """
+    if "margin" not in cert:
+        return Fraction(0)
+    m = exact(cert["margin"], "margin")
+    if not 0 <= m < 1:
+        report.fail(
+            "",
+            "margin",
+            f"the safety margin {cert['margin']!r} is not in [0, 1): every condition must hold "
+            "with relative slack m, 0 <= m < 1.",
+        )
+        return Fraction(0)
+    return m
 
 
 def _square(q: Fraction) -> flint.arb:
@@ -446,6 +468,7 @@ def _check_conditions(
     lam: list[Fraction],
     mu: dict[tuple[int, int], Fraction],
     dt: Fraction,
+    margin: Fraction,
 ) -> None:
     for i, (a, agent) in enumerate(zip(agents, network.agents, strict=True)):
         v, lm, l1, l2 = agent.v_max, lam[i], L1[i], L2[i]
@@ -507,6 +530,11 @@ def _check_conditions(
             if not holds:
                 report.fail(name, cname, f"the strict inequality fails ({shown}).")
                 continue
+            base = dt if cname == "dt_interval" else d[i]
+            # value <= (1 - m) limit  iff  value / (1 - m) <= limit (no limit depends on the
+            # value it bounds: dt_max not on dt, B1 and B2 not on d_max(i) at fixed dt and mu).
+            if margin and not terms.below_limit(cname, base / (1 - margin)):
+                report.fail(name, cname, _margin_failure(cname, margin, base, s))
             entry = stored.get(cname, {})
             if entry.get("holds") is not True:
                 report.fail(name, cname, f"the certificate states holds = {entry.get('holds')!r}.")
@@ -524,7 +552,6 @@ def _check_conditions(
                     f"{_show(true_bound) if true_bound is not None else 'none'}.",
                 )
             claimed = entry.get("slack")
-            base = dt if cname == "dt_interval" else d[i]
             if (
                 claimed is not None
                 and s is not None
@@ -535,6 +562,30 @@ def _check_conditions(
                 )
             ):
                 report.fail(name, cname, f"the stated slack {claimed} exceeds the true {shown}.")
+
+
+#: What each condition bounds, and its limit, in the checker's messages.
+_LIMIT_NAMES = {
+    "dt_interval": ("dt", "dt_max"),
+    "d_max_B1": ("d_max", "B1"),
+    "d_max_B2": ("d_max", "B2"),
+}
+
+
+def _margin_failure(cname: str, margin: Fraction, value: Fraction, slack: flint.arb | None) -> str:
+    """The message of a condition that holds, but not with relative slack ``margin``."""
+    what, limit_name = _LIMIT_NAMES[cname]
+    m = float(margin)
+    if slack is None:  # no upper limit: not reached (the margin holds then)
+        return f"the safety margin m = {m:g} is not kept by {what} = {float(value):.17g}."
+    limit = slack + ball(value)
+    relative = slack / limit
+    return (
+        f"the safety margin m = {m:g} is not kept: {what} = {float(value):.17g} exceeds "
+        f"(1 - m) {limit_name} = {_show(ball(1 - margin) * limit)} ({limit_name} = "
+        f"{_show(limit)}); its relative slack ({limit_name} - {what}) / {limit_name} is only "
+        f"{float(relative.mid()):.6g}."
+    )
 
 
 def _check_bounds(

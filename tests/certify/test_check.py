@@ -99,6 +99,8 @@ TAMPERINGS: list[tuple[str, Callable[[dict[str, Any]], None], str]] = [
         "diameters:restrictions",
     ),
     ("dt changed", lambda c: c.__setitem__("dt", "1/7"), "T = ell dt"),
+    ("margin raised, design kept", lambda c: c.__setitem__("margin", "0.01"), "safety margin"),
+    ("margin of 1", lambda c: c.__setitem__("margin", "1"), "margin"),
     ("ell changed", lambda c: c.__setitem__("ell", c["ell"] + 1), "T = ell dt"),
     (
         "reach radius shrunk",

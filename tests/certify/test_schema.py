@@ -99,6 +99,7 @@ BROKEN = [
     ("wrong format", _set("format", "certify-certificate/2")),
     ("no agents", _set("agents", [])),
     ("R centre not a list", _set("agents/0/reach/R/center", "0")),
+    ("margin not a number", _set("margin", "a tenth")),
 ]
 
 
