@@ -28,6 +28,7 @@ from certify.abstraction.flows import AgentFlows
 from certify.bounds.compute import BoundSettings
 from certify.certificate.record import read_certificate
 from certify.cluster import Executor
+from certify.design.conditions import exact_margin
 from certify.files import write_text_atomic
 from certify.format import certificate_json
 from certify.pipeline import certify_network
@@ -102,12 +103,21 @@ def run_online(
     objective: str = "product",
     report: Callable[[Horizon], None] | None = None,
     executor: Executor | None = None,
+    margin: Fraction | float = 0,
 ) -> list[Horizon]:
     """Run ``horizons`` consecutive horizons; write one certificate per horizon and a summary.
 
     Stops early when a horizon cannot be certified (``NotCertifiableError`` propagates) or
-    is rejected. Each horizon's bounds run on ``executor`` (default: this process).
+    is rejected. Each horizon's bounds run on ``executor`` (default: this process). Every
+    horizon's design keeps the safety ``margin`` (see
+    :func:`certify.pipeline.certify_network`).
+
+    Raises
+    ------
+    MarginError
+        When ``margin`` is not a number in [0, 1) (before the first horizon).
     """
+    m = exact_margin(margin)
     rng = np.random.default_rng(seed)
     out_dir.mkdir(parents=True, exist_ok=True)
     flows = AgentFlows(network)
@@ -121,6 +131,7 @@ def run_online(
             objective,
             command=f"certify online (horizon {k})",
             executor=executor,
+            margin=m,
         )
         folder = out_dir / f"horizon-{k:03d}"
         folder.mkdir(exist_ok=True)

@@ -267,6 +267,7 @@ def _certify_on(
             command,
             progress,
             executor,
+            getattr(args, "margin", 0),
         )
     target = Path(str(out))
     target.mkdir(parents=True, exist_ok=True)
@@ -426,7 +427,15 @@ def _cmd_online(args: argparse.Namespace) -> int:
 
     with _executor(args) as executor:
         done = run_online(
-            network, args.horizons, out, args.seed, settings, args.objective, show, executor
+            network,
+            args.horizons,
+            out,
+            args.seed,
+            settings,
+            args.objective,
+            show,
+            executor,
+            args.margin,
         )
     times = [h.seconds for h in done]
     console.print(

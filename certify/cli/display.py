@@ -12,10 +12,12 @@ from rich.console import Console
 from rich.table import Table
 
 if TYPE_CHECKING:
+    from certify.certificate.record import CertificateRecord
     from certify.check import CheckReport
 
 __all__ = [
     "gap_text",
+    "margin_text",
     "print_check",
     "print_run",
     "progress_bar",
@@ -82,6 +84,8 @@ def print_run(
             f"{min(slacks):.3g}" if slacks else "-",
         )
     console.print(table)
+    if record.margin:
+        console.print(margin_text(record))
     if len(record.agents) > len(rows):
         n_more = len(record.agents) - len(rows)
         console.print(f"... {n_more} more agents in {path or 'the report'}")
@@ -115,6 +119,22 @@ def print_run(
     if times:
         shown = ", ".join(f"{k} {v:.1f} s" for k, v in times.items())
         console.print(f"times: {shown} (total {sum(times.values()):.1f} s)")
+
+
+def margin_text(record: CertificateRecord) -> str:
+    """The required safety margin and the smallest relative slack each condition has."""
+    from reports.rounding import down
+
+    dt = [m for a in record.agents if (m := record.achieved_margin(a, "dt_interval")) is not None]
+    dm = [m for a in record.agents if (m := record.d_max_margin(a)) is not None]
+    # Lower bounds, printed rounded down.
+    shown = [f"dt {down(min(dt), 6)}"] if dt else []
+    shown += [f"d_max {down(min(dm), 6)}"] if dm else []
+    achieved = f" (smallest: {', '.join(shown)})" if shown else ""
+    return (
+        f"safety margin m = {float(record.margin):g}: every condition holds with relative slack "
+        f"at least m{achieved}"
+    )
 
 
 def print_check(console: Console, report: CheckReport, name: str, agents: int) -> None:

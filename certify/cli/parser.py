@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable, Mapping
+from fractions import Fraction
 from typing import Any, NoReturn
 
 from certify.errors import UsageError
@@ -35,6 +36,31 @@ def _positive_float(text: str) -> float:
     if not (value > 0 and value < float("inf")):
         raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
     return value
+
+
+def _margin(text: str) -> Fraction:
+    """A safety margin, exactly as typed (``0.05`` is 1/20), in [0, 1)."""
+    try:
+        value = Fraction(text.strip())
+    except (ValueError, ZeroDivisionError):
+        raise argparse.ArgumentTypeError(
+            f"expected a number such as 0.05 or 1/20, got {text!r}"
+        ) from None
+    if not 0 <= value < 1:
+        raise argparse.ArgumentTypeError(f"must satisfy 0 <= m < 1, got {text!r}")
+    return value
+
+
+def _add_margin(parser: argparse.ArgumentParser) -> None:
+    """``--margin m``: the relative slack every strict inequality of the theorem must keep."""
+    parser.add_argument(
+        "--margin",
+        type=_margin,
+        default=Fraction(0),
+        metavar="m",
+        help="safety margin 0 <= m < 1: every condition holds with relative slack at least m, "
+        "dt <= (1 - m) dt_max and d_max <= (1 - m) min(B1, B2) (default 0)",
+    )
 
 
 def _positive_int(text: str) -> int:
@@ -183,6 +209,7 @@ def _add_run(sub: Any, handlers: Mapping[str, Handler]) -> None:
         help="branch-and-bound budget per agent and bound",
     )
     run.add_argument("--steps", type=_positive_int, default=None, help="reach-set steps")
+    _add_margin(run)
     run.add_argument(
         "--no-check",
         action="store_true",
@@ -248,6 +275,7 @@ def _add_online(sub: Any, handlers: Mapping[str, Handler]) -> None:
     online.add_argument(
         "--max-boxes", type=_positive_int, default=20_000, help="branch-and-bound budget"
     )
+    _add_margin(online)
     _add_cluster(online)
     online.set_defaults(run=handlers["online"])
 

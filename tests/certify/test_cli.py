@@ -161,6 +161,21 @@ def test_bounds_bad_options(argv: list[str], capsys: pytest.CaptureFixture[str])
     assert err.startswith("error: ")
 
 
+@pytest.mark.parametrize("verb", ["run", "online"])
+@pytest.mark.parametrize("value", ["1", "-0.1", "nan", "abc", "inf", "1/0", "2"])
+def test_a_margin_outside_the_unit_interval_exits_2_naming_it(
+    verb: str, value: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, _, err = run([verb, "example:consensus", "--margin", value, "-o", str(tmp_path)], capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith("error: ")
+    assert "--margin" in lines[0]
+    assert repr(value) in lines[0]
+    assert not list(tmp_path.iterdir())
+
+
 def test_bounds_not_certifiable_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "s.yaml"
     path.write_text(
