@@ -267,6 +267,14 @@ def slack_figure(view: CertificateRecord, path: Path) -> Path:
                 markersize=7,
                 label=f"{name} fails",
             )
+    if view.margin:
+        ax.axhline(
+            float(view.margin),
+            color="0.4",
+            linestyle="--",
+            linewidth=1,
+            label=f"safety margin m = {float(view.margin):g}",
+        )
     _per_agent_axes(
         ax,
         view,

@@ -21,6 +21,7 @@ from reports.sections.common import (
     TIGHTEST_SHOWN,
     ReportFigures,
     bound_cell,
+    margin_cell,
     paragraph,
     power10,
     rich,
@@ -65,12 +66,33 @@ def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) ->
         "claim; the percentage after a bound is its gap to a value attained at a point of the "
         "set (how tight it is). R is the radius of the reach ball R_i([0,T]) around x0.",
     )
+    m = view.margin
+    if m:
+        paragraph(
+            doc,
+            f"Safety margin m = {exact_text(m)}: every condition must hold with relative slack "
+            f"at least m, i.e. Δt ≤ (1 − m) times its limit and d_max ≤ (1 − m) min{{B₁, B₂}}. "
+            "The margin columns give the relative slack each agent actually has, "
+            "(limit − value) / limit, as rigorous lower bounds.",
+        )
+    else:
+        paragraph(
+            doc,
+            "The margin columns give the relative slack of each condition, (limit − value) / "
+            "limit, for Δt and for d_max against min{B₁, B₂}, as rigorous lower bounds.",
+        )
     if view.objective != "given":
+        tight = (
+            f"its relative slack is m = {exact_text(m)} plus a rounding margin of about one "
+            "part in a million"
+            if m
+            else "d_max is as large as the conditions allow, less a rounding margin of about "
+            "one part in a million"
+        )
         paragraph(
             doc,
             "The design is optimal, so for every agent one inequality is nearly tight by "
-            "construction: d_max is as large as the conditions allow, less a rounding margin "
-            "of about one part in a million. A small slack here is expected, not a warning.",
+            f"construction: {tight}. A small slack here is expected, not a warning.",
         )
     bounds_rows: list[list[CellValue]] = [
         [
@@ -85,6 +107,8 @@ def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) ->
             near(a.r, 4), power10(view.log10_cells(a)),
             slack_cell(a, "dt_interval"), slack_cell(a, "d_max_B1"),
             slack_cell(a, "d_max_B2"),
+            margin_cell(view.achieved_margin(a, "dt_interval"), m),
+            margin_cell(view.d_max_margin(a), m),
         ]
         for a in shown
     ]  # fmt: skip
@@ -106,11 +130,18 @@ def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) ->
                 [s if (s := a.condition(n).slack) is not None else math.nan for a in everyone]
                 for n in ("dt_interval", "d_max_B1", "d_max_B2")
             ],
+            *[
+                [math.nan if q is None else float(q) for q in margins]
+                for margins in (
+                    [view.achieved_margin(a, "dt_interval") for a in everyone],
+                    [view.d_max_margin(a) for a in everyone],
+                )
+            ],
         ]
         for label, agg in (("min", min), ("median", statistics.median), ("max", max)):
             b = median_row(label, agg, bcols, ["up"] * 4)
             bounds_rows.append([b[0], "", "", "", *b[1:]])
-            d = median_row(label, agg, dcols, ["up", "up", "down", "near", "near"] + ["down"] * 3)
+            d = median_row(label, agg, dcols, ["up", "up", "down", "near", "near"] + ["down"] * 5)
             cells_cell: str | Math = d[5] if d[5] == "–" else power10(float(d[5]))
             design_rows.append([*d[:5], cells_cell, *d[6:]])
     doc.add(
@@ -124,11 +155,13 @@ def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) ->
     doc.add(
         Table.of(
             ["agent", Math(r"\mathbf{M}", "bold(M)"), Math(r"\boldsymbol{\mu}", "bold(mu)"),
-             rich("d_max"), rich("r_i"), "cells", "slack Δt", rich("slack B₁"), rich("slack B₂")],
+             rich("d_max"), rich("r_i"), "cells", "slack Δt", rich("slack B₁"), rich("slack B₂"),
+             "margin Δt", rich("margin d_max")],
             design_rows,
-            "lrrrrrrrr",
+            "lrrrrrrrrrr",
             caption="Design: network terms, cell diameter, planning-ball radius r = λ Δt v, "
-            "cell count, and the slack of each strict inequality.",
+            "cell count, the slack of each strict inequality, and the relative slack "
+            "(limit − value) / limit of Δt and of the cell diameter against min{B₁, B₂}.",
         )
     )  # fmt: skip
     if figs.reach:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from fractions import Fraction
 
 import flint
 
@@ -28,6 +29,7 @@ __all__ = [
     "ReportFigures",
     "agent_rows",
     "bound_cell",
+    "margin_cell",
     "midpoint",
     "paragraph",
     "power10",
@@ -148,6 +150,15 @@ def slack_cell(a: AgentRecord, name: str) -> str:
     return down(c.slack, 3) if c.holds else f"FAILS ({up(c.slack, 3)})"
 
 
+def margin_cell(margin: Fraction | None, required: Fraction) -> str:
+    """A relative slack achieved (a lower bound, rounded down), flagged when below the
+    certificate's safety margin ``required`` > 0."""
+    if margin is None:
+        return "–"
+    text = down(margin, 4)
+    return f"BELOW m ({text})" if required and margin < required else text
+
+
 def agent_rows(view: CertificateRecord) -> tuple[list[str], list[list[str]]]:
     """Header and rows of the full per-agent table (the CSV beside the report)."""
     header = [
@@ -155,10 +166,12 @@ def agent_rows(view: CertificateRecord) -> tuple[list[str], list[list[str]]]:
         "M_upper", "M_lower", "M_gap", "L1_upper", "L1_lower", "L1_gap",
         "L2_upper", "L2_lower", "L2_gap", "M_bold", "mu_bold", "d_max", "r",
         "log10_cells", "slack_dt_interval", "slack_d_max_B1", "slack_d_max_B2",
+        "margin_dt", "margin_d_max",
     ]  # fmt: skip
     rows = []
     for a in view.agents:
         slacks = [a.condition(n).slack for n in ("dt_interval", "d_max_B1", "d_max_B2")]
+        margins = [view.achieved_margin(a, "dt_interval"), view.d_max_margin(a)]
         rows.append(
             [
                 a.name,
@@ -172,6 +185,7 @@ def agent_rows(view: CertificateRecord) -> tuple[list[str], list[list[str]]]:
                 repr(a.M_bold), repr(a.mu_bold), repr(a.d_max), repr(float(a.r)),
                 f"{view.log10_cells(a):.4f}",
                 *("" if s is None else repr(s) for s in slacks),
+                *("" if m is None else repr(float(m)) for m in margins),
             ]
         )  # fmt: skip
     return header, rows

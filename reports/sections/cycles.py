@@ -105,4 +105,10 @@ def not_claimed(doc: Document, view: CertificateRecord) -> None:
         "The reach sets are over-approximations: an agent is guaranteed to stay inside its "
         "R_i, not to use all of it.",
     ]
+    if view.margin:
+        items.append(
+            f"The safety margin m = {exact_text(view.margin)} says that the design would still "
+            "satisfy the theorem if each of its limits were smaller by less than a fraction m; "
+            "it does not prove the design robust to any particular model error."
+        )
     doc.bullets([rich(i) for i in items])

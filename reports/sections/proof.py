@@ -19,7 +19,7 @@ from reports.sections.common import (
     rich,
 )
 
-__all__ = ["lower_q", "proof", "separated", "slack_sentence"]
+__all__ = ["lower_q", "margin_sentence", "proof", "separated", "slack_sentence"]
 
 
 def proof(doc: Document, view: CertificateRecord, agent: AgentRecord, tightest: bool) -> None:
@@ -62,7 +62,13 @@ def proof(doc: Document, view: CertificateRecord, agent: AgentRecord, tightest: 
         f"{lam_s} dot {v_s}) = {dt_rhs_s}",
         "deltat:interval",
     )
-    paragraph(doc, slack_sentence(c.slack, c.holds, "Δt"))
+    paragraph(
+        doc,
+        slack_sentence(c.slack, c.holds, "Δt"),
+        margin_sentence(
+            view.achieved_margin(agent, "dt_interval"), view.margin, "Δt", "right-hand side"
+        ),
+    )
     doc.equation(
         rf"B_1 = \frac{{2 (1 - {lam_s}) \cdot {v_s} \cdot {dt_s}}}{{1 + ({l1_s} \cdot {mub_s} "
         rf"+ {l2_s}) \cdot {dt_s}}} = {n6(b1)}",
@@ -89,6 +95,7 @@ def proof(doc: Document, view: CertificateRecord, agent: AgentRecord, tightest: 
         slack_sentence(c1.slack, c1.holds, "B₁"),
         " ",
         slack_sentence(c2.slack, c2.holds, "B₂"),
+        margin_sentence(view.d_max_margin(agent), view.margin, "d_max", "min{B₁, B₂}"),
     )
     if nbrs:
         _edge_table(doc, view, agent, nbrs, mus)
@@ -172,6 +179,14 @@ def separated(lhs: Fraction, rhs: Fraction) -> tuple[str, str]:
         if Fraction(a) < Fraction(b):
             return a, b
     return up(lhs, 6), down(rhs, 6)
+
+
+def margin_sentence(achieved: Fraction | None, required: Fraction, what: str, limit: str) -> str:
+    """The relative slack (limit - value) / limit of ``what``, against the safety margin."""
+    if achieved is None:
+        return ""
+    asked = f" (the safety margin asks for at least m = {exact_text(required)})" if required else ""
+    return f" Relative slack ({limit} − {what}) / {limit}: at least {down(achieved, 4)}{asked}."
 
 
 def slack_sentence(slack: float | None, holds: bool, what: str) -> str:

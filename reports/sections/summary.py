@@ -24,19 +24,24 @@ from reports.sections.common import (
     rich,
 )
 
-__all__ = ["as_many", "failures", "objective_text", "summary"]
+__all__ = ["as_many", "failures", "margin_text", "objective_text", "summary"]
 
 
 def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None:
     n_agents = len(view.agents)
     verdict = "CERTIFIED" if view.certified else "REJECTED"
     if view.certified:
+        kept = (
+            f"with relative slack at least the safety margin m = {exact_text(view.margin)}"
+            if view.margin
+            else "with a positive slack"
+        )
         paragraph(
             doc,
             Strong(f"Verdict: {verdict}."),
             f" Every condition of the theorem below holds for the {n_agents} agents of network "
-            f"“{view.name}” with the design stated here, each strict inequality with a "
-            "positive slack computed in rigorous arithmetic. Re-verify independently with ",
+            f"“{view.name}” with the design stated here, each strict inequality {kept} computed "
+            "in rigorous arithmetic. Re-verify independently with ",
             Code("certify check certificate.json"),
             ".",
         )
@@ -57,6 +62,7 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
         ("horizon", f"T = {exact_text(view.T)}, τ = {exact_text(view.tau)}"),
         ("time step", f"Δt = T/ℓ = {exact_text(view.dt)} with ℓ = {view.ell}"),
         ("objective", objective_text(view.objective)),
+        *([("safety margin", margin_text(view))] if view.margin else []),
         (
             "cells per agent",
             (
@@ -81,7 +87,8 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
                 "paper's default",
                 rich(
                     f"μ = 1 and one common d_max = {down(view.default_d_max, 5)} at ℓ = "
-                    f"{view.default_ell}: about ",
+                    f"{view.default_ell}{' with the same safety margin' if view.margin else ''}"
+                    ": about ",
                     power10(view.default_log10_states, 4),
                     " states, ",
                     *as_many(ratio),
@@ -133,6 +140,19 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
         )
 
 
+def margin_text(view: CertificateRecord) -> str:
+    """The required safety margin, what it asks, and the smallest relative slack achieved."""
+    dt = [q for a in view.agents if (q := view.achieved_margin(a, "dt_interval")) is not None]
+    dm = [q for a in view.agents if (q := view.d_max_margin(a)) is not None]
+    achieved = [f"Δt {down(min(dt), 4)}"] if dt else []
+    achieved += [f"d_max {down(min(dm), 4)}"] if dm else []
+    smallest = f"; smallest achieved: {', '.join(achieved)}" if achieved else ""
+    return (
+        f"m = {exact_text(view.margin)}: every condition holds with relative slack at least m, "
+        f"Δt ≤ (1 − m) × its limit and d_max ≤ (1 − m) min{{B₁, B₂}}{smallest}"
+    )
+
+
 def as_many(log10_ratio: float) -> tuple[Inline, ...]:
     if log10_ratio >= 0:
         return (Text(f"{near(10**log10_ratio, 3)} times as many as this design"),)
@@ -156,10 +176,16 @@ def objective_text(objective: str) -> str:
 
 def failures(doc: Document, view: CertificateRecord) -> None:
     doc.heading(1, "Failed conditions")
+    with_margin = (
+        f" The certificate asks for the safety margin m = {exact_text(view.margin)}, so the "
+        "right-hand side of each condition is (1 − m) times the theorem's limit."
+        if view.margin
+        else ""
+    )
     paragraph(
         doc,
         "Each row is a condition that does not hold, with the amount by which its left-hand "
-        "side exceeds its right-hand side (a rigorous lower bound, rounded down).",
+        f"side exceeds its right-hand side (a rigorous lower bound, rounded down).{with_margin}",
     )
     rows: list[list[CellValue]] = []
     for f in view.failed:

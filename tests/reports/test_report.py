@@ -215,3 +215,60 @@ def test_cli_report_errors(
     path.write_text("{not json")
     assert main(["report", str(path)]) == 2
     assert "malformed JSON" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def with_margin() -> dict[str, Any]:
+    return certify_network(parse_spec_text(LINE), BoundSettings(), margin=0.2).certificate
+
+
+def _csv(path: Path) -> list[dict[str, str]]:
+    import csv
+
+    with path.open(newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_a_report_states_the_margin_and_the_relative_slack_of_each_condition(
+    with_margin: dict[str, Any], tmp_path: Path
+) -> None:
+    write_reports(with_margin, tmp_path)
+    md = (tmp_path / "report.md").read_text()
+    assert "| safety margin | m = 0.2: every condition holds with relative slack at least m" in md
+    assert "with relative slack at least the safety margin m = 0.2" in md
+    assert "margin Δt | margin $d_{\\max}$ |" in md
+    rows = [line.strip("|").split("|") for line in md.splitlines() if line.startswith("| a |")]
+    design = next(cells for cells in rows if len(cells) == 11)  # the design table's row
+    dt_margin, d_margin = (Fraction(cell.strip()) for cell in design[-2:])
+    assert d_margin >= Fraction(1, 5)  # rounded down, so still at least m
+    assert dt_margin >= Fraction(1, 5)
+    assert "BELOW" not in md
+    text, _ = _pdf_text(tmp_path / "report.pdf")
+    assert "safety margin" in text
+    assert "margin Δt" in text
+    table = _csv(tmp_path / "agents.csv")
+    assert all(float(row["margin_d_max"]) >= 0.2 for row in table)
+    assert all(row["margin_dt"] == "" or float(row["margin_dt"]) >= 0.2 for row in table)
+
+
+def test_a_report_without_margin_still_shows_the_relative_slacks(report_dir: Path) -> None:
+    md = (report_dir / "report.md").read_text()
+    assert "safety margin" not in md
+    assert "margin Δt" in md
+    table = _csv(report_dir / "agents.csv")
+    assert all(0 < float(row["margin_d_max"]) < 1e-4 for row in table)
+
+
+def test_a_report_flags_a_condition_below_the_margin(
+    certified: dict[str, Any], with_margin: dict[str, Any], tmp_path: Path
+) -> None:
+    # Reports render what a certificate states (the checker would refuse this one).
+    claimed = copy.deepcopy(certified)
+    claimed["margin"] = "0.1"
+    write_reports(claimed, tmp_path / "claimed", ["md"])
+    assert "BELOW m (" in (tmp_path / "claimed" / "report.md").read_text()
+    large = _large(with_margin, 45)
+    write_reports(large, tmp_path / "large", ["md"])
+    md = (tmp_path / "large" / "report.md").read_text()
+    assert "min / median / max" in md
+    assert "| safety margin | m = 0.2" in md
