@@ -219,7 +219,13 @@ def verify_design(
     Cycle products (diameters:restrictions:consistency) follow from the edge conditions:
     d_max itself is a positive potential with d_max(j) <= mu(j, i) d_max(i) on every edge,
     so every cycle's product of mu is at least 1.
+
+    Raises
+    ------
+    MarginError
+        When ``margin`` is not in [0, 1).
     """
+    margin = exact_margin(margin)
     dt = point.dt
     # value <= (1 - m) limit  iff  value / (1 - m) <= limit: every condition is checked at the
     # scaled value, strictly when there is no margin.

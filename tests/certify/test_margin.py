@@ -189,6 +189,8 @@ def test_verify_design_decides_the_margin_exactly_at_its_boundary() -> None:
     # (deltat:interval): dt_max = (1 - lam) v / (L2 lam v) = 10 and dt = 1/4 = (1 - 39/40) 10.
     assert holds(b / 2, Fraction(39, 40))["dt_interval"]
     assert not holds(b / 2, Fraction(39, 40) + tiny)["dt_interval"]
+    with pytest.raises(MarginError, match="margin"):
+        holds(b / 2, Fraction(1))
 
 
 @pytest.mark.parametrize(
