@@ -120,7 +120,19 @@ def run_online(
     m = exact_margin(margin)
     rng = np.random.default_rng(seed)
     out_dir.mkdir(parents=True, exist_ok=True)
-    flows = AgentFlows(network)
+    # With parameter ranges every horizon is certified for the whole family, and the plan
+    # follows one plant of it: a uniform point of the ranges, drawn once per run.
+    plant = (
+        network.realised(
+            {
+                k: lo + (hi - lo) * Fraction(float(rng.random()))
+                for k, (lo, hi) in network.ranges.items()
+            }
+        )
+        if network.ranges
+        else network
+    )
+    flows = AgentFlows(plant)
     done: list[Horizon] = []
     current = network
     for k in range(1, horizons + 1):

@@ -53,6 +53,17 @@ def network_summary(network: Network, max_agents: int = 20) -> Group:
             "parameters",
             ", ".join(f"{k} = {format_number(v)}" for k, v in network.parameters.items()),
         )
+    if network.ranges:
+        head.add_row(
+            "uncertain",
+            Text(
+                ", ".join(
+                    f"{k} in [{format_number(lo)}, {format_number(hi)}]"
+                    for k, (lo, hi) in network.ranges.items()
+                )
+                + " (certified for every value)"
+            ),
+        )
     head.add_row(
         "lambda",
         "per agent (see table)"

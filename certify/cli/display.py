@@ -107,6 +107,18 @@ def print_run(
             f"paper's default (mu = 1, common d_max = {record.default_d_max:.5g}): product "
             f"states ~ 10^{record.default_log10_states:.1f}, {compare}"
         )
+    if record.robust:
+        ranges = ", ".join(
+            f"{k} in [{float(lo):g}, {float(hi):g}]"
+            for k, (lo, hi) in record.parameter_ranges.items()
+        )
+        console.print(f"certified for every parameter value with {ranges}")
+    if record.nominal_log10_states is not None and record.nominal_log10_ratio is not None:
+        at = ", ".join(f"{k} = {float(v):g}" for k, v in record.nominal_parameters.items())
+        console.print(
+            f"nominal design ({at}): product states ~ 10^{record.nominal_log10_states:.1f}; "
+            f"this robust design has 10^{record.nominal_log10_ratio:.1f} times more states"
+        )
     for f in record.failed:
         console.print(f"[red]failed[/red] {f.agent} {f.condition} (slack {f.slack})")
     if path is not None:

@@ -10,7 +10,10 @@ import networkx as nx
 from certify.certificate.record import CertificateRecord
 from reports.document import (
     CellValue,
+    Code,
     Document,
+    Inline,
+    Math,
     Table,
 )
 from reports.rounding import exact_text
@@ -97,27 +100,37 @@ def claimed(doc: Document, view: CertificateRecord) -> None:
         else "for the dynamics of the embedded spec"
     )
     start = (
-        "from every initial state within x0_radius(i) of X_0(i)"
+        "from every initial state within x0_radius(i) of x0(i)"
         if view.uncertain_start
-        else "from the stated initial states X_0"
+        else "from the stated initial states x0"
     )
-    items = [
-        f"The space-time discretization with Δt = {exact_text(view.dt)} and the cell diameters "
-        f"d_max(i) stated is well posed {family}, over [0, T] {start}: from every cell "
-        "configuration, agent i can move in one step Δt to every cell meeting the ball "
-        "B(χ_i(Δt); r_i) (planning:condition), with |v_i| < v_max(i).",
-        "Every trajectory under admissible inputs stays in the stated reach sets R_i "
-        "(growth balls, verified by a first-exit-time argument).",
+    items: list[tuple[Inline, ...]] = [
+        rich(
+            f"The space-time discretization with Δt = {exact_text(view.dt)} and the cell "
+            f"diameters d_max(i) stated is well posed {family}, over [0, T] {start}: from every "
+            "cell configuration, agent i can move in one step Δt to every cell meeting the ball ",
+            Math(r"B(\chi_i(\Delta t); r_i)", "B(chi_i (Delta t); r_i)"),
+            " (planning:condition), under a feedback with |v_i(t)| ≤ v_max(i).",
+        ),
+        rich(
+            "Every trajectory under admissible inputs stays in the stated reach sets R_i "
+            "(growth balls, verified by a first-exit-time argument)."
+        ),
     ]
     if view.robust:
         items.append(
-            "Closed-loop validation (certify simulate) draws the plant's true parameters per "
-            "batch of transitions (the corners of P, then uniform points; --parameters fixes "
-            "them) and uses the same values in the feedback law and the post sets: the "
-            "controller is assumed to know its own plant after calibration. The certificate "
-            "guarantees that for every such p the feedback stays within v_max."
+            rich(
+                "Closed-loop validation (",
+                Code("certify simulate"),
+                ") draws the plant's true parameters per batch of transitions (the corners of "
+                "P, then uniform points; ",
+                Code("--parameters"),
+                " fixes them) and uses the same values in the feedback law and the post sets: "
+                "the controller is assumed to know its own plant after calibration. The "
+                "certificate guarantees that for every such p the feedback stays within v_max.",
+            )
         )
-    doc.bullets([rich(i) for i in items])
+    doc.bullets(items)
 
 
 def not_claimed(doc: Document, view: CertificateRecord) -> None:
