@@ -23,6 +23,7 @@ from hypothesis import strategies as st
 from certify.abstraction.simulate import simulate
 from certify.abstraction.transition_system import Abstraction
 from certify.bounds.compute import BoundSettings, compute_bounds
+from certify.certificate.schema import validate_certificate
 from certify.check import check_certificate
 from certify.check.sections import spec_hash
 from certify.cli.commands import main
@@ -65,14 +66,19 @@ def line(k: str) -> Network:
 
 @pytest.fixture(scope="module")
 def robust() -> dict[str, Any]:
-    """The certificate for k in [0.7, 0.9]."""
-    return certify_network(line("[0.7, 0.9]")).certificate
+    """The certificate for k in [0.7, 0.9] (validated here: module fixtures run before the
+    suite's per-test schema check is in place)."""
+    cert = certify_network(line("[0.7, 0.9]")).certificate
+    validate_certificate(json.loads(json.dumps(cert)), "the robust certificate")
+    return cert
 
 
 @pytest.fixture(scope="module")
 def nominal() -> dict[str, Any]:
     """The certificate for the single value k = 0.7."""
-    return certify_network(line("0.7")).certificate
+    cert = certify_network(line("0.7")).certificate
+    validate_certificate(json.loads(json.dumps(cert)), "the nominal certificate")
+    return cert
 
 
 def test_ranges_are_read_in_both_forms_and_written_back() -> None:
@@ -306,3 +312,27 @@ def test_simulate_cli_takes_parameters_and_a_plant(
     assert code == 1
     assert "VIOLATION" in out
     assert f"--plant {plant}" in out
+
+
+def test_abstraction_realises_the_plant_at_the_midpoints_or_as_asked(
+    robust: dict[str, Any],
+) -> None:
+    ab = Abstraction.from_certificate(robust)
+    assert ab.parameters == {"k": Fraction(4, 5)}
+    assert ab.network.ranges == {}
+    assert ab.certified_network.ranges == {"k": (Fraction(7, 10), Fraction(9, 10))}
+    at = Abstraction.from_certificate(robust, {"k": Fraction(9, 10)})
+    assert at.network.agents[0].f == line("0.9").agents[0].f
+    config = (ab.cells[0].locate(ab.cells[0].center), ab.cells[1].locate(ab.cells[1].center))
+    assert ab.post(0, config)
+    assert at.post(0, config)
+
+
+def test_online_horizons_of_a_family(tmp_path: Path) -> None:
+    from certify.online import run_online
+
+    horizons = run_online(line("[0.7, 0.9]"), 2, tmp_path)
+    assert [h.verdict for h in horizons] == ["certified", "certified"]
+    second = json.loads((tmp_path / "horizon-002" / "certificate.json").read_text())
+    assert second["parameter_ranges"] == {"k": {"lo": "0.7", "hi": "0.9"}}
+    assert check_certificate(second).ok
