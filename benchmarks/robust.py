@@ -16,7 +16,9 @@ parameter as the range value * [1 - w, 1 + w] for w = 5% and 20% (networks with
 parameters), every agent's x0_radius 0.05 and 0.2, and the safety margin 0.05 and 0.2.
 Each row runs the whole certification (reach sets, bounds, design, certificate) in this
 process and then the independent check, and prints log10 of the product system's states,
-the ratio to the nominal design, the run and check times and the check's verdict.
+the ratio to the nominal row, the ratio the certificate itself records against its nominal
+design (parameter ranges only), the run time (with the nominal design's share) and the
+check time, and the check's verdict.
 """
 
 from __future__ import annotations
@@ -142,9 +144,9 @@ def main() -> None:
     args = parser.parse_args()
     print(
         "| network | setting | log10 states | x nominal | vs nominal design | run s | "
-        "check s | check |"
+        "of which nominal design s | check s | check |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for name in args.examples:
         nominal_states: float | None = None
         for label, run in _rows(name):
@@ -155,7 +157,8 @@ def main() -> None:
             vs = f"10^{out['nominal_ratio']:.2f}" if out["nominal_ratio"] is not None else "-"
             print(
                 f"| {name} | {label} | {out['states']:.2f} | 10^{ratio:.2f} | {vs} | "
-                f"{out['seconds']:.1f} | {out['check']:.1f} | "
+                f"{out['seconds']:.1f} | {out['stages'].get('nominal', 0.0):.1f} | "
+                f"{out['check']:.1f} | "
                 f"{'VALID' if out['ok'] else 'FAILED'} |",
                 flush=True,
             )

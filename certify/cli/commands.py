@@ -376,9 +376,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     console = terminal()
     values = _parameters(args)
     _note_parameters(console, ab, values)
-    if args.plant:
+    plant = getattr(args, "plant", None)
+    if plant:
         console.print(
-            f"[yellow]note[/yellow]: simulating the plant {args.plant} under this certificate's "
+            f"[yellow]note[/yellow]: simulating the plant {plant} under this certificate's "
             "discretization; the certificate says nothing about a plant it was not made for."
         )
     verdict = ab.verdict
