@@ -25,7 +25,7 @@ from certify.errors import NotCertifiableError
 from certify.format import certificate_json
 from certify.pipeline import certify_network
 from dynamics import load_network, network_from_mapping
-from tests.strategies import chain_spec
+from tests.strategies import chain_spec, robust_chain_spec
 
 REGRESSIONS = Path(__file__).parent / "regressions"
 
@@ -81,6 +81,31 @@ PHASES = [Phase.explicit, Phase.reuse, Phase.generate]
 @given(chain_spec(), BUDGETS)
 def test_every_certificate_checks(spec: dict[str, Any], budget: int) -> None:
     _chain(spec, budget)
+
+
+@settings(
+    max_examples=4,
+    deadline=None,
+    suppress_health_check=list(HealthCheck),
+    phases=PHASES,
+    derandomize=True,
+)
+@given(robust_chain_spec(), BUDGETS)
+def test_every_robust_certificate_checks(spec: dict[str, Any], budget: int) -> None:
+    """Random networks with a parameter range and random balls of initial states."""
+    _chain(spec, budget)
+
+
+@pytest.mark.slow
+@settings(max_examples=100, deadline=None, suppress_health_check=list(HealthCheck), phases=PHASES)
+@given(robust_chain_spec(), BUDGETS)
+def test_every_robust_certificate_checks_slow(spec: dict[str, Any], budget: int) -> None:
+    try:
+        OUTCOMES[_chain(spec, budget)] += 1
+    except Exception as exc:  # every failure is tallied and dumped
+        what = f"FAILED: {type(exc).__name__}: {str(exc)[:200]}"
+        _dump(spec, budget, what)
+        OUTCOMES[what] += 1
 
 
 @pytest.mark.slow
