@@ -116,7 +116,8 @@ def print_run(
     if record.nominal_log10_states is not None and record.nominal_log10_ratio is not None:
         at = ", ".join(f"{k} = {float(v):g}" for k, v in record.nominal_parameters.items())
         console.print(
-            f"nominal design ({at}): product states ~ 10^{record.nominal_log10_states:.1f}; "
+            f"nominal design ({at}; same initial sets and margin): product states ~ "
+            f"10^{record.nominal_log10_states:.1f}; "
             f"this robust design has 10^{record.nominal_log10_ratio:.1f} times more states"
         )
     for f in record.failed:

@@ -128,7 +128,8 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
             (
                 "nominal design",
                 rich(
-                    f"at {at} (the midpoints; informative): about ",
+                    f"at {at} (the midpoints; same initial sets, margin and objective; "
+                    "informative): about ",
                     power10(view.nominal_log10_states, 4),
                     " states; this robust design has ",
                     Math(
