@@ -26,6 +26,7 @@ def pairwise_ring(
     chords: Sequence[int] = (),
     parameters: Mapping[str, ExactNumber] | None = None,
     lam: ExactNumber | None = None,
+    ranges: Mapping[str, tuple[ExactNumber, ExactNumber]] | None = None,
 ) -> Network:
     """A directed ring of agents coupled by one template, optionally with chords.
 
@@ -39,8 +40,9 @@ def pairwise_ring(
         Number of agents, at least 3.
     coupling
         The template f_i = s(x_i) + sum_j p(x_i, x_j) shared by all agents.
-    name, T, tau, v_max, parameters, lam
-        As in :class:`Network` and :class:`Agent`.
+    name, T, tau, v_max, parameters, lam, ranges
+        As in :class:`Network` and :class:`Agent`; a range's parameter must be one the
+        template keeps as a symbol (``PairwiseCoupling.from_text(..., uncertain=[...])``).
     radius
         Radius of the circle of initial states.
     chords
@@ -90,4 +92,5 @@ def pairwise_ring(
         parameters={k: to_exact(v) for k, v in (parameters or {}).items()},
         lam=None if lam is None else to_exact(lam),
         coupling=coupling,
+        ranges={k: (to_exact(lo), to_exact(hi)) for k, (lo, hi) in (ranges or {}).items()},
     )

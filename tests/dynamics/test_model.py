@@ -152,3 +152,22 @@ def test_spec_model_round_trip(spec: dict[str, object]) -> None:
     assert parse_spec_text(dump_spec(net, "yaml")) == net
     assert parse_spec_text(dump_spec(net, "json"), "json") == net
     assert network_to_mapping(again) == network_to_mapping(net)
+
+
+def test_a_generated_ring_may_have_a_parameter_range() -> None:
+    from fractions import Fraction
+
+    import dynamics
+
+    c = dynamics.PairwiseCoupling.from_text(["x"], ["k*(x_j - x)"], uncertain=["k"])
+    ring = dynamics.pairwise_ring(5, c, ranges={"k": ("0.18", "0.22")})
+    assert ring.ranges == {"k": (Fraction(9, 50), Fraction(11, 50))}
+    assert all(a.parameter_names == ("k",) for a in ring.agents)
+    assert (
+        ring.realised({"k": Fraction(1, 5)}).agents[0].f
+        == dynamics.pairwise_ring(
+            5, dynamics.PairwiseCoupling.from_text(["x"], ["k*(x_j - x)"], parameters={"k": "0.2"})
+        )
+        .agents[0]
+        .f
+    )
