@@ -104,13 +104,7 @@ def certify_network(
     reach = bounds.stats.get("reach_seconds", 0.0)
     seconds = {"reach": reach, "bounds": time.perf_counter() - clock - reach}
     clock = time.perf_counter()
-    data = agent_data(
-        network,
-        [Fraction(a.M.upper) for a in bounds.agents],
-        [Fraction(a.L1.upper) for a in bounds.agents],
-        [Fraction(a.L2.upper) for a in bounds.agents],
-        [a.reach.radius for a in bounds.agents],
-    )
+    data = _design_data(network, bounds)
     design: DesignResult | None = None
     if design_file is not None:
         point = load_design(design_file, network, data)
@@ -136,6 +130,17 @@ def certify_network(
     return Certification(network, bounds, data, point, check, design, cert, seconds)
 
 
+def _design_data(network: Network, bounds: BoundsResult) -> list[AgentData]:
+    """What the design needs of the bounds: M, L_1, L_2 and the reach radius per agent."""
+    return agent_data(
+        network,
+        [Fraction(a.M.upper) for a in bounds.agents],
+        [Fraction(a.L1.upper) for a in bounds.agents],
+        [Fraction(a.L2.upper) for a in bounds.agents],
+        [a.reach.radius for a in bounds.agents],
+    )
+
+
 def nominal_design(
     network: Network,
     log10_states: float,
@@ -156,13 +161,7 @@ def nominal_design(
     values = {k: (lo + hi) / 2 for k, (lo, hi) in network.ranges.items()}
     plant = network.realised(values)
     bounds = compute_bounds(plant, settings, None, executor)
-    data = agent_data(
-        plant,
-        [Fraction(a.M.upper) for a in bounds.agents],
-        [Fraction(a.L1.upper) for a in bounds.agents],
-        [Fraction(a.L2.upper) for a in bounds.agents],
-        [a.reach.radius for a in bounds.agents],
-    )
+    data = _design_data(plant, bounds)
     point = design_network(plant, data, objective, rho, margin=margin).point
     radii = [a.reach.radius for a in bounds.agents]
     states = product_log10_states(plant, radii, list(point.d_max))

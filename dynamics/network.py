@@ -38,6 +38,17 @@ def check_state(state: object) -> tuple[str, ...]:
     return names
 
 
+def _check_parameter_name(key: str, where: str, state: tuple[str, ...]) -> None:
+    """A parameter name is an identifier that is neither a function nor a component."""
+    check_identifier(key, where, "parameter name")
+    if key in FUNCTIONS or key in state:
+        raise ModelError(
+            where,
+            f"the parameter name {key!r} is already a "
+            f"{'function' if key in FUNCTIONS else 'state component'}.",
+        )
+
+
 @dataclass(frozen=True)
 class Network:
     """N agents with common state dimension n, a horizon [0, T] and a duration tau.
@@ -116,13 +127,7 @@ class Network:
         params: dict[str, Fraction] = {}
         for key, value in self.parameters.items():
             where = f"parameters.{key}"
-            check_identifier(key, where, "parameter name")
-            if key in FUNCTIONS or key in state:
-                raise ModelError(
-                    where,
-                    f"the parameter name {key!r} is already a "
-                    f"{'function' if key in FUNCTIONS else 'state component'}.",
-                )
+            _check_parameter_name(key, where, state)
             params[key] = to_exact(value, where)
         object.__setattr__(self, "parameters", MappingProxyType(params))
         if not isinstance(self.ranges, Mapping):
@@ -130,13 +135,7 @@ class Network:
         ranges: dict[str, tuple[Fraction, Fraction]] = {}
         for key, pair in self.ranges.items():
             where = f"parameters.{key}"
-            check_identifier(key, where, "parameter name")
-            if key in FUNCTIONS or key in state:
-                raise ModelError(
-                    where,
-                    f"the parameter name {key!r} is already a "
-                    f"{'function' if key in FUNCTIONS else 'state component'}.",
-                )
+            _check_parameter_name(key, where, state)
             if key in params:
                 raise ModelError(where, f"the parameter {key!r} is both a number and a range.")
             items: tuple[object, ...] = tuple(pair) if is_list_like(pair) else ()

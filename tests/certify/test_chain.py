@@ -83,6 +83,17 @@ def test_every_certificate_checks(spec: dict[str, Any], budget: int) -> None:
     _chain(spec, budget)
 
 
+def _tally(spec: dict[str, Any], budget: int) -> None:
+    """The slow profiles record a broken promise and go on, so one run gives the whole
+    tally; test_slow_profile_figures then fails if any was recorded."""
+    try:
+        OUTCOMES[_chain(spec, budget)] += 1
+    except Exception as exc:  # every failure is tallied and dumped
+        what = f"FAILED: {type(exc).__name__}: {str(exc)[:200]}"
+        _dump(spec, budget, what)
+        OUTCOMES[what] += 1
+
+
 @settings(
     max_examples=4,
     deadline=None,
@@ -100,26 +111,14 @@ def test_every_robust_certificate_checks(spec: dict[str, Any], budget: int) -> N
 @settings(max_examples=100, deadline=None, suppress_health_check=list(HealthCheck), phases=PHASES)
 @given(robust_chain_spec(), BUDGETS)
 def test_every_robust_certificate_checks_slow(spec: dict[str, Any], budget: int) -> None:
-    try:
-        OUTCOMES[_chain(spec, budget)] += 1
-    except Exception as exc:  # every failure is tallied and dumped
-        what = f"FAILED: {type(exc).__name__}: {str(exc)[:200]}"
-        _dump(spec, budget, what)
-        OUTCOMES[what] += 1
+    _tally(spec, budget)
 
 
 @pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=list(HealthCheck), phases=PHASES)
 @given(chain_spec(), BUDGETS)
 def test_every_certificate_checks_slow(spec: dict[str, Any], budget: int) -> None:
-    # The long profile records a broken promise and goes on, so one run gives the whole
-    # tally; test_slow_profile_figures then fails if any was recorded.
-    try:
-        OUTCOMES[_chain(spec, budget)] += 1
-    except Exception as exc:  # every failure is tallied and dumped
-        what = f"FAILED: {type(exc).__name__}: {str(exc)[:200]}"
-        _dump(spec, budget, what)
-        OUTCOMES[what] += 1
+    _tally(spec, budget)
 
 
 @pytest.mark.slow
