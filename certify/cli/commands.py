@@ -197,7 +197,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     network = _load(args.spec)
     out = _output_folder(args.output)
     settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes, steps=args.steps)
-    command = _recorded_command(sys.argv[1:])
+    command = _recorded_command(getattr(args, "argv", sys.argv[1:]))
     return _certify_and_report(network, settings, args, out, command)
 
 
@@ -548,6 +548,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser(HANDLERS)
     try:
         args = parser.parse_args(args_list)
+        args.argv = args_list  # recorded as the certificate's command
         run: Callable[[argparse.Namespace], int] | None = getattr(args, "run", None)
         if run is None:
             parser.print_help()
