@@ -226,6 +226,13 @@ class CertificateRecord:
         margins = [self.achieved_margin(agent, n) for n in (D_MAX_B1, D_MAX_B2)]
         return None if None in margins else min(m for m in margins if m is not None)
 
+    def smallest_margins(self) -> tuple[Fraction | None, Fraction | None]:
+        """The smallest relative slack over the agents of dt's condition and of d_max's
+        (lower bounds; None where no agent has one)."""
+        dt = [m for a in self.agents if (m := self.achieved_margin(a, DT_INTERVAL)) is not None]
+        dm = [m for a in self.agents if (m := self.d_max_margin(a)) is not None]
+        return (min(dt) if dt else None, min(dm) if dm else None)
+
     def log10_cells(self, agent: AgentRecord, d_max: float | None = None) -> float:
         """log10 of agent's cell count: vol(R_i) / (d_max / sqrt(n))^n (as in the product).
 

@@ -138,11 +138,10 @@ def margin_text(record: CertificateRecord) -> str:
     """The required safety margin and the smallest relative slack each condition has."""
     from reports.rounding import down
 
-    dt = [m for a in record.agents if (m := record.achieved_margin(a, "dt_interval")) is not None]
-    dm = [m for a in record.agents if (m := record.d_max_margin(a)) is not None]
+    dt, dm = record.smallest_margins()
     # Lower bounds, printed rounded down.
-    shown = [f"dt {down(min(dt), 6)}"] if dt else []
-    shown += [f"d_max {down(min(dm), 6)}"] if dm else []
+    shown = [f"dt {down(dt, 6)}"] if dt is not None else []
+    shown += [f"d_max {down(dm, 6)}"] if dm is not None else []
     achieved = f" (smallest: {', '.join(shown)})" if shown else ""
     return (
         f"safety margin m = {float(record.margin):g}: every condition holds with relative slack "

@@ -182,10 +182,9 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
 
 def margin_text(view: CertificateRecord) -> str:
     """The required safety margin, what it asks, and the smallest relative slack achieved."""
-    dt = [q for a in view.agents if (q := view.achieved_margin(a, "dt_interval")) is not None]
-    dm = [q for a in view.agents if (q := view.d_max_margin(a)) is not None]
-    achieved = [f"Δt {down(min(dt), 4)}"] if dt else []
-    achieved += [f"d_max {down(min(dm), 4)}"] if dm else []
+    dt, dm = view.smallest_margins()
+    achieved = [f"Δt {down(dt, 4)}"] if dt is not None else []
+    achieved += [f"d_max {down(dm, 4)}"] if dm is not None else []
     smallest = f"; smallest achieved: {', '.join(achieved)}" if achieved else ""
     return (
         f"m = {exact_text(view.margin)}: every condition holds with relative slack at least m, "
