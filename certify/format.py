@@ -36,10 +36,14 @@ CONDITIONS = (DT_INTERVAL, D_MAX_B1, D_MAX_B2)
 
 #: Fields that describe the run but state nothing about the network; the checker does not
 #: verify them (every other field is a claim it recomputes). Listed in the certificate.
+#: ``objective`` names what the design optimised (any admissible design is a valid claim);
+#: ``boxes`` is each bound's count of boxes the producer's search evaluated.
 INFORMATIVE_FIELDS = (
     "created",
     "tool",
     "command",
+    "objective",
+    "boxes",
     "bounds_settings",
     "cycle_certificate",
     "design_search",

@@ -207,7 +207,7 @@ class Abstraction:
                 )
             inner = rec.radius_at(T - dt, T)
             lam.append(rec.lam)
-            d_max.append(Fraction(rec.d_max))
+            d_max.append(rec.d_max_exact)
             r.append(rec.lam * agent.v_max * dt)
             cells.append(
                 CellDecomposition(

@@ -94,6 +94,8 @@ class AgentRecord:
     M_bold: float
     mu_bold: float
     conditions: tuple[ConditionRecord, ...]
+    #: d_max exactly as the certificate states it (``d_max`` is its nearest binary64).
+    d_max_exact: Fraction = Fraction(0)
 
     @property
     def min_relative_slack(self) -> float:
@@ -362,6 +364,7 @@ def _agent(rd: _Reader, index: int, obj: Any) -> AgentRecord:
             for k, v in enumerate(rd.items(g(obj, "neighbors", where), f"{where}.neighbors"))
         ),
         d_max=rd.real(g(obj, "d_max", where), f"{where}.d_max"),
+        d_max_exact=rd.exact(g(obj, "d_max", where), f"{where}.d_max"),
         r=rd.exact(g(obj, "r", where), f"{where}.r"),
         reach_center=rd.point(g(reach, "center", f"{where}.reach.R"), f"{where}.reach.R.center"),
         reach_radius=rd.exact(g(reach, "radius", f"{where}.reach.R"), f"{where}.reach.R.radius"),

@@ -62,6 +62,12 @@ def _exact(q: Fraction) -> int | str:
     return format_exact(q)
 
 
+def _number(q: Fraction) -> float | str:
+    """``q`` as a JSON number when binary64 spells it exactly, else as an exact string."""
+    x = float(q)
+    return x if Fraction(x) == q else format_exact(q)
+
+
 def _float(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
@@ -165,7 +171,9 @@ def _agent_record(
         "v_max": _exact(agent.v_max),
         "lambda": _exact(point.lam[i]),
         "neighbors": list(agent.neighbors),
-        "d_max": float(point.d_max[i]),
+        # Exactly as designed: a user's design may give d_max that no binary64 spells, and
+        # the checker compares d_max(j) <= mu(j, i) d_max(i) exactly.
+        "d_max": _number(point.d_max[i]),
         "r": _exact(point.lam[i] * agent.v_max * point.dt),
         "reach": {"R": ab.reach.to_json(), "inflated": ab.inflated.to_json()},
         "reach_steps": steps,

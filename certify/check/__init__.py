@@ -20,6 +20,8 @@ from typing import Any
 
 import flint
 
+from dynamics import Network
+
 from certify.check.covers import (
     CoverOutcome,
     CoverTask,
@@ -32,7 +34,9 @@ from certify.check.errors import CertificateError
 from certify.check.quantities import AgentPrograms
 from certify.check.reading import FORMAT, load_certificate
 from certify.check.report import CheckReport, Failure
-from certify.check.sections import CoverProver, check_sections
+from certify.check.binding import spec_differs
+from certify.check.sections import CoverProver, check_sections, spec_hash
+from certify.check.structure import parse_certificate_text, validate_structure
 from certify.check.witness import attained_phi, proven_lower
 
 __all__ = [
@@ -47,26 +51,55 @@ __all__ = [
     "attained_phi",
     "check_certificate",
     "load_certificate",
+    "parse_certificate_text",
     "prove_covers",
     "proven_claim",
     "proven_lower",
     "repaired_tree",
     "root_box",
+    "validate_structure",
 ]
 
 
-def check_certificate(cert: dict[str, Any], prover: CoverProver | None = None) -> CheckReport:
+def check_certificate(
+    cert: dict[str, Any],
+    prover: CoverProver | None = None,
+    spec: Network | None = None,
+    spec_file: str = "",
+) -> CheckReport:
     """Re-verify ``cert``; the report lists every failed condition and the time taken.
 
     ``prover(network, tasks)`` proves the covers instead of this process (it must return
     what :func:`prove_covers` returns for them: the caller runs the same function elsewhere).
+    ``spec`` is the user's own network (read from ``spec_file``): the embedded spec must be
+    its normal form, else the check fails naming the first difference.
+
+    Raises
+    ------
+    CertificateError
+        ``cert`` is not a well-formed certificate (the published schema, one ratio per
+        edge); nothing is checked then.
     """
     start = time.perf_counter()
+    validate_structure(cert)
     saved = flint.ctx.prec
     flint.ctx.prec = 96  # above binary64, so stated floats are compared sharply
     try:
         report = check_sections(cert, prover)
     finally:
         flint.ctx.prec = saved
+    report.spec_sha256 = spec_hash(cert["spec"])
+    report.network = str(cert["spec"]["name"])
+    report.agents = len(cert["spec"]["agents"])
+    if spec is not None:
+        report.spec_file = spec_file
+        difference = spec_differs(cert, spec)
+        if difference is not None:
+            report.fail(
+                "",
+                "spec",
+                f"the certificate is not of the network in {spec_file or 'the spec file'}: "
+                f"{difference}.",
+            )
     report.seconds = time.perf_counter() - start
     return report

@@ -102,7 +102,8 @@ class QuantityPrograms:
     domain
         The domain conditions of f (none when f is defined everywhere).
     trivial
-        phi is identically zero (L_1 without neighbours, or f constant in the block).
+        phi is identically zero (L_1 without neighbours, or f constant in the block) and f
+        has no domain condition: no cover is needed.
     """
 
     kind: str
@@ -166,7 +167,8 @@ def quantity_programs(
         domain=DomainPrograms(domain, ArbProgram([c.expr for c in domain], syms))
         if domain
         else None,
-        trivial=all(e == 0 for e in entries),
+        # A domain condition is proven on the boxes of a cover even where phi vanishes.
+        trivial=not domain and all(e == 0 for e in entries),
         parameters=parameters,
     )
 

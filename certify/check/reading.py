@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from fractions import Fraction
 from pathlib import Path
@@ -11,6 +10,7 @@ from typing import Any
 import flint
 
 from certify.check.errors import CertificateError
+from certify.check.structure import parse_certificate_text, validate_structure
 
 __all__ = ["FORMAT", "ball", "exact", "load_certificate"]
 
@@ -19,21 +19,19 @@ FORMAT = "certify-certificate/1"
 
 
 def load_certificate(path: str | Path) -> dict[str, Any]:
-    """Read a certificate file, raising :class:`CertificateError` if it is unreadable."""
+    """Read a certificate file, raising :class:`CertificateError` if it is unreadable or
+    not a well-formed certificate (strict JSON, the published schema; see
+    :mod:`certify.check.structure`)."""
     try:
         text = Path(path).read_text("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise CertificateError(f"{path}: cannot read the certificate ({exc}).") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise CertificateError(f"{path}: malformed JSON at line {exc.lineno}: {exc.msg}.") from None
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
+    data = parse_certificate_text(text, str(path))
+    if isinstance(data, dict) and data.get("format") != FORMAT:
         raise CertificateError(f"{path}: not a certificate of format {FORMAT!r}.")
-    for key in ("spec", "spec_sha256", "agents", "mu", "T", "tau", "dt", "ell", "verdict"):
-        if key not in data:
-            raise CertificateError(f"{path}: the certificate has no {key!r} field.")
-    return data
+    validate_structure(data, str(path))
+    cert: dict[str, Any] = data
+    return cert
 
 
 def exact(value: object, where: str) -> Fraction:

@@ -24,12 +24,19 @@ class Failure:
 class CheckReport:
     """Outcome of a check; ``ok`` when nothing failed.
 
-    ``boxes`` counts the cover boxes re-verified, ``seconds`` the time the check took.
+    ``boxes`` counts the cover boxes re-verified, ``seconds`` the time the check took;
+    ``network``, ``agents`` and ``spec_sha256`` say which network was verified.
     """
 
     failures: list[Failure] = field(default_factory=list)
     boxes: int = 0
     seconds: float = 0.0
+    #: What was verified: the embedded spec's network name, agent count and SHA-256.
+    network: str = ""
+    agents: int = 0
+    spec_sha256: str = ""
+    #: The spec file the embedded spec was compared with (``--spec``), if any.
+    spec_file: str = ""
 
     @property
     def ok(self) -> bool:

@@ -229,6 +229,8 @@ ALLOWED_INFORMATIVE = frozenset(
         "created",
         "tool",
         "command",
+        "objective",
+        "boxes",
         "bounds_settings",
         "cycle_certificate",
         "design_search",
@@ -362,6 +364,14 @@ def _check_reach(
                     f"step {s} starts at r = {row['radius_start']}, not at {start} = {r[-1]}.",
                 )
             rate = exact(row["rate"], "rate")
+            if rate < 0:
+                # A rate bounds |f_i|, a norm: a negative one would shrink the reach set.
+                report.fail(
+                    spec_agent.name,
+                    f"reach step {s} rate",
+                    f"the rate {float(rate):.17g} bounds the norm |f_i| and cannot be negative.",
+                )
+                return zero, zero
             r.append(r[-1] + (rate + spec_agent.v_max) * h)
             p = exact(row["proof_radius"], "proof_radius")
             if p < r[-1]:
@@ -391,6 +401,7 @@ def _check_reach(
             radii = tuple(proof[b][s] for b in blocks)
             label = f"reach step {s} rate"
             if cover is None:
+                # f_i = 0 on a domain that needs no proof: |f_i| = 0 <= rate, as rate >= 0.
                 if covers.programs.programs(k, "M").trivial:
                     continue
                 report.fail(spec_agent.name, label, "no cover over the proof balls.")
@@ -623,15 +634,22 @@ def _check_bounds(
             b = a[label]
             upper = exact(b["upper"], f"{label}.upper")
             lower = exact(b["lower"], f"{label}.lower")
+            if upper < 0 or lower < 0:
+                # M bounds |f_i|, L_1 and L_2 bound operator norms: each end is >= 0.
+                report.fail(
+                    agent.name,
+                    label,
+                    f"the bounds [{float(lower):.17g}, {float(upper):.17g}] of a norm are not "
+                    ">= 0.",
+                )
+                continue
             if lower > upper:
                 report.fail(
                     agent.name, label, f"lower {float(lower):g} exceeds upper {float(upper):g}."
                 )
             _check_gap(report, agent.name, label, b.get("gap"), lower, upper)
             if covers.programs.programs(k, label).trivial:
-                if upper < 0:
-                    report.fail(agent.name, label, "a norm bound is negative.")
-                continue
+                continue  # phi = 0 everywhere: every upper end >= 0 is proven
             needed = [
                 radii_inf[k] if (label != "M" and n == 0) else radii_R[bk]
                 for n, bk in enumerate(blocks)

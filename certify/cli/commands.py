@@ -285,7 +285,7 @@ def _certify_on(
         from certify.check import check_certificate
 
         # The written text, read back: the check sees exactly what was filed.
-        checked = check_certificate(json.loads(text), _prover(executor))
+        checked = check_certificate(json.loads(text), _prover(executor), network)
     print_run(console, run, path if "json" in formats else None, checked)
     written = _write_reports(run.certificate, target, formats, [], str(path))
     for item in written:
@@ -299,13 +299,15 @@ def _certify_on(
 def _cmd_check(args: argparse.Namespace) -> int:
     from certify.check import CertificateError, check_certificate, load_certificate
 
+    spec_file = getattr(args, "spec", None)
+    own = _load(spec_file) if spec_file else None
     try:
         cert = load_certificate(args.certificate)
         with _executor(args) as executor:
-            report = check_certificate(cert, _prover(executor))
+            report = check_certificate(cert, _prover(executor), own, spec_file or "")
     except CertificateError as exc:
         raise UsageError(str(exc)) from None
-    print_check(terminal(), report, str(args.certificate), len(cert["agents"]))
+    print_check(terminal(), report, str(args.certificate))
     return ExitCode.OK if report.ok else ExitCode.NOT_CERTIFIED
 
 

@@ -125,7 +125,7 @@ def print_run(
     if path is not None:
         console.print(f"wrote {path}")
     if checked is not None:
-        print_check(console, checked, str(path or "the certificate"), len(net))
+        print_check(console, checked, str(path or "the certificate"))
     times = dict(run.seconds)
     if checked is not None:
         times["check"] = checked.seconds
@@ -149,13 +149,17 @@ def margin_text(record: CertificateRecord) -> str:
     )
 
 
-def print_check(console: Console, report: CheckReport, name: str, agents: int) -> None:
+def print_check(console: Console, report: CheckReport, name: str) -> None:
     for failure in report.failures:
-        console.print(str(failure))
+        console.print(str(failure), markup=False)
     if report.ok:
+        against = f", the same network as {report.spec_file}" if report.spec_file else ""
         console.print(
             f"[bold green]VALID[/bold green]: {name} re-verified independently in "
-            f"{report.seconds:.1f} s ({agents} agents, {report.boxes} boxes)"
+            f"{report.seconds:.1f} s: network {report.network!r}, {report.agents} agents, "
+            f"spec sha256 {report.spec_sha256}{against} ({report.boxes} boxes)",
+            markup=True,
+            highlight=False,
         )
     else:
         console.print(

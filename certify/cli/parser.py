@@ -249,6 +249,13 @@ def _add_run(sub: Any, handlers: Mapping[str, Handler]) -> None:
 def _add_check(sub: Any, handlers: Mapping[str, Handler]) -> None:
     check = sub.add_parser("check", help="independently re-verify a certificate")
     check.add_argument("certificate", metavar="CERT.json")
+    check.add_argument(
+        "--spec",
+        metavar="SPEC",
+        default=None,
+        help="also verify that the certificate is of this spec file's network (the embedded "
+        "spec must be its normal form)",
+    )
     _add_cluster(check)
     check.set_defaults(run=handlers["check"])
 

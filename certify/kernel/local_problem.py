@@ -179,7 +179,11 @@ class LocalProblem:
         return self._programs[quantity]
 
     def is_trivial(self, quantity: Quantity) -> bool:
-        """Whether phi is identically zero (for example L_1 without neighbours)."""
+        """Whether phi is identically zero (for example L_1 without neighbours) and f has no
+        domain conditions: only then does the quantity need no search (a condition of f must
+        be proven on the sets even where phi vanishes, as for ``log(x) - log(x)``)."""
+        if self.domain:
+            return False
         if quantity is Quantity.L1 and self.degree == 0:
             return True
         return all(e == 0 for e in self.entries(quantity))

@@ -14,7 +14,7 @@ from typing import Any
 import pytest
 
 from certify.bounds.compute import BoundSettings
-from certify.check import check_certificate
+from certify.check import CertificateError, check_certificate
 from certify.cli.commands import main
 from certify.format import certificate_json, spec_sha256
 from certify.pipeline import certify_network
@@ -243,7 +243,11 @@ def test_rejects_tampered(
 ) -> None:
     cert = copy.deepcopy(line_cert)
     change(cert)
-    report = check_certificate(json.loads(json.dumps(cert)))
+    try:
+        report = check_certificate(json.loads(json.dumps(cert)))
+    except CertificateError as exc:  # refused as malformed, naming the field
+        assert condition in str(exc), str(exc)
+        return
     assert not report.ok
     assert any(condition in f.condition or condition in f.detail for f in report.failures), [
         str(f) for f in report.failures
