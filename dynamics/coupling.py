@@ -234,11 +234,16 @@ class PairwiseCoupling:
     def expand_domain(self, neighbors: Sequence[str]) -> tuple[DomainCondition, ...]:
         """The domain conditions of f_i for an agent with the given ordered neighbours."""
         template = neighbor_symbols(self.state, TEMPLATE_NEIGHBOR)
-        own = set(own_symbols(self.state))
-        per: list[DomainCondition] = [c for c in self.domain if c.expr.free_symbols <= own]
+        pairwise = set(template)
+        # A condition that does not name the template neighbour (over the own state, the
+        # parameters or constants only) holds for every agent, neighbours or not; one that
+        # names it holds once per neighbour.
+        per: list[DomainCondition] = [
+            c for c in self.domain if not c.expr.free_symbols & pairwise
+        ]
         for j in neighbors:
             mapping = dict(zip(template, neighbor_symbols(self.state, j), strict=True))
-            per.extend(c.xreplace(mapping) for c in self.domain)
+            per.extend(c.xreplace(mapping) for c in self.domain if c.expr.free_symbols & pairwise)
         return merge_conditions(per)
 
 

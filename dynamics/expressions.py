@@ -16,9 +16,11 @@ import ast
 from collections.abc import Callable, Mapping
 from fractions import Fraction
 
+import flint
 import sympy
 from sympy.printing.str import StrPrinter
 
+from dynamics.constants import PRECISIONS, decide_constant
 from dynamics.domain import DomainCondition, merge_conditions
 from dynamics.errors import ExpressionError
 
@@ -86,9 +88,30 @@ class _Parser:
         self.conditions: list[DomainCondition] = []
 
     def require(self, expr: sympy.Expr, relation: str, node: ast.AST) -> None:
-        """Record that ``expr <relation> 0`` must hold for the operation at ``node``."""
-        if not expr.is_number:  # a constant is checked when it is built
+        """Record that ``expr <relation> 0`` must hold for the operation at ``node``.
+
+        A constant ``expr`` is decided now, in ball arithmetic (:mod:`dynamics.constants`),
+        and refused unless its enclosure proves the condition: SymPy may not recognise an
+        exact zero, and would then simplify the undefined operation away.
+        """
+        if not expr.is_number:
             self.conditions.append(DomainCondition(expr, relation, self.token(node)))
+            return
+        holds, refuted, ball = decide_constant(expr, relation)
+        if holds:
+            return
+        needs = f"the constant {expression_text(expr)} {relation} 0"
+        if ball is None or refuted:
+            shown = "" if ball is None else f" (it lies in {_interval_text(ball)})"
+            verdict = f"which is false{shown}"
+        elif ball.is_finite():
+            verdict = (
+                f"which cannot be proven: it lies in {_interval_text(ball)} even at "
+                f"{PRECISIONS[-1]} bits, and may be exactly 0"
+            )
+        else:
+            verdict = "which cannot be proven: the constant cannot be enclosed"
+        raise self.fail(f"'{self.token(node)}' needs {needs}, {verdict}.")
 
     def fail(self, message: str) -> ExpressionError:
         return ExpressionError(self.field, message)
@@ -233,6 +256,11 @@ class _Parser:
             relation, guarded = _RESTRICTED[func.id]
             self.require(guarded(argument), relation, node)
         return FUNCTIONS[func.id](argument)
+
+
+def _interval_text(ball: flint.arb) -> str:
+    """``[lo, hi]`` of an arb ball, each end to 3 digits (any exponent)."""
+    return f"[{ball.lower().str(3, radius=False)}, {ball.upper().str(3, radius=False)}]"
 
 
 def _nesting_depth(text: str) -> int:
