@@ -6,13 +6,14 @@ that prover for an :class:`~certify.cluster.Executor`: it cuts the cover tasks i
 of a fixed size (in the checker's order, so a chunk holds the covers of neighbouring
 agents, which share their arb programs), proves each chunk with ``prove_covers`` on a
 worker, and concatenates the outcomes. Only plain data cross: the network (the checker's
-own model object, read from the certificate), the tasks and the outcomes, whose arb balls
-travel as the exact binary ends the checker compares (see :func:`_reduce_arb`).
+own model object, read from the certificate), the tasks (exact fractions and tree text), and
+per cover its box count, its problem and the *upper* end of its worst phi as an exact binary
+number (:func:`_upper_parts`): no arb ball is pickled, so no lower end can travel where an
+upper one is meant.
 """
 
 from __future__ import annotations
 
-import copyreg
 from collections.abc import Callable, Sequence
 
 import flint
@@ -27,40 +28,53 @@ __all__ = ["COVERS_PER_TASK", "cover_prover"]
 COVERS_PER_TASK = 512
 
 
-#: An arb ball's upper end as picklable data: (mantissa, exponent), or ("nan",), ("inf",).
+#: What a worker sends back for one cover: (boxes, problem, worst), with ``worst`` the upper
+#: end of the largest unproven phi as an exact binary number (mantissa, exponent), or
+#: ("nan",) / ("inf",), or None when every leaf is proven.
 _Parts = tuple[int, int] | tuple[str]
+_Shipped = tuple[int, str | None, _Parts | None]
 
 
-def _arb_from(parts: _Parts) -> flint.arb:
-    if len(parts) == 1:
-        return flint.arb.nan() if parts[0] == "nan" else flint.arb("inf")
-    return flint.arb((int(parts[0]), int(parts[1])))
+def _upper_parts(x: flint.arb) -> _Parts:
+    """The upper end of ``x``, rounded up, as exact data.
 
-
-def _reduce_arb(x: flint.arb) -> tuple[Callable[[_Parts], flint.arb], tuple[_Parts]]:
-    """An outcome's ball travels as its upper end, an exact binary number.
-
-    The checker only ever asks of these balls whether they are finite, whether they are at
-    most a claim squared (``value <= c``, which for a ball is ``upper <= c``), and their upper
-    end. The upper end is rounded up at 256 bits: a claim is a binary64 number, so its square
-    has at most 106 bits, and rounding up never crosses a number representable at the
-    working precision, so every such comparison comes out as for the ball itself. (arb has
-    no pickle support of its own.)
+    The checker asks of an outcome's ``worst`` only whether it is finite, whether it is at
+    most a claim squared (for a ball: its upper end is), and its upper end for messages: so
+    the upper end is all a proof needs, and rounding it *up* (at 256 bits, above every claim
+    squared, which has at most 106 bits) keeps every such comparison as for the ball.
     """
     if x.is_nan():
-        return _arb_from, (("nan",),)
+        return ("nan",)
     if not x.is_finite():
-        return _arb_from, (("inf",),)
+        return ("inf",)
     saved = flint.ctx.prec
     flint.ctx.prec = 256
     try:
         man, exp = x.upper().man_exp()
     finally:
         flint.ctx.prec = saved
-    return _arb_from, ((int(man), int(exp)),)
+    return (int(man), int(exp))
 
 
-copyreg.pickle(flint.arb, _reduce_arb)
+def _from_upper(parts: _Parts) -> flint.arb:
+    """The exact point ball at a shipped upper end (infinite or NaN as shipped)."""
+    if len(parts) == 1:
+        return flint.arb.nan() if parts[0] == "nan" else flint.arb("inf")
+    return flint.arb((int(parts[0]), int(parts[1])))
+
+
+def _ship(outcome: CoverOutcome) -> _Shipped:
+    worst = None if outcome.worst is None else _upper_parts(outcome.worst)
+    return (outcome.boxes, outcome.problem, worst)
+
+
+def _unship(data: _Shipped) -> CoverOutcome:
+    boxes, problem, worst = data
+    return CoverOutcome(
+        boxes=int(boxes),
+        worst=None if worst is None else _from_upper(worst),
+        problem=problem,
+    )
 
 
 class _CheckContext(SharedNetwork):
@@ -79,8 +93,8 @@ class _CheckContext(SharedNetwork):
         return self._programs
 
 
-def _prove_chunk(context: _CheckContext, tasks: list[CoverTask]) -> list[CoverOutcome]:
-    return prove_covers(context.network, tasks, context.programs)
+def _prove_chunk(context: _CheckContext, tasks: list[CoverTask]) -> list[_Shipped]:
+    return [_ship(o) for o in prove_covers(context.network, tasks, context.programs)]
 
 
 def cover_prover(executor: Executor) -> CoverProver:
@@ -93,7 +107,7 @@ def cover_prover(executor: Executor) -> CoverProver:
         context = _CheckContext(network)
         out: list[CoverOutcome] = []
         for part in executor.map(_prove_chunk, context, chunks):
-            out.extend(part)
+            out.extend(_unship(item) for item in part)
         return out
 
     return prove

@@ -118,17 +118,28 @@ def test_simulation_and_explicit_abstraction_are_the_same_on_two_workers(
     )
 
 
-def test_arb_balls_travel_as_their_upper_ends() -> None:
-    import certify.check_tasks  # noqa: F401 - registers the reduction
+def test_cover_outcomes_travel_as_upper_ends_of_phi() -> None:
+    import copyreg
 
+    from certify.check import CoverOutcome
+    from certify.check_tasks import _ship, _unship
+
+    # No process-wide rule turns every arb ball into one of its ends.
+    assert flint.arb not in copyreg.dispatch_table
     third = flint.arb(1) / 3
     for x in (third, -flint.arb(2).sqrt(), flint.arb(0)):
-        y = pickle.loads(pickle.dumps(x))  # noqa: S301 - our own data
+        shipped = pickle.loads(pickle.dumps(_ship(CoverOutcome(7, x, None))))  # noqa: S301
+        y = _unship(shipped).worst
+        assert y is not None
         assert y.rad() == 0
         assert y >= x.upper()
         assert not y > x.upper() + flint.arb(2) ** -200
-    assert pickle.loads(pickle.dumps(flint.arb.nan())).is_nan()  # noqa: S301
-    assert not pickle.loads(pickle.dumps(flint.arb("inf"))).is_finite()  # noqa: S301
+    for special in (flint.arb.nan(), flint.arb("inf")):
+        y = _unship(_ship(CoverOutcome(1, special, None))).worst
+        assert y is not None
+        assert not y.is_finite()
+    back = _unship(_ship(CoverOutcome(3, None, "the recorded cover is invalid")))
+    assert (back.boxes, back.worst, back.problem) == (3, None, "the recorded cover is invalid")
 
 
 def test_cli_scheduler_gives_the_same_file(cluster: Any, tmp_path: Path, capsys: Any) -> None:
