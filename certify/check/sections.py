@@ -462,12 +462,37 @@ def _check_edges(
     index: dict[str, int],
 ) -> dict[tuple[int, int], Fraction]:
     mu: dict[tuple[int, int], Fraction] = {}
-    for entry in cert["mu"]:
+    edges = {
+        (network.index(j), i) for i, agent in enumerate(network.agents) for j in agent.neighbors
+    }
+    for k, entry in enumerate(cert["mu"]):
         j, i = index.get(entry.get("from")), index.get(entry.get("to"))
         if j is None or i is None:
             report.fail("", "mu", f"an entry names unknown agents: {entry}.")
             continue
-        mu[(j, i)] = exact(entry.get("value"), "mu.value")
+        if (j, i) not in edges:
+            report.fail(
+                entry["to"],
+                "mu",
+                f"mu[{k}] is for ({entry['from']}, {entry['to']}), which is not an edge: "
+                f"{entry['to']} does not read {entry['from']}.",
+            )
+            continue
+        value = exact(entry.get("value"), f"mu[{k}].value")
+        if value <= 0:
+            report.fail(
+                entry["to"],
+                "mu",
+                f"mu({entry['from']}, {entry['to']}) = {float(value):.17g} is a ratio of "
+                "diameters and must be positive.",
+            )
+            continue
+        mu[(j, i)] = value
+    for i, agent in enumerate(network.agents):
+        if d[i] <= 0:
+            report.fail(
+                agent.name, "d_max", f"d_max = {float(d[i]):.17g} is a diameter; it must be > 0."
+            )
     for i, agent in enumerate(network.agents):
         for j_name in agent.neighbors:
             j = network.index(j_name)

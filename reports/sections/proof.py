@@ -52,7 +52,10 @@ def proof(doc: Document, view: CertificateRecord, agent: AgentRecord, tightest: 
     )
     _bold_equations(doc, nbrs, mus, m_bold, mu_bold)
     lam_s, v_s = n6(agent.lam), n6(agent.v_max)
-    dt_s, dt_rhs_s = separated(view.dt, lower_q(dt_rhs.lower()))
+    if dt_rhs.is_finite():
+        dt_s, dt_rhs_s = separated(view.dt, lower_q(dt_rhs.lower()))
+    else:  # L_1 M_bold + L_2 lambda v_max = 0 (f constant): no upper limit on dt
+        dt_s, dt_rhs_s = exact_text(view.dt), "∞"
     l1_s, l2_s, mb_s, mub_s = up(agent.L1.upper), up(agent.L2.upper), n6(m_bold), n6(mu_bold)
     c = agent.condition("dt_interval")
     doc.equation(
