@@ -219,7 +219,13 @@ def check_sections(cert: dict[str, Any], prover: CoverProver | None = None) -> C
     covers.prove(report, network)
     _check_summary(report, cert, network, d, radii_R)
     if cert.get("verdict") != "certified":
-        report.fail("", "verdict", f"the certificate's verdict is {cert.get('verdict')!r}.")
+        listed = len(cert.get("failed", []))
+        report.fail(
+            "",
+            "verdict",
+            f"the certificate's own verdict is {cert.get('verdict')!r} ({listed} failed "
+            "condition(s) listed in it): it certifies nothing.",
+        )
     return report
 
 
@@ -282,7 +288,7 @@ def _check_summary(
     radii_R: list[Fraction],
 ) -> None:
     """The run-level claims: no failed condition, the state count, the informative list."""
-    if cert.get("failed") != []:
+    if cert.get("verdict") == "certified" and cert.get("failed") != []:
         report.fail(
             "", "failed", f"a certified certificate lists failures: {cert.get('failed')!r}."
         )

@@ -163,10 +163,9 @@ class DesignSearch:
         degree = max((len(a.neighbors) for a in data), default=0)
         self.d = cp.Variable(count, pos=True)
         self.t = cp.Variable(count, nonneg=True)
-        # Every condition is divided by dt, so that dt enters through two scalar Parameters
-        # (s = 1/dt and h = dt): products of vector Parameters with variables would make
-        # cvxpy's parametrised problem data grow with the square of the network size.
-        self.s = cp.Parameter(nonneg=True)  # 1 / dt
+        # Every condition is divided by dt, so that dt enters through one scalar Parameter
+        # (h = dt): products of vector Parameters with variables would make cvxpy's
+        # parametrised problem data grow with the square of the network size.
         self.h = cp.Parameter(nonneg=True)  # dt
         v = np.array([float(a.v_max) for a in data])
         l1 = np.array([float(a.L1) for a in data])
@@ -187,8 +186,11 @@ class DesignSearch:
         keep = (1 - MARGIN) * float(1 - margin)
         # (B1)/dt:  d/dt + L2 d + L1 ||d_N||  <  2 (1 - lam) v
         # (B2)/dt:  d/dt + L1 ||d_N||  <  2 (1 - lam) v - 2 (L1 Mb + L2 lam v) dt
-        lhs1 = self.s * self.d + cp.multiply(l2, self.d) + cp.multiply(l1, self.t)
-        lhs2 = self.s * self.d + cp.multiply(l1, self.t)
+        # The variable is e = d / dt (self.d below), so that every term is of order one
+        # whatever dt is: with d itself, tiny cells at large ell (a large safety margin)
+        # left Clarabel "inaccurate" on designs that exist.
+        lhs1 = self.d + self.h * cp.multiply(l2, self.d) + self.h * cp.multiply(l1, self.t)
+        lhs2 = self.d + self.h * cp.multiply(l1, self.t)
         if rho is None:
             self.lam = np.array([float(a.lam) for a in data])
             constraints += [
@@ -212,7 +214,7 @@ class DesignSearch:
                     - 2 * self.h * cp.multiply(l1, mb)
                     - 2 * self.h * cp.multiply(l2 * v, lam)
                 ),
-                cp.multiply(v, lam) >= rho * self.s * self.d,
+                cp.multiply(v, lam) >= rho * self.d,
                 lam >= 1e-6,
                 lam <= 1 - 1e-6,
             ]
@@ -235,7 +237,6 @@ class DesignSearch:
 
     def set_dt(self, dt: float) -> None:
         """Set the dt-dependent Parameters."""
-        self.s.value = 1 / dt
         self.h.value = dt
 
     def solve(self, dt: float) -> tuple[np.ndarray, np.ndarray] | None:
@@ -260,7 +261,7 @@ class DesignSearch:
         if self.problem.status != cp.OPTIMAL or self.d.value is None:
             return None  # infeasible, unbounded, or OPTIMAL_INACCURATE: never a certificate
         lam = self.lam if self.lam_var is None else np.asarray(self.lam_var.value)
-        return np.asarray(self.d.value), lam
+        return np.asarray(self.d.value) * dt, lam
 
 
 def _objective_value(objective: str, d: Sequence[Fraction], data: list[AgentData], n: int) -> float:

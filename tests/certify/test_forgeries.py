@@ -405,3 +405,144 @@ def test_example_certificate_is_bound_to_its_example(tmp_path: Path) -> None:
     other = load_network("example:formation")
     report = check_certificate(json.loads(json.dumps(run.certificate)), None, other)
     assert any(f.condition == "spec" for f in report.failures)
+
+
+# -- malformed certificates: never a traceback --------------------------------------------
+
+from hypothesis import given  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_JSON_LEAVES = (
+    st.none()
+    | st.booleans()
+    | st.integers(min_value=-(10**30), max_value=10**30)
+    | st.floats(allow_nan=False, allow_infinity=False)
+    | st.text(max_size=12)
+    | st.sampled_from(["1/0", "-1", "0", "1/3", "1e400", "abc", "L", "0.L", "P"])
+)
+_JSON = st.recursive(
+    _JSON_LEAVES,
+    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=6), inner, max_size=3),
+    max_leaves=6,
+)
+
+
+def _paths(node: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
+    out = [prefix]
+    if isinstance(node, dict):
+        for k, v in node.items():
+            out.extend(_paths(v, (*prefix, k)))
+    elif isinstance(node, list):
+        for k, v in enumerate(node):
+            out.extend(_paths(v, (*prefix, k)))
+    return out
+
+
+@st.composite
+def _edited(draw: st.DrawFn, cert: dict[str, Any]) -> str:
+    """The certificate's JSON text with one to three random edits."""
+    doc = copy.deepcopy(cert)
+    for _ in range(draw(st.integers(1, 3))):
+        paths = [p for p in _paths(doc) if p]
+        if not paths:
+            break
+        path = draw(st.sampled_from(paths))
+        parent: Any = doc
+        for key in path[:-1]:
+            parent = parent[key]
+        key = path[-1]
+        action = draw(st.sampled_from(["delete", "replace", "negate", "wrap"]))
+        if action == "delete":
+            del parent[key]
+        elif action == "replace":
+            parent[key] = draw(_JSON)
+        elif action == "negate" and isinstance(parent[key], int | float):
+            parent[key] = -parent[key]
+        else:
+            parent[key] = [parent[key]]
+    text_ = json.dumps(doc)
+    if draw(st.booleans()):  # sometimes raw text edits too: a duplicated key, NaN, a cut
+        choice = draw(st.sampled_from(["dup", "nan", "cut", "big"]))
+        if choice == "dup":
+            text_ = text_.replace('"ell":', '"ell": 1, "ell":', 1)
+        elif choice == "nan":
+            text_ = text_.replace('"T":', '"T": NaN, "x":', 1)
+        elif choice == "cut":
+            text_ = text_[: draw(st.integers(0, len(text_)))]
+        else:
+            text_ = text_.replace('"ell": ', '"ell": 1e400, "y": ', 1)
+    return text_
+
+
+@pytest.fixture(scope="module")
+def small_cert() -> dict[str, Any]:
+    small = """
+name: small
+state: [x]
+horizon: {T: 0.5, tau: 0.25}
+agents:
+  - {name: a, x0: [1], v_max: 1, neighbors: [b], f: ["0.3*(x_b - x)"]}
+  - {name: b, x0: [0], v_max: 1, neighbors: [], f: ["-x/2"]}
+"""
+    run = certify_network(parse_spec_text(small), BoundSettings(tol=0.05))
+    out: dict[str, Any] = json.loads(json.dumps(run.certificate))
+    return out
+
+
+def test_random_edits_never_give_a_traceback(small_cert: dict[str, Any], tmp_path: Path) -> None:
+    path = tmp_path / "edited.json"
+
+    @given(_edited(small_cert))
+    def run(text_: str) -> None:
+        path.write_text(text_)
+        # main() returns an exit code for every handled outcome; anything else escapes here.
+        code = main(["check", str(path)])
+        assert code in (0, 1, 2)
+
+    run()
+
+
+@pytest.mark.parametrize(
+    ("edit", "field"),
+    [
+        (lambda c: c["agents"][0].pop("M"), "agents[0].M: missing"),
+        (lambda c: c["agents"][0]["reach_steps"][0].pop("rate"), "reach_steps[0].rate: missing"),
+        (lambda c: c["mu"].__setitem__(0, 3), "mu[0]"),
+        (lambda c: c.__setitem__("conditions", []), "conditions: not a field"),
+        (lambda c: c["agents"][0]["conditions"]["d_max_B1"].pop("slack"), "d_max_B1.slack"),
+        (lambda c: c.__setitem__("mu", c["mu"] * 2), "a second ratio for the edge"),
+        (lambda c: c["agents"][1].__setitem__("colour", "red"), "agents[1].colour"),
+    ],
+    ids=["no M", "no rate", "mu entry a number", "conditions at top", "no slack", "mu twice", "extra"],
+)
+def test_malformed_certificates_are_one_error_line(
+    small_cert: dict[str, Any],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    edit: Callable[[dict[str, Any]], None],
+    field: str,
+) -> None:
+    cert = copy.deepcopy(small_cert)
+    edit(cert)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(cert))
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1, err
+    assert field in err, err
+
+
+def test_duplicate_keys_and_huge_numbers_are_refused(
+    small_cert: dict[str, Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    text_ = json.dumps(small_cert)
+    path = tmp_path / "bad.json"
+    for bad, said in (
+        (text_.replace('"ell":', '"ell": 3, "ell":', 1), "appears twice"),
+        (text_.replace('"product_log10_states": ', '"product_log10_states": 1e400, "z": ', 1), "too large"),
+        (text_.replace('"product_log10_states": ', '"product_log10_states": NaN, "z": ', 1), "NaN"),
+    ):
+        path.write_text(bad)
+        assert main(["check", str(path)]) == 2
+        err = capsys.readouterr().err
+        assert said in err, err
