@@ -32,6 +32,8 @@ __all__ = [
     "Executor",
     "InProcess",
     "SharedNetwork",
+    "local_cores",
+    "max_local_workers",
     "open_executor",
     "tune_worker_memory",
 ]
@@ -324,6 +326,20 @@ def tune_worker_memory() -> None:
         libc.mallopt(_M_TRIM_THRESHOLD, 256 << 20)
 
 
+def local_cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on every platform
+        return os.cpu_count() or 1
+
+
+def max_local_workers() -> int:
+    """Most worker processes ``--workers`` starts here: four per core (each worker holds its
+    own compiled programs; beyond that a local cluster only thrashes, or never starts)."""
+    return 4 * local_cores()
+
+
 @contextmanager
 def open_executor(workers: int | None = None, scheduler: str | None = None) -> Iterator[Executor]:
     """The executor a command asked for, closed (and its cluster stopped) on exit.
@@ -335,11 +351,18 @@ def open_executor(workers: int | None = None, scheduler: str | None = None) -> I
     Raises
     ------
     UsageError
-        For both ``workers`` and ``scheduler``, a worker count below 1, or a scheduler that
+        For both ``workers`` and ``scheduler``, a worker count below 1 or above
+        :func:`max_local_workers`, or a scheduler that
         does not answer within CONNECT_TIMEOUT seconds.
     """
     if workers is not None and workers < 1:
         raise UsageError(f"--workers: expected a positive number of workers, got {workers}.")
+    if workers is not None and workers > max_local_workers():
+        raise UsageError(
+            f"--workers {workers}: this machine has {local_cores()} core(s), and a local "
+            f"cluster takes at most {max_local_workers()} worker processes; for more, start "
+            "a Dask cluster on other machines and pass --scheduler ADDRESS."
+        )
     if workers is not None and scheduler is not None:
         raise UsageError(
             "--workers and --scheduler: give one of them (a local cluster of K workers, or an "

@@ -61,6 +61,37 @@ def to_exact(value: object, field: str = "") -> Fraction:
     >>> to_exact(0.5)
     Fraction(1, 2)
     """
+    return _in_range(_read(value, field), value, field)
+
+
+#: Largest magnitude accepted: the bounds and the design compute in binary64 (whose largest
+#: finite number is about 1.8e308), and every number of a spec is an input to them.
+MAX_MAGNITUDE = Fraction(10**300)
+
+
+def _in_range(q: Fraction, value: object, field: str) -> Fraction:
+    """``q``, if its magnitude is at most :data:`MAX_MAGNITUDE` and its normal form (the text
+    a certificate's embedded spec spells it with) reads back."""
+    if abs(q) > MAX_MAGNITUDE:
+        raise ModelError(
+            field, f"{_shown(value)} is too large: numbers must lie within +-1e300 (binary64)."
+        )
+    spelled = format_exact(q)
+    if isinstance(spelled, str) and len(spelled) > MAX_NUMBER_TEXT:
+        raise ModelError(
+            field,
+            f"{_shown(value)} has no exact spelling of at most {MAX_NUMBER_TEXT} characters "
+            "(as 0.25 or p/q); round it to fewer digits.",
+        )
+    return q
+
+
+def _shown(value: object) -> str:
+    text = str(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _read(value: object, field: str) -> Fraction:
     if isinstance(value, bool):
         raise ModelError(field, f"expected a number, got the boolean {value!r}.")
     if isinstance(value, Fraction):

@@ -75,7 +75,7 @@ class CheckerConfirmation:
 
     def __init__(self, network: Network) -> None:
         spec = json.loads(json.dumps(network_to_mapping(network)))
-        self.network = network_from_mapping(spec, "certificate spec")
+        self.network = network_from_mapping(spec, "the embedded spec")
         self.programs = AgentPrograms(self.network)
 
     def covers(self, claims: Sequence[CoverClaim]) -> list[ConfirmedCover]:

@@ -141,9 +141,9 @@ def _project(points: np.ndarray, owner: np.ndarray, d: BallDomain) -> np.ndarray
     p = points[:, :sm].reshape(-1, a_blocks, n).copy()
     c = 0.5 * (d.center_lo[owner] + d.center_hi[owner])
     r = d.radius_lo[owner] * (1 - 1e-9)
-    v = p - c
-    norm = np.sqrt((v * v).sum(axis=-1))
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        v = p - c  # huge balls overflow here; such points are never verified
+        norm = np.sqrt((v * v).sum(axis=-1))
         scale = np.where(norm > r, r / np.maximum(norm, 1e-300), 1.0)
     p = c + v * scale[..., None]
     return np.concatenate([p.reshape(points.shape[0], sm), params], axis=1)

@@ -184,7 +184,7 @@ def check_sections(cert: dict[str, Any], prover: CoverProver | None = None) -> C
     if spec_hash(cert["spec"]) != cert["spec_sha256"]:
         report.fail("", "spec_sha256", "the embedded spec does not match its hash.")
     try:
-        network = network_from_mapping(cert["spec"], "certificate spec")
+        network = network_from_mapping(cert["spec"], "the embedded spec")
     except SpecError as exc:
         report.fail("", "spec", f"the embedded spec is invalid: {exc}")
         return report

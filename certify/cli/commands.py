@@ -11,6 +11,7 @@ import argparse
 import sys
 import time
 import traceback
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from fractions import Fraction
@@ -555,7 +556,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         if run is None:
             parser.print_help()
             return ExitCode.BAD_INPUT
-        return int(run(args))
+        with warnings.catch_warnings():
+            if not debug:
+                # Floating-point warnings of the numerical search (an overflow on a huge
+                # box, which the search then treats as unbounded) are not for the user: the
+                # outcome is decided rigorously and stated in one line. --debug shows them.
+                warnings.simplefilter("ignore", RuntimeWarning)
+            return int(run(args))
     except (UsageError, SpecError) as exc:
         return _fail(str(exc), ExitCode.BAD_INPUT, debug)
     except (NotCertifiableError, ClusterLostError) as exc:
