@@ -210,3 +210,35 @@ def robust_chain_spec(draw: st.DrawFn) -> dict[str, Any]:
                 draw(st.fractions(min_value=0, max_value="1/4", max_denominator=20))
             )
     return spec
+
+
+#: The whole function whitelist, with the operations defined only on part of the line.
+ALL_FUNCTIONS = list(FUNCTIONS)
+
+
+@st.composite
+def full_expression_text(draw: st.DrawFn, names: list[str], depth: int = 3) -> str:
+    """A random expression over ``names`` using the whole grammar: ``/``, ``log``, ``sqrt``,
+    ``tan``, and integer, negative and fractional powers, as well as what
+    :func:`expression_text` draws. Its domain may be a part of the space."""
+    if depth <= 0 or draw(st.booleans()):
+        if names and draw(st.booleans()):
+            return draw(st.sampled_from(names))
+        return draw(NUMBERS)
+    kind = draw(st.sampled_from(["bin", "bin", "div", "call", "neg", "pow", "root"]))
+    if kind in ("bin", "div"):
+        op = "/" if kind == "div" else draw(st.sampled_from(["+", "-", "*"]))
+        return (
+            f"({draw(full_expression_text(names, depth - 1))} {op} "
+            f"{draw(full_expression_text(names, depth - 1))})"
+        )
+    if kind == "call":
+        fn = draw(st.sampled_from(ALL_FUNCTIONS))
+        return f"{fn}({draw(full_expression_text(names, depth - 1))})"
+    if kind == "neg":
+        return f"-({draw(full_expression_text(names, depth - 1))})"
+    if kind == "root":
+        exponent = draw(st.sampled_from(["(1/2)", "(3/2)", "(-1/2)", "(1/3)", "(2/3)", "(-3/2)"]))
+    else:
+        exponent = str(draw(st.sampled_from([1, 2, 3, -1, -2])))
+    return f"({draw(full_expression_text(names, depth - 1))})**{exponent}"

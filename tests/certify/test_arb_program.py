@@ -12,8 +12,9 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from certify.check.arb_program import ArbProgram, interval_product, power
+from dynamics.errors import ExpressionError
 from dynamics.expressions import parse_expression
-from tests.strategies import expression_text
+from tests.strategies import full_expression_text
 
 X, Y = sympy.Symbol("x", real=True), sympy.Symbol("y", real=True)
 
@@ -33,7 +34,7 @@ def _ball(lo: float, hi: float) -> np.ndarray:
 
 
 @given(
-    expression_text(["x", "y"], 3),
+    full_expression_text(["x", "y"], 3),
     st.floats(-3, 3),
     st.floats(0, 1.5),
     st.floats(-3, 3),
@@ -43,11 +44,11 @@ def _ball(lo: float, hi: float) -> np.ndarray:
 def test_program_encloses_sampled_points(
     text: str, cx: float, rx: float, cy: float, ry: float, samples: list[tuple[float, float]]
 ) -> None:
-    expr = parse_expression(text, {"x": X, "y": Y}, field="f")
     try:
-        program = ArbProgram([expr], [X, Y])
-    except ValueError:
+        expr = parse_expression(text, {"x": X, "y": Y}, field="f")
+    except ExpressionError:  # refused as input (a constant division by zero, say)
         assume(False)
+    program = ArbProgram([expr], [X, Y])  # every accepted expression compiles
     value = program.evaluate([_ball(cx - rx, cx + rx), _ball(cy - ry, cy + ry)])[0][0]
     assume(value.is_finite())
     for u, v in samples:
