@@ -87,7 +87,7 @@ class _Parser:
         #: The domain conditions of the operations read so far.
         self.conditions: list[DomainCondition] = []
 
-    def require(self, expr: sympy.Expr, relation: str, node: ast.AST) -> None:
+    def require(self, expr: sympy.Expr, relation: str, node: ast.AST, what: str = "") -> None:
         """Record that ``expr <relation> 0`` must hold for the operation at ``node``.
 
         A constant ``expr`` is decided now, in ball arithmetic (:mod:`dynamics.constants`),
@@ -100,7 +100,10 @@ class _Parser:
         holds, refuted, ball = decide_constant(expr, relation)
         if holds:
             return
-        needs = f"the constant {expression_text(expr)} {relation} 0"
+        shown = what or expression_text(expr)
+        needs = f"the constant {shown} {relation} 0"
+        if what and expression_text(expr) != what:
+            needs += f" (SymPy evaluates {what} to {expression_text(expr)})"
         if ball is None or refuted:
             shown = "" if ball is None else f" (it lies in {_interval_text(ball)})"
             verdict = f"which is false{shown}"
@@ -254,7 +257,8 @@ class _Parser:
         argument = self.build(node.args[0], depth + 1)
         if func.id in _RESTRICTED:
             relation, guarded = _RESTRICTED[func.id]
-            self.require(guarded(argument), relation, node)
+            what = f"cos({expression_text(argument)})" if func.id == "tan" else ""
+            self.require(guarded(argument), relation, node, what)
         return FUNCTIONS[func.id](argument)
 
 
