@@ -14,7 +14,7 @@ upper one is meant.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import flint
 

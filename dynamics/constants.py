@@ -79,10 +79,12 @@ def _ball(expr: sympy.Expr) -> flint.arb:
             k = int(exponent)
             if k < 0 and base.contains(0):
                 return flint.arb.nan()
-            return base ** k if k >= 0 else 1 / base ** (-k)
+            return base**k if k >= 0 else 1 / base ** (-k)
         if exponent.is_Rational and exponent > 0:
-            return base ** _ball(exponent) if base > 0 else (
-                flint.arb(0) if base == 0 else flint.arb.nan()
+            return (
+                base ** _ball(exponent)
+                if base > 0
+                else (flint.arb(0) if base == 0 else flint.arb.nan())
             )
         return (_ball(exponent) * _log(base)).exp()
     fn = _FUNCTIONS.get(type(expr))
@@ -101,9 +103,7 @@ def constant_ball(expr: sympy.Expr, prec: int) -> flint.arb:
         flint.ctx.prec = saved
 
 
-def decide_constant(
-    expr: sympy.Expr, relation: str
-) -> tuple[bool, bool, flint.arb | None]:
+def decide_constant(expr: sympy.Expr, relation: str) -> tuple[bool, bool, flint.arb | None]:
     """Whether ``expr <relation> 0`` is proven, or refuted, for the constant ``expr``.
 
     Returns ``(proven, refuted, ball)``: a rational constant is decided exactly (ball None);

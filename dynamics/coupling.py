@@ -238,9 +238,7 @@ class PairwiseCoupling:
         # A condition that does not name the template neighbour (over the own state, the
         # parameters or constants only) holds for every agent, neighbours or not; one that
         # names it holds once per neighbour.
-        per: list[DomainCondition] = [
-            c for c in self.domain if not c.expr.free_symbols & pairwise
-        ]
+        per: list[DomainCondition] = [c for c in self.domain if not c.expr.free_symbols & pairwise]
         for j in neighbors:
             mapping = dict(zip(template, neighbor_symbols(self.state, j), strict=True))
             per.extend(c.xreplace(mapping) for c in self.domain if c.expr.free_symbols & pairwise)

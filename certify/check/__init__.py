@@ -20,8 +20,7 @@ from typing import Any
 
 import flint
 
-from dynamics import Network
-
+from certify.check.binding import spec_differs
 from certify.check.covers import (
     CoverOutcome,
     CoverTask,
@@ -34,10 +33,10 @@ from certify.check.errors import CertificateError
 from certify.check.quantities import AgentPrograms
 from certify.check.reading import FORMAT, load_certificate
 from certify.check.report import CheckReport, Failure
-from certify.check.binding import spec_differs
 from certify.check.sections import CoverProver, check_sections, spec_hash
 from certify.check.structure import parse_certificate_text, validate_structure
 from certify.check.witness import attained_phi, proven_lower
+from dynamics import Network
 
 __all__ = [
     "FORMAT",

@@ -27,7 +27,7 @@ __all__ = ["parse_certificate_text", "validate_structure"]
 _SCHEMA = ("certificate", "certificate.schema.json")
 
 
-class _Refused(ValueError):
+class _RefusedError(ValueError):
     """A JSON text that is not a strict JSON document (raised inside the decoder hooks)."""
 
 
@@ -35,19 +35,19 @@ def _pairs(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in pairs:
         if key in out:
-            raise _Refused(f"the key {key!r} appears twice in one object")
+            raise _RefusedError(f"the key {key!r} appears twice in one object")
         out[key] = value
     return out
 
 
 def _constant(name: str) -> float:
-    raise _Refused(f"{name} is not a JSON number")
+    raise _RefusedError(f"{name} is not a JSON number")
 
 
 def _number(text: str) -> float:
     value = float(text)
     if not math.isfinite(value):
-        raise _Refused(f"the number {text[:40]} is too large for binary64")
+        raise _RefusedError(f"the number {text[:40]} is too large for binary64")
     return value
 
 
@@ -63,7 +63,7 @@ def parse_certificate_text(text: str, source: str) -> Any:
         return json.loads(
             text, object_pairs_hook=_pairs, parse_constant=_constant, parse_float=_number
         )
-    except _Refused as exc:
+    except _RefusedError as exc:
         raise CertificateError(f"{source}: not a certificate: {exc}.") from None
     except json.JSONDecodeError as exc:
         raise CertificateError(
@@ -88,14 +88,18 @@ def _where(path: Any) -> str:
 def _message(error: jsonschema.ValidationError) -> str:
     """``field: what is wrong``, the field named by its JSON path."""
     where = _where(error.absolute_path)
-    if error.validator == "required":
-        missing = [k for k in error.validator_value if k not in error.instance]
+    # jsonschema types these attributes loosely (they may be unset); read them as plain data.
+    instance: Any = error.instance
+    required: Any = error.validator_value
+    schema: Any = error.schema
+    if error.validator == "required" and isinstance(instance, dict):
+        missing = [k for k in required if k not in instance]
         if missing:
             field = missing[0] if where == "(top level)" else f"{where}.{missing[0]}"
             return f"{field}: missing"
-    if error.validator == "additionalProperties":
-        allowed = error.schema.get("properties", {})
-        extra = sorted(k for k in error.instance if k not in allowed)
+    if error.validator == "additionalProperties" and isinstance(instance, dict):
+        allowed = schema.get("properties", {}) if isinstance(schema, dict) else {}
+        extra = sorted(k for k in instance if k not in allowed)
         if extra:
             field = extra[0] if where == "(top level)" else f"{where}.{extra[0]}"
             return f"{field}: not a field of the format"

@@ -246,7 +246,7 @@ def test_rejects_tampered(
     try:
         report = check_certificate(json.loads(json.dumps(cert)))
     except CertificateError as exc:  # refused as malformed, naming the field
-        assert condition in str(exc), str(exc)
+        assert condition in str(exc), str(exc)  # noqa: PT017
         return
     assert not report.ok
     assert any(condition in f.condition or condition in f.detail for f in report.failures), [

@@ -32,7 +32,7 @@ from tests.strategies import full_expression_text
 
 mpmath.mp.dps = 50
 
-O, N = canonical_symbols(1, 1)
+OWN, NBR = canonical_symbols(1, 1)
 
 
 @pytest.fixture(autouse=True)
@@ -147,7 +147,7 @@ def _batch(box: tuple[float, ...]) -> BoxBatch:
 def _parsed(text: str) -> tuple[sympy.Expr, tuple[object, ...]]:
     conditions: list[object] = []
     try:
-        expr = parse_expression(text, {"x": O, "y": N}, field="f", domain=conditions)  # type: ignore[arg-type]
+        expr = parse_expression(text, {"x": OWN, "y": NBR}, field="f", domain=conditions)  # type: ignore[arg-type]
     except ExpressionError:
         assume(False)
     return expr, tuple(conditions)
@@ -169,21 +169,18 @@ def test_every_form_bounds_phi_where_the_domain_is_proven(
     q = quantity_programs(sympy.ImmutableMatrix([expr]), 1, 1, kind, conditions)  # type: ignore[arg-type]
     batch = _batch(box)
     defined = _domain_holds(q, batch)[0] < 0
-    if kind == "M":
-        phi = expr**2
-    else:
-        phi = real_diff(expr, N if kind == "L1" else O) ** 2
+    phi = expr**2 if kind == "M" else real_diff(expr, NBR if kind == "L1" else OWN) ** 2
     forms = ["natural", "mean_value"] + (["taylor"] if kind == "M" else [])
     bounds = {form: form_upper(q, form, batch)[0] for form in forms}
     lo0, hi0, lo1, hi1 = box[2], box[3], box[6], box[7]
     for u, v in samples:
-        point = {O: lo0 + (hi0 - lo0) * u, N: lo1 + (hi1 - lo1) * v}
+        point = {OWN: lo0 + (hi0 - lo0) * u, NBR: lo1 + (hi1 - lo1) * v}
         # A claim is over the box met with the balls (rounding may leave a box's corner
         # just outside its ball): only such points are bounded.
         if any(
             abs(Fraction(point[s]) - Fraction(c)) > Fraction(r)
-            for s, c, r in ((O, box[0], box[1]), (N, box[4], box[5]))
-        ) or not (lo0 <= point[O] <= hi0 and lo1 <= point[N] <= hi1):
+            for s, c, r in ((OWN, box[0], box[1]), (NBR, box[4], box[5]))
+        ) or not (lo0 <= point[OWN] <= hi0 and lo1 <= point[NBR] <= hi1):
             continue
         if defined:
             for c in conditions:
@@ -275,7 +272,7 @@ def test_real_derivatives_agree_with_numerical_differentiation(
     text: str, x: float, y: float
 ) -> None:
     expr, conditions = _parsed(text)
-    point = {O: x, N: y}
+    point = {OWN: x, NBR: y}
     for c in conditions:  # only where f is defined, away from the boundary
         value = _value(c.expr, point)  # type: ignore[attr-defined]
         assume(value is not None and abs(value) > mpmath.mpf(10) ** -6)
@@ -283,7 +280,7 @@ def test_real_derivatives_agree_with_numerical_differentiation(
     for kink in expr.atoms(sympy.Abs):  # away from the kinks of abs, by more than h
         value = _value(kink.args[0], point)
         assume(value is not None and abs(value) > mpmath.mpf(10) ** -10)
-    for symbol in (O, N):
+    for symbol in (OWN, NBR):
         derivative = real_diff(expr, symbol)
         assert not derivative.has(sympy.Derivative), (text, derivative)
         exact = _value(derivative, point)
@@ -300,10 +297,10 @@ def _numerical(
     expr: sympy.Expr, point: dict[sympy.Symbol, float], symbol: sympy.Symbol
 ) -> mpmath.mpf | None:
     """A central difference at 50 digits (None where f is not smooth enough nearby)."""
-    fn = sympy.lambdify([O, N], expr, "mpmath")
+    fn = sympy.lambdify([OWN, NBR], expr, "mpmath")
     h = mpmath.mpf(10) ** -20
-    base = [mpmath.mpf(point[O]), mpmath.mpf(point[N])]
-    k = 0 if symbol is O else 1
+    base = [mpmath.mpf(point[OWN]), mpmath.mpf(point[NBR])]
+    k = 0 if symbol is OWN else 1
     values = []
     for step in (h, -h):
         shifted = list(base)

@@ -130,9 +130,10 @@ def test_huge_and_tiny_numbers_are_one_error_line(
         "name: big\nstate: [x]\nhorizon: {T: 0.5, tau: 0.25}\nagents:\n"
         f"  - {{name: a, x0: [{x0}], {entry}, neighbors: [], f: ['-x']}}\n"
     )
-    code, out, err = _run(["run", str(spec), "-o", str(tmp_path / "o")], capsys)
+    code, _, err = _run(["run", str(spec), "-o", str(tmp_path / "o")], capsys)
     assert code == 2
-    assert err.startswith("error: ") and err.count("\n") == 1, err
+    assert err.startswith("error: "), err
+    assert err.count("\n") == 1, err
     assert said in err
     assert not (tmp_path / "o").exists()
 
@@ -147,7 +148,8 @@ def test_numerical_warnings_stay_off_stderr(
     )
     code, _, err = _run(["run", str(spec), "-o", str(tmp_path / "o")], capsys)
     assert code == 1
-    assert err.startswith("error: ") and err.count("\n") == 1, err
+    assert err.startswith("error: "), err
+    assert err.count("\n") == 1, err
 
 
 def test_a_range_broken_at_its_midpoint_names_the_parameter(
@@ -161,7 +163,8 @@ def test_a_range_broken_at_its_midpoint_names_the_parameter(
     )
     code, _, err = _run(["run", str(spec), "-o", str(tmp_path / "o")], capsys)
     assert code == 1
-    assert "k = 1" in err and "certificate spec" not in err, err
+    assert "k = 1" in err, err
+    assert "certificate spec" not in err, err
 
 
 def test_too_many_local_workers_is_refused(
@@ -169,4 +172,5 @@ def test_too_many_local_workers_is_refused(
 ) -> None:
     code, _, err = _run(["bounds", "example:consensus", "--workers", "100000"], capsys)
     assert code == 2
-    assert "--workers 100000" in err and "--scheduler" in err
+    assert "--workers 100000" in err
+    assert "--scheduler" in err

@@ -55,10 +55,12 @@ def template_network(draw: st.DrawFn) -> dict[str, Any]:
     for k, name in enumerate(names):
         isolated = draw(st.booleans())
         others = [m for m in names if m != name]
-        neighbors = [] if isolated else draw(st.lists(st.sampled_from(others), min_size=1, max_size=2, unique=True))
-        agents.append(
-            {"name": name, "x0": [str(k - 1)], "v_max": 1, "neighbors": neighbors}
+        neighbors = (
+            []
+            if isolated
+            else draw(st.lists(st.sampled_from(others), min_size=1, max_size=2, unique=True))
         )
+        agents.append({"name": name, "x0": [str(k - 1)], "v_max": 1, "neighbors": neighbors})
     lo, hi = draw(st.sampled_from(RANGES))
     return {
         "name": "drawn",
@@ -74,7 +76,7 @@ def template_network(draw: st.DrawFn) -> dict[str, Any]:
     }
 
 
-class Undefined(ValueError):
+class UndefinedError(ValueError):
     """An operation of f as written is undefined at the point."""
 
 
@@ -100,22 +102,22 @@ def evaluate(text: str, env: dict[str, mpmath.mpf]) -> mpmath.mpf:
                 return a * b
             if isinstance(node.op, ast.Div):
                 if abs(b) < mpmath.mpf(10) ** -40:
-                    raise Undefined(text)
+                    raise UndefinedError(text)
                 return a / b
             if isinstance(node.op, ast.Pow):
                 if b != int(b) and a < 0:
-                    raise Undefined(text)
+                    raise UndefinedError(text)
                 return a**b
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
             x = ev(node.args[0])
             name = node.func.id
             if name == "sqrt":
                 if x < -(mpmath.mpf(10) ** -40):
-                    raise Undefined(text)
+                    raise UndefinedError(text)
                 return mpmath.sqrt(max(x, 0))
             if name == "log":
                 if x < mpmath.mpf(10) ** -40:
-                    raise Undefined(text)
+                    raise UndefinedError(text)
                 return mpmath.log(x)
             return getattr(mpmath, name)(x)
         raise AssertionError(ast.dump(node))
@@ -128,12 +130,16 @@ def _conditions(text: str, env: dict[str, mpmath.mpf]) -> bool:
     assert isinstance(body, ast.Compare)
     left = evaluate(ast.unparse(body.left), env)
     op = body.ops[0]
-    return bool(left > 0 if isinstance(op, ast.Gt) else left >= 0 if isinstance(op, ast.GtE) else left != 0)
+    return bool(
+        left > 0 if isinstance(op, ast.Gt) else left >= 0 if isinstance(op, ast.GtE) else left != 0
+    )
 
 
 @settings(max_examples=12)
 @given(spec=template_network(), seed=st.integers(0, 2**16))
-def test_a_certified_template_network_is_defined_on_its_sets(spec: dict[str, Any], seed: int) -> None:
+def test_a_certified_template_network_is_defined_on_its_sets(
+    spec: dict[str, Any], seed: int
+) -> None:
     try:
         network = network_from_mapping(spec, "drawn")
         run = certify_network(network, BoundSettings(tol=0.2, max_boxes=400))
@@ -144,16 +150,21 @@ def test_a_certified_template_network_is_defined_on_its_sets(spec: dict[str, Any
     cert = json.loads(json.dumps(run.certificate))
     report = check_certificate(cert)
     assert report.ok, [str(f) for f in report.failures]
-    rng = random.Random(seed)
+    rng = random.Random(seed)  # noqa: S311 - sampling, not secrets
     lo, hi = (mpmath.mpf(v.numerator) / v.denominator for v in network.ranges["k"])
-    radius = {a["name"]: mpmath.mpf(str(float(eval_fraction(a["reach"]["R"]["radius"])))) for a in cert["agents"]}
+    radius = {
+        a["name"]: mpmath.mpf(str(float(eval_fraction(a["reach"]["R"]["radius"]))))
+        for a in cert["agents"]
+    }
     coupling = spec["coupling"]
     for agent in spec["agents"]:
         for _ in range(8):
             k = lo + (hi - lo) * mpmath.mpf(rng.random())
-            x = mpmath.mpf(agent["x0"][0]) + radius[agent["name"]] * mpmath.mpf(2 * rng.random() - 1)
+            x = mpmath.mpf(agent["x0"][0]) + radius[agent["name"]] * mpmath.mpf(
+                2 * rng.random() - 1
+            )
             env = {"x": x, "k": k}
-            evaluate(coupling["self"][0], env)  # raises Undefined where f is not defined
+            evaluate(coupling["self"][0], env)  # raises UndefinedError where f is not defined
             for condition in coupling["domain"]:
                 if "x_j" not in condition:
                     assert _conditions(condition, env), (condition, env)

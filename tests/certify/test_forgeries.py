@@ -422,7 +422,9 @@ _JSON_LEAVES = (
 )
 _JSON = st.recursive(
     _JSON_LEAVES,
-    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=6), inner, max_size=3),
+    lambda inner: (
+        st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=6), inner, max_size=3)
+    ),
     max_leaves=6,
 )
 
@@ -513,7 +515,15 @@ def test_random_edits_never_give_a_traceback(small_cert: dict[str, Any], tmp_pat
         (lambda c: c.__setitem__("mu", c["mu"] * 2), "a second ratio for the edge"),
         (lambda c: c["agents"][1].__setitem__("colour", "red"), "agents[1].colour"),
     ],
-    ids=["no M", "no rate", "mu entry a number", "conditions at top", "no slack", "mu twice", "extra"],
+    ids=[
+        "no M",
+        "no rate",
+        "mu entry a number",
+        "conditions at top",
+        "no slack",
+        "mu twice",
+        "extra",
+    ],
 )
 def test_malformed_certificates_are_one_error_line(
     small_cert: dict[str, Any],
@@ -528,7 +538,8 @@ def test_malformed_certificates_are_one_error_line(
     path.write_text(json.dumps(cert))
     assert main(["check", str(path)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: ") and err.count("\n") == 1, err
+    assert err.startswith("error: "), err
+    assert err.count("\n") == 1, err
     assert field in err, err
 
 
@@ -539,7 +550,10 @@ def test_duplicate_keys_and_huge_numbers_are_refused(
     path = tmp_path / "bad.json"
     for bad, said in (
         (text_.replace('"ell":', '"ell": 3, "ell":', 1), "appears twice"),
-        (text_.replace('"product_log10_states": ', '"product_log10_states": 1e400, "z": ', 1), "too large"),
+        (
+            text_.replace('"product_log10_states": ', '"product_log10_states": 1e400, "z": ', 1),
+            "too large",
+        ),
         (text_.replace('"product_log10_states": ', '"product_log10_states": NaN, "z": ', 1), "NaN"),
     ):
         path.write_text(bad)
