@@ -283,10 +283,16 @@ def _certify_on(
     run.seconds["certificate"] = run.seconds.get("certificate", 0.0) + time.perf_counter() - clock
     checked = None
     if run.check.ok and not getattr(args, "no_check", False):
-        from certify.check import check_certificate
+        from certify.check import CertificateError, check_certificate
 
         # The written text, read back: the check sees exactly what was filed.
-        checked = check_certificate(json.loads(text), _prover(executor), network)
+        try:
+            checked = check_certificate(json.loads(text), _prover(executor), network)
+        except CertificateError as exc:  # a defect of this tool, never of the user's input
+            raise NotCertifiableError(
+                f"the certificate this run wrote is not well-formed, so nothing is certified: "
+                f"{exc}"
+            ) from None
     print_run(console, run, path if "json" in formats else None, checked)
     written = _write_reports(run.certificate, target, formats, [], str(path))
     for item in written:

@@ -98,7 +98,9 @@ def test_a_run_whose_certificate_does_not_check_exits_1(
 
     real = check.check_certificate
 
-    def lowered(cert: dict[str, object], prover: object = None) -> check.CheckReport:
+    def lowered(
+        cert: dict[str, object], prover: object = None, spec: object = None
+    ) -> check.CheckReport:
         agents = cert["agents"]
         assert isinstance(agents, list)
         agents[0]["M"]["upper"] *= 0.5
