@@ -43,9 +43,10 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
             Strong(f"Verdict: {verdict}."),
             f" Every condition of the theorem below holds for the {n_agents} agents of network "
             f"“{view.name}” with the design stated here, each strict inequality {kept} computed "
-            "in rigorous arithmetic. Re-verify independently with ",
-            Code("certify check certificate.json"),
-            ".",
+            "in rigorous arithmetic. Re-verify independently, and that the certificate is of "
+            "your own spec file, with ",
+            Code("certify check certificate.json --spec SPEC"),
+            f"; it names the network, its {n_agents} agents and the spec SHA-256 below.",
         )
         if view.robust:
             paragraph(
@@ -153,8 +154,8 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
         ("tool versions", ", ".join(f"{k} {v}" for k, v in view.tool.items())),
         (
             "informative only",
-            "the paper's default, the nominal design, the bounds settings, created, reproduce "
-            "and tool versions "
+            "the paper's default, the nominal design, the objective, each bound's box count, "
+            "the bounds settings, created, reproduce and tool versions "
             "describe the run and are not checked; certify check re-verifies every other number",
         ),
     ]
