@@ -290,8 +290,7 @@ def _certify_on(
             checked = check_certificate(json.loads(text), _prover(executor), network)
         except CertificateError as exc:  # a defect of this tool, never of the user's input
             raise NotCertifiableError(
-                f"the certificate this run wrote is not well-formed, so nothing is certified: "
-                f"{exc}"
+                f"the certificate this run wrote is not well-formed, so nothing is certified: {exc}"
             ) from None
     print_run(console, run, path if "json" in formats else None, checked)
     written = _write_reports(run.certificate, target, formats, [], str(path))
