@@ -6,16 +6,21 @@
 2. the reach sets: radii r_{k+1} = r_k + (rate_k + v_max) h exactly from
    r_0 = eps + x0_radius with eps > 0 (the open ball of radius r_0 contains the closed ball
    of initial states), each
-   step's rate proven over balls containing the step's sets by its recorded cover
-   (sup |f_i| <= rate); R_i([0,T]) and the inflated set as stated (constant:ci);
-3. each bound's upper end over every box of its recorded cover (pruned boxes must miss the
-   set; with uncertain parameters every cover spans P too), and its lower end at its
-   witness point (whose parameters must lie in P);
+   step's rate (a norm bound: >= 0) proven over balls containing the step's sets by its
+   recorded cover (sup |f_i| <= rate); R_i([0,T]) and the inflated set as stated
+   (constant:ci);
+3. each bound's ends >= 0 (norms) and its upper end over every box of its recorded cover
+   (pruned boxes must miss the set; with uncertain parameters every cover spans P too), and
+   its lower end at its witness point (whose parameters must lie in P);
 4. (deltat:interval), (dmax:interval) B1 and B2 exactly, with the stated slacks no larger
    than the true ones, and with the recorded safety margin m in [0, 1) (missing: 0):
    dt <= (1 - m) dt_max(i), d_max(i) <= (1 - m) B1(i) and <= (1 - m) B2(i);
-   (diameters:restrictions) on every edge, and hence every cycle product >= 1 (the
-   potentials p_i = d_max(i)); r_i = lambda v_max dt.
+   d_max(i) > 0; one mu(j, i) > 0 per edge and none elsewhere; (diameters:restrictions) on
+   every edge, and hence every cycle product >= 1 (the potentials p_i = d_max(i));
+   r_i = lambda v_max dt.
+
+The certificate's structure (the published schema) is validated before any of this
+(:mod:`certify.check.structure`); ``docs/theory.md`` lists every field and its check.
 
 Covers are collected from sections 2 and 3 and proven in one batched pass
 (:func:`certify.check.covers.prove_covers`); identical covers (the last reach step's and
