@@ -65,13 +65,15 @@ def check_certificate(
     prover: CoverProver | None = None,
     spec: Network | None = None,
     spec_file: str = "",
+    source: str = "certificate",
 ) -> CheckReport:
     """Re-verify ``cert``; the report lists every failed condition and the time taken.
 
     ``prover(network, tasks)`` proves the covers instead of this process (it must return
     what :func:`prove_covers` returns for them: the caller runs the same function elsewhere).
     ``spec`` is the user's own network (read from ``spec_file``): the embedded spec must be
-    its normal form, else the check fails naming the first difference.
+    its normal form, else the check fails naming the first difference. ``source`` names
+    the certificate in the error of a malformed one (its file).
 
     Raises
     ------
@@ -80,7 +82,7 @@ def check_certificate(
         edge); nothing is checked then.
     """
     start = time.perf_counter()
-    validate_structure(cert)
+    validate_structure(cert, source)
     saved = flint.ctx.prec
     flint.ctx.prec = 96  # above binary64, so stated floats are compared sharply
     try:

@@ -10,7 +10,7 @@ from typing import Any
 import flint
 
 from certify.check.errors import CertificateError
-from certify.check.structure import parse_certificate_text, validate_structure
+from certify.check.structure import parse_certificate_text
 
 __all__ = ["FORMAT", "ball", "exact", "load_certificate"]
 
@@ -19,9 +19,9 @@ FORMAT = "certify-certificate/1"
 
 
 def load_certificate(path: str | Path) -> dict[str, Any]:
-    """Read a certificate file, raising :class:`CertificateError` if it is unreadable or
-    not a well-formed certificate (strict JSON, the published schema; see
-    :mod:`certify.check.structure`)."""
+    """Read a certificate file, raising :class:`CertificateError` if it is unreadable, not
+    strict JSON (:func:`~certify.check.structure.parse_certificate_text`) or of another
+    format. Its structure is validated by :func:`certify.check.check_certificate`, once."""
     try:
         text = Path(path).read_text("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
@@ -29,7 +29,8 @@ def load_certificate(path: str | Path) -> dict[str, Any]:
     data = parse_certificate_text(text, str(path))
     if isinstance(data, dict) and data.get("format") != FORMAT:
         raise CertificateError(f"{path}: not a certificate of format {FORMAT!r}.")
-    validate_structure(data, str(path))
+    if not isinstance(data, dict):
+        raise CertificateError(f"{path}: not a certificate (the document is not an object).")
     cert: dict[str, Any] = data
     return cert
 

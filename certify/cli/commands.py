@@ -310,7 +310,9 @@ def _cmd_check(args: argparse.Namespace) -> int:
     try:
         cert = load_certificate(args.certificate)
         with _executor(args) as executor:
-            report = check_certificate(cert, _prover(executor), own, spec_file or "")
+            report = check_certificate(
+                cert, _prover(executor), own, spec_file or "", str(args.certificate)
+            )
     except CertificateError as exc:
         raise UsageError(str(exc)) from None
     print_check(terminal(), report, str(args.certificate))
