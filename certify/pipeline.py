@@ -47,6 +47,9 @@ class Certification:
     #: over the final sets), design (the convex programs or the design file), certificate
     #: (the exact verification and the certificate).
     seconds: dict[str, float] = field(default_factory=dict)
+    #: CPU seconds of this process in each stage (the same stages; work done on other
+    #: workers is not counted).
+    cpu_seconds: dict[str, float] = field(default_factory=dict)
 
 
 def certify_network(
@@ -99,11 +102,13 @@ def certify_network(
         For an invalid design file.
     """
     m = exact_margin(margin)
-    clock = time.perf_counter()
+    clock, cpu = time.perf_counter(), time.process_time()
     bounds = compute_bounds(network, settings, progress, executor)
     reach = bounds.stats.get("reach_seconds", 0.0)
+    reach_cpu = bounds.stats.get("reach_cpu_seconds", 0.0)
     seconds = {"reach": reach, "bounds": time.perf_counter() - clock - reach}
-    clock = time.perf_counter()
+    cpu_seconds = {"reach": reach_cpu, "bounds": time.process_time() - cpu - reach_cpu}
+    clock, cpu = time.perf_counter(), time.process_time()
     data = _design_data(network, bounds)
     design: DesignResult | None = None
     if design_file is not None:
@@ -113,10 +118,12 @@ def certify_network(
         design = design_network(network, data, objective, rho, margin=m)
         point = design.point
     seconds["design"] = time.perf_counter() - clock
-    clock = time.perf_counter()
+    cpu_seconds["design"] = time.process_time() - cpu
+    clock, cpu = time.perf_counter(), time.process_time()
     check = verify_design(point, data, network.tau, m)
     cert = build_certificate(network, bounds, data, point, check, objective, design, command)
     seconds["certificate"] = time.perf_counter() - clock
+    cpu_seconds["certificate"] = time.process_time() - cpu
     if network.ranges and design is not None:
         clock = time.perf_counter()
         try:
@@ -127,7 +134,7 @@ def certify_network(
         except NotCertifiableError:  # the comparison is informative; the claim stands alone
             pass
         seconds["nominal"] = time.perf_counter() - clock
-    return Certification(network, bounds, data, point, check, design, cert, seconds)
+    return Certification(network, bounds, data, point, check, design, cert, seconds, cpu_seconds)
 
 
 def _design_data(network: Network, bounds: BoundsResult) -> list[AgentData]:

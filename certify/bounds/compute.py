@@ -11,7 +11,7 @@ import math
 import re
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from typing import Any
 
@@ -53,7 +53,8 @@ class BoundSettings:
     max_boxes
         Branch-and-bound budget per agent and quantity.
     steps
-        Steps of [0, T] for the reach sets; ``None`` chooses the fewest that work.
+        Steps of [0, T] for the reach sets; ``None`` chooses them: the steps double while
+        the reach sets still shrink (:func:`certify.bounds.reach.choose_steps`).
     """
 
     tol: float = 0.01
@@ -78,6 +79,11 @@ class Bound:
     tree: str
     fault: str | None = None
     radii: tuple[Fraction, ...] = ()
+    #: Why the search stopped: ``"tol"`` (the gap is at most the target tol), ``"budget"``
+    #: (the box budget ran out first) or ``"widened"`` (the upper end is above the target
+    #: because the checker's confirmation raised it or, for M, because it is proven over
+    #: balls a little larger than the final sets).
+    stopped: str = "tol"
 
     @property
     def gap(self) -> float:
@@ -111,6 +117,9 @@ class BoundsResult:
     settings: BoundSettings
     seconds: float
     stats: dict[str, float] = field(default_factory=dict)
+    #: The checker's confirmation the covers went through, with what it proved (in this
+    #: process; covers confirmed on other workers are not recorded in it).
+    confirmation: CheckerConfirmation | None = None
 
 
 def _sqrt_up(x: np.ndarray) -> np.ndarray:
@@ -256,7 +265,8 @@ def _bound_all(
     settings: SearchSettings,
     progress: Callable[[int], None] | None = None,
     confirm: bool = False,
-) -> list[Bound]:
+    only: set[int] | None = None,
+) -> list[Bound | None]:
     """Every agent's bound of ``quantity``; with ``confirm``, as the checker confirms it.
 
     Large groups are searched in batches of AGENT_BATCH agents (one vectorised search per
@@ -275,14 +285,17 @@ def _bound_all(
 
     tasks: list[_SearchTask] = []
     for g, group in enumerate(context.groups):
+        members = [i for i in group.agents if only is None or i in only]
+        if not members:
+            continue
         if group.is_trivial(quantity):
-            for index in group.agents:
+            for index in members:
                 out[index] = Bound(0.0, 0.0, (), 0, "", None, radii_of(group, index))
             if progress:
-                progress(len(group.agents))
+                progress(len(members))
             continue
-        for start in range(0, len(group.agents), AGENT_BATCH):
-            rows = group.agents[start : start + AGENT_BATCH]
+        for start in range(0, len(members), AGENT_BATCH):
+            rows = members[start : start + AGENT_BATCH]
             tasks.append(
                 _SearchTask(
                     g,
@@ -298,7 +311,24 @@ def _bound_all(
     for task, batch in zip(tasks, results, strict=True):
         for index, b in zip(task.rows, batch, strict=True):
             out[index] = b
-    return [b for b in out if b is not None]
+    return out
+
+
+def _every(bounds: list[Bound | None]) -> list[Bound]:
+    """The bounds of every agent (a search over all of them leaves none out)."""
+    assert all(b is not None for b in bounds)  # noqa: S101
+    return [b for b in bounds if b is not None]
+
+
+def _with_status(b: Bound, tol: float, max_boxes: int) -> Bound:
+    """``b`` with the reason its search stopped (see :attr:`Bound.stopped`)."""
+    if Fraction(b.upper) <= Fraction(b.lower) * (1 + Fraction(tol)):  # exactly, as checked
+        stopped = "tol"
+    elif b.boxes >= max_boxes:
+        stopped = "budget"
+    else:
+        stopped = "widened"
+    return replace(b, stopped=stopped)
 
 
 def _confirmed(
@@ -342,16 +372,17 @@ def compute_bounds(
     """
     settings = settings or BoundSettings()
     executor = executor or InProcess()
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     groups = group_agents(network)
     coarse = SearchSettings(tol=0.05, max_boxes=min(settings.max_boxes, 1000))
+    # Each step's rate is searched to tol once, over the balls of the coarse post-fixed
+    # point (no second round over balls closer to the final sets: M(i) itself is searched
+    # over the final sets below wherever the last step's cover leaves its gap above tol).
     fine = SearchSettings(tol=settings.tol, max_boxes=settings.max_boxes)
-    # M's cover is built over balls slightly larger than the final sets and its lower end is
-    # re-attained inside them: a little tighter search keeps M's reported gap within tol.
-    refine = SearchSettings(tol=0.8 * settings.tol, max_boxes=settings.max_boxes)
-    # A looser search first, over the balls of the coarse rates: it only places the balls the
-    # tight one is run over (close to the final sets), so its covers are never confirmed.
-    first = SearchSettings(tol=2 * settings.tol, max_boxes=settings.max_boxes)
+    # M(i) is the largest step rate, proven over balls containing the final sets, and its
+    # lower end is attained inside them: the last step is searched a little tighter, over
+    # balls brought onto the final sets, so that M's stated gap stays within tol.
+    final = SearchSettings(tol=0.7 * settings.tol, max_boxes=settings.max_boxes)
     centers = [a.x0 for a in network.agents]
     total = len(network)
     confirm = CheckerConfirmation(network)
@@ -371,14 +402,16 @@ def compute_bounds(
         radii: list[Fraction], search: SearchSettings, label: str | None = None
     ) -> tuple[np.ndarray, list[str | None], list[Any]]:
         balls = [Ball(c, r) for c, r in zip(centers, radii, strict=True)]
-        bounds = _bound_all(
-            context,
-            executor,
-            Quantity.M,
-            balls,
-            None,
-            search,
-            tick(label) if label else None,
+        bounds = _every(
+            _bound_all(
+                context,
+                executor,
+                Quantity.M,
+                balls,
+                None,
+                search,
+                tick(label) if label else None,
+            )
         )
         return np.array([b.upper for b in bounds]), [b.fault for b in bounds], list(bounds)
 
@@ -401,10 +434,14 @@ def compute_bounds(
             network,
             lambda radii: m_over(radii, coarse),
             settings.steps,
-            refine=lambda radii: m_over(radii, refine, "M"),
-            estimate=lambda radii: m_over(radii, first, "M"),
-            close=settings.tol / 4,
+            refine=lambda radii: m_over(radii, fine, "M"),
+            close=0.05,
+            polish=lambda radii: m_over(radii, final, "M"),
+            settle=settings.tol / 10,
             confirm=confirm_rates,
+            announce=lambda s: (
+                progress(f"reach sets: trying {s} step(s)", 0, 0) if progress else None
+            ),
         )
     except NotCertifiableError as exc:
         if "no reach-set enclosure" in str(exc) and settings.max_boxes < 1000:
@@ -415,15 +452,19 @@ def compute_bounds(
             ) from None
         raise
     t_reach = time.perf_counter() - start
+    cpu_reach = time.process_time() - start_cpu
     balls = [reach.over(i, network.T) for i in range(total)]
 
     m_bounds = _m_bounds(network, groups, reach, balls, confirm)
     _check_finite(network, "M", m_bounds)
+    m_bounds = [_with_status(b, settings.tol, settings.max_boxes) for b in m_bounds]
     inflated = [reach.inflated(i, network.tau, Fraction(m_bounds[i].upper)) for i in range(total)]
-    l1 = _bound_all(context, executor, Quantity.L1, balls, inflated, fine, tick("L1"), True)
+    l1 = _every(_bound_all(context, executor, Quantity.L1, balls, inflated, fine, tick("L1"), True))
     _check_finite(network, "L_1", l1)
-    l2 = _bound_all(context, executor, Quantity.L2, balls, inflated, fine, tick("L2"), True)
+    l2 = _every(_bound_all(context, executor, Quantity.L2, balls, inflated, fine, tick("L2"), True))
     _check_finite(network, "L_2", l2)
+    l1 = [_with_status(b, settings.tol, settings.max_boxes) for b in l1]
+    l2 = [_with_status(b, settings.tol, settings.max_boxes) for b in l2]
     agents = tuple(
         AgentBounds(a.name, m_bounds[i], l1[i], l2[i], balls[i], inflated[i])
         for i, a in enumerate(network.agents)
@@ -431,10 +472,11 @@ def compute_bounds(
     seconds = time.perf_counter() - start
     stats = {
         "reach_seconds": t_reach,
+        "reach_cpu_seconds": cpu_reach,
         "boxes": float(sum(b.boxes for ag in agents for b in (ag.M, ag.L1, ag.L2))),
         "steps": float(reach.steps),
     }
-    return BoundsResult(network, agents, reach, settings, seconds, stats)
+    return BoundsResult(network, agents, reach, settings, seconds, stats, confirm)
 
 
 def _m_bounds(
@@ -501,6 +543,7 @@ def _bound_json(b: Bound) -> dict[str, object]:
         "witness": list(b.witness),
         "domain_radii": [str(r) for r in b.radii],
         "boxes": b.boxes,
+        "stopped": b.stopped,
         "tree": b.tree,
     }
 
@@ -522,6 +565,7 @@ def bounds_to_json(result: BoundsResult) -> dict[str, object]:
         "reach": {
             "construction": "growth-balls",
             "steps": reach.steps,
+            "steps_choice": reach.choice,
             "epsilon": str(reach.epsilon),
         },
         "seconds": round(result.seconds, 3),

@@ -28,6 +28,8 @@ import flint
 
 from certify.check import (
     AgentPrograms,
+    CoverOutcome,
+    CoverProver,
     CoverTask,
     attained_phi,
     prove_covers,
@@ -35,10 +37,11 @@ from certify.check import (
     proven_lower,
     repaired_tree,
     root_box,
+    spec_hash,
 )
 from dynamics import Network, network_from_mapping, network_to_mapping
 
-__all__ = ["CheckerConfirmation", "ConfirmedCover", "CoverClaim"]
+__all__ = ["CheckerConfirmation", "ConfirmedCover", "CoverClaim", "ProvenCovers"]
 
 #: Rounds of repair (splitting leaves) before a cover is given up as unprovable.
 REPAIR_ROUNDS = 12
@@ -77,6 +80,11 @@ class CheckerConfirmation:
         spec = json.loads(json.dumps(network_to_mapping(network)))
         self.network = network_from_mapping(spec, "the embedded spec")
         self.programs = AgentPrograms(self.network)
+        #: The spec hash of the network the covers were proven for.
+        self.spec_sha256 = spec_hash(spec)
+        #: (agent, kind, radii, tree) -> the smallest claim the checker's pass proved from
+        #: that exact cover (a claim at least this is proven by it).
+        self.proven: dict[tuple[int, str, tuple[Fraction, ...], str], float] = {}
 
     def covers(self, claims: Sequence[CoverClaim]) -> list[ConfirmedCover]:
         """Each claim raised to what the checker proves from its (repaired) cover."""
@@ -139,7 +147,11 @@ class CheckerConfirmation:
             pending = still
         for k in pending:
             result[k] = ConfirmedCover(math.inf, trees[k], repaired[k])
-        return [r for r in result if r is not None]
+        out = [r for r in result if r is not None]
+        for c, r in zip(claims, out, strict=True):
+            if math.isfinite(r.upper):
+                self.proven[(c.agent, c.kind, c.radii, r.tree)] = r.upper
+        return out
 
     def lower(self, agent: int, kind: str, witness: Sequence[float], lower: float) -> float:
         """``lower``, lowered to what the checker evaluates at ``witness`` (0 if undefined)."""
@@ -164,3 +176,46 @@ def _larger(a: flint.arb | None, b: flint.arb | None) -> flint.arb | None:
     if b is None:
         return a
     return a if a >= b else b
+
+
+class ProvenCovers:
+    """A cover prover that does not prove twice what this run's confirmation proved.
+
+    ``certify run`` checks the certificate it wrote. The covers in it were already proven
+    by the checker's own pass (:class:`CheckerConfirmation`) in this process, on exactly the
+    same data: the same network (by its spec hash), agent, quantity, domain radii and tree.
+    A task matching such a record with a claim at least the proven one is answered from the
+    record; every other task (another network, a changed tree or radius, a lower claim) is
+    proven by ``fallback`` (default: :func:`certify.check.prove_covers` here). ``certify
+    check`` on the filed certificate never uses this: it proves every cover itself.
+    """
+
+    def __init__(
+        self, confirmations: Sequence[CheckerConfirmation], fallback: CoverProver | None = None
+    ) -> None:
+        self.records = {c.spec_sha256: c.proven for c in confirmations}
+        self.fallback = fallback
+        #: Covers answered from the records by the last call.
+        self.remembered = 0
+
+    def __call__(self, network: Network, tasks: Sequence[CoverTask]) -> list[CoverOutcome]:
+        proven = self.records.get(spec_hash(network_to_mapping(network)), {})
+        out: list[CoverOutcome | None] = [None] * len(tasks)
+        rest = []
+        for k, t in enumerate(tasks):
+            upper = proven.get((t.agent, t.kind, t.radii, t.tree))
+            if upper is not None and t.only is None and t.claim >= Fraction(upper):
+                out[k] = CoverOutcome(boxes=t.tree.count("L") + t.tree.count("P"))
+            else:
+                rest.append(k)
+        self.remembered = len(tasks) - len(rest)
+        if rest:
+            subset = [tasks[k] for k in rest]
+            done = (
+                self.fallback(network, subset)
+                if self.fallback is not None
+                else prove_covers(network, subset)
+            )
+            for k, outcome in zip(rest, done, strict=True):
+                out[k] = outcome
+        return [o for o in out if o is not None]

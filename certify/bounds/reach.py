@@ -13,6 +13,7 @@ its own enclosure.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
@@ -26,7 +27,15 @@ from certify.kernel.sets import Ball
 from certify.numbers import fraction_above
 from dynamics import Network
 
-__all__ = ["EPSILON", "ReachSets", "construct_reach_sets"]
+__all__ = [
+    "EPSILON",
+    "MAX_STEPS",
+    "STEP_GAIN",
+    "ReachSets",
+    "StepChoice",
+    "choose_steps",
+    "construct_reach_sets",
+]
 
 #: The margin eps > 0 of every reach set over its initial states (exact: 2^-20): r_i(0) is
 #: eps + x0_radius(i).
@@ -76,6 +85,8 @@ class ReachSets:
     proof_radii: tuple[tuple[Fraction, ...], ...] = ()
     proofs: tuple[tuple[Any, ...], ...] = ()
     epsilon: Fraction = EPSILON
+    #: Why this number of steps (one line, for the run's output and the certificate).
+    choice: str = ""
 
     @property
     def steps(self) -> int:
@@ -128,7 +139,7 @@ def _as_found(
     return [(float(r), p) for r, p in zip(rates, proofs, strict=True)]
 
 
-def _step(
+def _step_once(
     radii: list[Fraction],
     v: list[Fraction],
     h: Fraction,
@@ -138,8 +149,12 @@ def _step(
     close: float = 0.0,
     confirm: RadiusConfirm | None = None,
     estimate: RadiusBound | None = None,
+    guess: list[Fraction] | None = None,
 ) -> tuple[list[Fraction], list[Fraction], list[Any]]:
     """A verified post-fixed point M of one step starting from ``radii``.
+
+    ``guess`` (rates expected to be a post-fixed point, from a coarser construction) is
+    tried first; without it the search starts from the bound over the balls ``radii``.
 
     ``bound`` (a cheap, looser bound) finds a post-fixed point M_c: the bound over the balls
     of radii ``ends(M_c)`` is at most M_c. ``refine`` (the tight bound) then bounds |f| over
@@ -160,13 +175,67 @@ def _step(
     def ends(m: list[Fraction]) -> list[Fraction]:
         return [r + (mi + vi) * h for r, mi, vi in zip(radii, m, v, strict=True)]
 
-    start, faults, _ = bound(list(radii))
-    _require_finite(start, faults, network, list(radii))
-    m = [fraction_above(float(x) * 1.1 + 1e-6) for x in start]
+    stated = confirm or _as_found
+
+    def tight_round(base: list[Fraction]) -> tuple[list[Fraction], list[Any]] | None:
+        """The refined rates over ends(base), confirmed, if every one is at most its base."""
+        assert refine is not None  # noqa: S101 - only called with a tight bound
+        radii_now = ends(base)
+        values, _, found = refine(radii_now)
+        again = [Fraction(float(b)) if math.isfinite(float(b)) else None for b in values]
+        if not all(b is not None and b <= r for b, r in zip(again, base, strict=True)):
+            return None
+        claimed = [b for b in again if b is not None]
+        confirmed = stated(list(range(len(base))), list(found), claimed)
+        if not all(
+            math.isfinite(c) and Fraction(c) <= r for (c, _), r in zip(confirmed, base, strict=True)
+        ):
+            return None
+        return [Fraction(c) for c, _ in confirmed], [p for _, p in confirmed]
+
+    if guess is not None and refine is not None:
+        # The guess is a post-fixed point when the refined (or estimated) bound over its
+        # balls is at most it, and no coarse search is needed: without an estimate those
+        # rates are stated, confirmed; with one the tight round starts from them.
+        values, _, found = (estimate or refine)(ends(guess))
+        placed = [Fraction(float(b)) if math.isfinite(float(b)) else None for b in values]
+        if all(b is not None and b <= g for b, g in zip(placed, guess, strict=True)):
+            base = [b for b in placed if b is not None]
+            loose = any(b < g * Fraction(1 - close) for b, g in zip(base, guess, strict=True))
+            if estimate is None and loose:
+                # The guess was well above the bound: once more over the smaller balls.
+                kept = tight_round(base)
+                if kept is not None:
+                    return kept[0], ends(base), kept[1]
+            if estimate is None:
+                confirmed = stated(list(range(len(base))), list(found), base)
+                if all(
+                    math.isfinite(c) and Fraction(c) <= g
+                    for (c, _), g in zip(confirmed, guess, strict=True)
+                ):
+                    return (
+                        [Fraction(c) for c, _ in confirmed],
+                        ends(guess),
+                        [p for _, p in confirmed],
+                    )
+            else:
+                kept = tight_round(base)
+                if kept is not None:
+                    return kept[0], ends(base), kept[1]
+
+    if guess is None:
+        start, faults, _ = bound(list(radii))
+        _require_finite(start, faults, network, list(radii))
+        m = [fraction_above(float(x) * 1.1 + 1e-6) for x in start]
+        tightenings = 0
+    else:
+        # A guess is already close to the bound over its own balls: tighten it once.
+        m = list(guess)
+        tightenings = 1
     verified: list[Fraction] | None = None
     verified_proofs: list[Any] = []
     worst: tuple[int, float] = (0, 0.0)
-    tightenings = 0
+    stalled = 0
     for _ in range(40):
         values, faults, found = bound(ends(m))
         _require_finite(values, faults, network, ends(m))
@@ -187,7 +256,13 @@ def _step(
             break
         growth = [float(b) / float(mi) for b, mi in zip(values, m, strict=True)]
         i = int(np.argmax(growth))
+        # Raising the rates by 1.2 shrinks bound / rate towards the bound's slope in the
+        # rate while the constant part dominates; when the ratio stops falling, the slope is
+        # above 1 and no rate is a post-fixed point: more rounds only cost searches.
+        stalled = stalled + 1 if growth[i] >= 0.98 * worst[1] > 0 else 0
         worst = (i, growth[i])
+        if stalled >= 4:
+            break
         # Raise the rates of the agents whose bound exceeded their rate (their neighbours
         # follow on the next round if their sets grew too much).
         m = [
@@ -205,22 +280,6 @@ def _step(
     coarse = list(range(len(rates)))
     if refine is None:
         return _confirm_coarse(network, coarse, rates, proofs, verified, confirm, proof_radii)
-    stated = confirm or _as_found
-
-    def tight_round(base: list[Fraction]) -> tuple[list[Fraction], list[Any]] | None:
-        """The refined rates over ends(base), confirmed, if every one is at most its base."""
-        radii_now = ends(base)
-        values, _, found = refine(radii_now)
-        again = [Fraction(float(b)) if math.isfinite(float(b)) else None for b in values]
-        if not all(b is not None and b <= r for b, r in zip(again, base, strict=True)):
-            return None
-        claimed = [b for b in again if b is not None]
-        confirmed = stated(list(range(len(base))), list(found), claimed)
-        if not all(
-            math.isfinite(c) and Fraction(c) <= r for (c, _), r in zip(confirmed, base, strict=True)
-        ):
-            return None
-        return [Fraction(c) for c, _ in confirmed], [p for _, p in confirmed]
 
     def refine_below_coarse(search: RadiusBound) -> list[int]:
         """Take ``search``'s rate over ends(M_c) wherever it is at most M_c; those agents."""
@@ -259,6 +318,63 @@ def _step(
     return _confirm_coarse(network, coarse, rates, proofs, verified, confirm, proof_radii)
 
 
+def _step(
+    radii: list[Fraction],
+    v: list[Fraction],
+    h: Fraction,
+    bound: RadiusBound,
+    network: Network,
+    refine: RadiusBound | None = None,
+    close: float = 0.0,
+    confirm: RadiusConfirm | None = None,
+    estimate: RadiusBound | None = None,
+    guess: list[Fraction] | None = None,
+    polish: RadiusBound | None = None,
+    settle: float = 0.0,
+) -> tuple[list[Fraction], list[Fraction], list[Any]]:
+    """:func:`_step_once`, then, with ``polish`` (a tight bound), rounds that bring the proof
+    balls onto the step's own sets.
+
+    Each round bounds |f| with ``polish`` over the balls the current rates R end with; the
+    round is kept (and its covers confirmed) when every new rate is at most R, which makes it
+    a post-fixed point proven over balls just containing the sets. Rounds stop when no rate
+    falls by more than the fraction ``settle`` (at most four rounds). The step whose rate is
+    M(i) needs this: M's lower end is attained inside the final sets, and a cover over wider
+    balls leaves its gap above tol.
+    """
+    rates, proof_radii, proofs = _step_once(
+        radii, v, h, bound, network, refine, close, confirm, estimate, guess
+    )
+    if polish is None:
+        return rates, proof_radii, proofs
+    stated = confirm or _as_found
+
+    def ends(m: list[Fraction]) -> list[Fraction]:
+        return [r + (mi + vi) * h for r, mi, vi in zip(radii, m, v, strict=True)]
+
+    for _ in range(4):
+        values, _, found = polish(ends(rates))
+        again = [Fraction(float(b)) if math.isfinite(float(b)) else None for b in values]
+        if not all(b is not None and b <= r for b, r in zip(again, rates, strict=True)):
+            break
+        claimed = [b for b in again if b is not None]
+        confirmed = stated(list(range(len(rates))), list(found), claimed)
+        new = [Fraction(c) if math.isfinite(c) else None for c, _ in confirmed]
+        if not all(c is not None and c <= r for c, r in zip(new, rates, strict=True)):
+            break
+        fell = max(
+            (float(1 - c / r) for c, r in zip(new, rates, strict=True) if c and r), default=0
+        )
+        rates, proof_radii, proofs = (
+            [c for c in new if c is not None],
+            ends(rates),
+            [p for _, p in confirmed],
+        )
+        if fell <= settle:
+            break
+    return rates, proof_radii, proofs
+
+
 def _confirm_coarse(
     network: Network,
     coarse: list[int],
@@ -282,6 +398,177 @@ def _confirm_coarse(
     return rates, proof_radii, proofs
 
 
+#: A doubling of the steps is taken while it shrinks some agent's reach radius by more
+#: than this factor: finer steps track the growth ODE r' = M(r) + v_max more closely, and the
+#: radii converge as the steps double; beyond this the gain no longer pays for the cost.
+STEP_GAIN = 1.05
+
+#: A doubling whose smaller balls hold fewer than 10^STEP_ORDERS_NEGLIGIBLE times fewer
+#: cells is not taken; one that gains less than 10^STEP_ORDERS is the last one taken.
+STEP_ORDERS_NEGLIGIBLE = 0.1
+STEP_ORDERS = 1.0
+
+#: The most steps the automatic choice tries.
+MAX_STEPS = 64
+
+#: Wall-clock seconds the automatic choice may spend trying step counts (the chosen count is
+#: then built with the tight bound, which is not counted here).
+STEP_BUDGET = 60.0
+
+
+@dataclass(frozen=True)
+class StepChoice:
+    """The number of steps chosen for the reach sets, and why, in one line."""
+
+    steps: int
+    reason: str
+    #: (steps, largest final radius) of every count tried that worked.
+    tried: tuple[tuple[int, float], ...] = ()
+    #: guesses[k][i]: the cheap bound's rate of agent i on step k of the chosen count, which
+    #: starts the construction's search for that step.
+    guesses: tuple[tuple[Fraction, ...], ...] = ()
+
+
+def _grow(
+    network: Network,
+    s: int,
+    step: Callable[
+        [list[Fraction], Fraction, int], tuple[list[Fraction], list[Fraction], list[Any]]
+    ],
+) -> tuple[list[list[Fraction]], list[list[Fraction]], list[list[Fraction]], list[list[Any]]]:
+    """Radii, rates, proof radii and proofs of ``s`` steps of [0, T]; ``step(radii, h, k)``
+    finds step k's rates from the radii it starts with."""
+    v = [a.v_max for a in network.agents]
+    h = network.T / s
+    radii = [[EPSILON + a.x0_radius] for a in network.agents]
+    rates: list[list[Fraction]] = [[] for _ in network.agents]
+    proof_radii: list[list[Fraction]] = [[] for _ in network.agents]
+    proofs: list[list[Any]] = [[] for _ in network.agents]
+    for k in range(s):
+        current = [r[-1] for r in radii]
+        m, pr, pf = step(current, h, k)
+        for i, mi in enumerate(m):
+            rates[i].append(mi)
+            radii[i].append(current[i] + (mi + v[i]) * h)
+            proof_radii[i].append(pr[i])
+            proofs[i].append(pf[i])
+    return radii, rates, proof_radii, proofs
+
+
+def _incurable(exc: NotCertifiableError) -> bool:
+    """A failure more steps cannot cure: f undefined or unbounded on the sets."""
+    return "unbounded" in str(exc) or "not defined" in str(exc)
+
+
+def _plural(s: int) -> str:
+    return f"{s} step" if s == 1 else f"{s} steps"
+
+
+def choose_steps(
+    network: Network,
+    bound: RadiusBound,
+    announce: Callable[[int], None] | None = None,
+    budget: float = STEP_BUDGET,
+    most: int = MAX_STEPS,
+) -> StepChoice:
+    """The number of steps whose reach sets are as small as doubling still makes them.
+
+    Tries 1, 2, 4, ... ``most`` steps with the cheap bound ``bound`` alone (no tight round,
+    no confirmation: only the radii are compared) and keeps doubling while some agent's final
+    radius shrinks by more than :data:`STEP_GAIN`, within ``budget`` seconds. A count that
+    fails because f is undefined or unbounded on the sets stops the search (more steps do not
+    help); one that fails otherwise is followed by twice as many. ``announce(s)`` is called
+    before each attempt.
+
+    Raises
+    ------
+    NotCertifiableError
+        When no count up to ``most`` (or within the budget) gives an enclosure.
+    """
+    v = [a.v_max for a in network.agents]
+    clock = time.perf_counter()
+    best: tuple[int, list[Fraction]] | None = None
+    rates: list[list[Fraction]] | None = None  # per agent, per step, of the best count
+    tried: list[tuple[int, float]] = []
+    last: NotCertifiableError | None = None
+    gain_before: float | None = None
+    s = 1
+    reason = ""
+    while True:
+        if announce is not None:
+            announce(s)
+        started = time.perf_counter()
+        try:
+            known = rates
+
+            def cheap(
+                r: list[Fraction],
+                h: Fraction,
+                k: int,
+                known: list[list[Fraction]] | None = known,
+            ) -> tuple[list[Fraction], list[Fraction], list[Any]]:
+                # Step k of s lies inside step k // 2 of s / 2, whose rates were proven over
+                # larger sets: they are the guess.
+                guess = None if known is None else [row[k // 2] for row in known]
+                return _step(r, v, h, bound, network, guess=guess)
+
+            radii, found = _grow(network, s, cheap)[:2]
+        except NotCertifiableError as exc:
+            if _incurable(exc):
+                raise
+            if best is not None:
+                reason = f"{_plural(best[0])}; {_plural(s)} found no enclosure"
+                break
+            last = exc
+        else:
+            final = [r[-1] for r in radii]
+            tried.append((s, float(max(final))))
+            if best is not None:
+                ratios = [float(p / f) for p, f in zip(best[1], final, strict=True) if f > 0]
+                gain = max(ratios, default=1.0)
+                # log10 of how many times fewer cells the smaller balls hold (at equal cells)
+                orders = network.n * sum(math.log10(r) for r in ratios if r > 0)
+                if gain <= STEP_GAIN or orders < STEP_ORDERS_NEGLIGIBLE:
+                    reason = (
+                        f"{_plural(best[0])}; {_plural(s)} shrink the radii by only {gain:.3g}x"
+                    )
+                    if gain_before is not None:
+                        reason += f", {_plural(best[0] // 2)} gave radii {gain_before:.3g}x larger"
+                    break
+                best, rates = (s, final), found
+                if orders < STEP_ORDERS:
+                    # The radii converge geometrically (each doubling gains about half the
+                    # last), so more doublings together gain less than this one did.
+                    reason = (
+                        f"{_plural(s)}; {_plural(s // 2)} gave radii {gain:.3g}x larger "
+                        f"(10^{orders:.2g} times the states); more steps would gain less"
+                    )
+                    break
+                gain_before = gain
+            else:
+                best, rates = (s, final), found
+        spent = time.perf_counter() - clock
+        if 2 * s > most or spent + 2 * (time.perf_counter() - started) > budget:
+            if best is None:
+                break
+            limit = "the most tried" if 2 * s > most else f"the {budget:g} s budget for the choice"
+            reason = f"{_plural(best[0])} ({limit})"
+            if gain_before is not None:
+                reason += f"; {_plural(best[0] // 2)} gave radii {gain_before:.3g}x larger"
+            break
+        s *= 2
+    if best is None:
+        assert last is not None  # noqa: S101 - no success means some attempt failed
+        raise NotCertifiableError(
+            f"{str(last).rstrip('.')} even with {_plural(s)}: the coupling grows faster than "
+            "the reach sets can contain; shorten the horizon T, lower v_max or weaken the "
+            "coupling (or pass --steps to try more steps)."
+        )
+    assert rates is not None  # noqa: S101 - set with best
+    guesses = tuple(tuple(row[k] for row in rates) for k in range(best[0]))
+    return StepChoice(best[0], reason, tuple(tried), guesses)
+
+
 def construct_reach_sets(
     network: Network,
     bound: RadiusBound,
@@ -290,8 +577,11 @@ def construct_reach_sets(
     close: float = 0.0,
     confirm: RadiusConfirm | None = None,
     estimate: RadiusBound | None = None,
+    announce: Callable[[int], None] | None = None,
+    polish: RadiusBound | None = None,
+    settle: float = 0.0,
 ) -> ReachSets:
-    """Growth-ball reach sets with verified post-fixed points, subdividing [0, T] as needed.
+    """Growth-ball reach sets with verified post-fixed points over ``steps`` steps of [0, T].
 
     Parameters
     ----------
@@ -310,7 +600,13 @@ def construct_reach_sets(
         A bound between ``bound`` and ``refine`` in cost and tightness, used to place the
         balls of the tight round; its covers are never stated.
     steps
-        Number of steps; ``None`` tries 1, 2, 4, ... 64 and keeps the first that works.
+        Number of steps; ``None`` chooses it with :func:`choose_steps` (the reason is kept
+        in :attr:`ReachSets.choice`).
+    announce
+        Called with the step count of each attempt of the choice.
+    polish, settle
+        A tight bound whose rounds bring the last step's proof balls onto the final sets
+        (see :func:`_step`), and the relative fall of the rates below which they stop.
 
     Raises
     ------
@@ -318,41 +614,38 @@ def construct_reach_sets(
         When no enclosure exists, naming the agent and what to change.
     """
     v = [a.v_max for a in network.agents]
-    tries = [steps] if steps else [1, 2, 4, 8, 16, 32, 64]
-    last: NotCertifiableError | None = None
-    for s in tries:
-        h = network.T / s
-        radii = [[EPSILON + a.x0_radius] for a in network.agents]
-        rates: list[list[Fraction]] = [[] for _ in network.agents]
-        proof_radii: list[list[Fraction]] = [[] for _ in network.agents]
-        proofs: list[list[Any]] = [[] for _ in network.agents]
-        try:
-            for _ in range(s):
-                current = [r[-1] for r in radii]
-                m, pr, pf = _step(current, v, h, bound, network, refine, close, confirm, estimate)
-                for i, mi in enumerate(m):
-                    rates[i].append(mi)
-                    radii[i].append(current[i] + (mi + v[i]) * h)
-                    proof_radii[i].append(pr[i])
-                    proofs[i].append(pf[i])
-        except NotCertifiableError as exc:
-            last = exc
-            continue
-        return ReachSets(
-            centers=tuple(a.x0 for a in network.agents),
-            radii=tuple(tuple(r) for r in radii),
-            rates=tuple(tuple(r) for r in rates),
-            v_max=tuple(v),
-            T=network.T,
-            proof_radii=tuple(tuple(r) for r in proof_radii),
-            proofs=tuple(tuple(p) for p in proofs),
-            epsilon=EPSILON,
-        )
-    if last is None:  # pragma: no cover - tries is never empty
-        raise NotCertifiableError("No reach-set enclosure was attempted.")
-    if "unbounded" in str(last) or "not defined" in str(last):
-        raise last
-    raise NotCertifiableError(
-        f"{str(last).rstrip('.')} even with {tries[-1]} steps: the coupling grows faster than "
-        "the reach sets can contain; shorten the horizon T, lower v_max or weaken the coupling."
+    guesses: tuple[tuple[Fraction, ...], ...] = ()
+    if steps is None:
+        choice = choose_steps(network, bound, announce)
+        s, reason, guesses = choice.steps, choice.reason, choice.guesses
+    else:
+        s, reason = steps, f"{_plural(steps)} (given)"
+
+    def tight(
+        r: list[Fraction], h: Fraction, k: int
+    ) -> tuple[list[Fraction], list[Fraction], list[Any]]:
+        guess = list(guesses[k]) if guesses else None
+        last = polish if k == s - 1 else None
+        return _step(r, v, h, bound, network, refine, close, confirm, estimate, guess, last, settle)
+
+    try:
+        radii, rates, proof_radii, proofs = _grow(network, s, tight)
+    except NotCertifiableError as exc:
+        if steps is None or _incurable(exc):
+            raise
+        raise NotCertifiableError(
+            f"{str(exc).rstrip('.')} with {_plural(s)}: the coupling grows faster than the "
+            "reach sets can contain; try more --steps (or leave it out to let the tool "
+            "choose), shorten the horizon T, lower v_max or weaken the coupling."
+        ) from None
+    return ReachSets(
+        centers=tuple(a.x0 for a in network.agents),
+        radii=tuple(tuple(r) for r in radii),
+        rates=tuple(tuple(r) for r in rates),
+        v_max=tuple(v),
+        T=network.T,
+        proof_radii=tuple(tuple(r) for r in proof_radii),
+        proofs=tuple(tuple(p) for p in proofs),
+        epsilon=EPSILON,
+        choice=reason,
     )

@@ -91,6 +91,7 @@ def _bound(b: Bound, box: _Box) -> dict[str, Any]:
         "gap": _float(b.gap),
         "witness": list(b.witness),
         "boxes": b.boxes,
+        "stopped": b.stopped,
         "cover": _cover(b, box),
     }
 
@@ -236,7 +237,11 @@ def build_certificate(
             "epsilon": _exact(reach.epsilon),
             "steps": reach.steps,
         },
-        "bounds_settings": {"tol": bounds.settings.tol, "max_boxes": bounds.settings.max_boxes},
+        "bounds_settings": {
+            "tol": bounds.settings.tol,
+            "max_boxes": bounds.settings.max_boxes,
+            "steps_choice": reach.choice,
+        },
         "cycle_certificate": "potentials p_i = d_max(i): p_j <= mu(j,i) p_i on every edge",
         "product_log10_states": states,
         "agents": agents,

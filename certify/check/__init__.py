@@ -56,6 +56,7 @@ __all__ = [
     "proven_lower",
     "repaired_tree",
     "root_box",
+    "spec_hash",
     "validate_structure",
 ]
 

@@ -220,7 +220,8 @@ def check_sections(cert: dict[str, Any], prover: CoverProver | None = None) -> C
     radii_R, radii_inf = _check_reach(report, covers, cert, network, agents, M)
     mu = _check_edges(report, cert, network, d, index)
     _check_conditions(report, network, agents, d, M, L1, L2, lam, mu, dt, margin)
-    _check_bounds(report, covers, network, agents, radii_R, radii_inf)
+    tol = exact(cert["bounds_settings"]["tol"], "bounds_settings.tol")
+    _check_bounds(report, covers, network, agents, radii_R, radii_inf, tol)
     covers.prove(report, network)
     _check_summary(report, cert, network, d, radii_R)
     if cert.get("verdict") != "certified":
@@ -662,6 +663,7 @@ def _check_bounds(
     agents: list[dict[str, Any]],
     radii_R: list[Fraction],
     radii_inf: list[Fraction],
+    tol: Fraction,
 ) -> None:
     for k, (a, agent) in enumerate(zip(agents, network.agents, strict=True)):
         blocks = [k, *(network.index(j) for j in agent.neighbors)]
@@ -684,6 +686,13 @@ def _check_bounds(
                     agent.name, label, f"lower {float(lower):g} exceeds upper {float(upper):g}."
                 )
             _check_gap(report, agent.name, label, b.get("gap"), lower, upper)
+            if b.get("stopped") == "tol" and upper > lower * (1 + tol):
+                report.fail(
+                    agent.name,
+                    label,
+                    f"it claims to have stopped at tol {float(tol):g}, but upper / lower - 1 = "
+                    f"{float(upper / lower - 1) if lower > 0 else float('inf'):.6g}.",
+                )
             if covers.programs.programs(k, label).trivial:
                 continue  # phi = 0 everywhere: every upper end >= 0 is proven
             needed = [

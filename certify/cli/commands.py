@@ -22,6 +22,7 @@ from rich.table import Table
 
 import dynamics
 from certify.cli.display import (
+    bounds_notes,
     gap_text,
     print_check,
     print_run,
@@ -88,6 +89,17 @@ def _prover(executor: Executor) -> CoverProver | None:
     from certify.check_tasks import cover_prover
 
     return cover_prover(executor)
+
+
+def _run_prover(run: Any, executor: Executor) -> CoverProver | None:
+    """The check of a run's own certificate: covers its confirmation proved are not proved
+    twice (:class:`certify.bounds.confirmation.ProvenCovers`); the rest as :func:`_prover`."""
+    from certify.bounds.confirmation import ProvenCovers
+
+    confirmation = run.bounds.confirmation
+    if confirmation is None:
+        return _prover(executor)
+    return ProvenCovers([confirmation], _prover(executor))
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
@@ -164,11 +176,9 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
     console.print(table)
     if len(rows) < len(result.agents):
         console.print(f"... {len(result.agents) - len(rows)} more agents (--all lists them)")
-    gaps = [b.gap for a in result.agents for b in (a.M, a.L1, a.L2)]
-    console.print(
-        f"reach sets: {result.reach.steps} step(s); {int(result.stats['boxes'])} boxes; "
-        f"largest gap {gap_text(max(gaps))}; {result.seconds:.2f} s"
-    )
+    for line in bounds_notes(result):
+        console.print(line, markup=False)
+    console.print(f"{int(result.stats['boxes'])} boxes; {result.seconds:.2f} s")
     if args.json is not None:
         write_text_atomic(args.json, json.dumps(bounds_to_json(result), indent=1) + "\n")
         console.print(f"wrote {args.json}")
@@ -287,7 +297,7 @@ def _certify_on(
 
         # The written text, read back: the check sees exactly what was filed.
         try:
-            checked = check_certificate(json.loads(text), _prover(executor), network)
+            checked = check_certificate(json.loads(text), _run_prover(run, executor), network)
         except CertificateError as exc:  # a defect of this tool, never of the user's input
             raise NotCertifiableError(
                 f"the certificate this run wrote is not well-formed, so nothing is certified: {exc}"
@@ -496,7 +506,7 @@ def _cmd_online(args: argparse.Namespace) -> int:
     network = _load(args.spec)
     out = _output_folder(args.output)
     console = terminal()
-    settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes)
+    settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes, steps=args.steps)
 
     def show(h: Horizon) -> None:
         console.print(

@@ -12,10 +12,12 @@ from rich.console import Console
 from rich.table import Table
 
 if TYPE_CHECKING:
+    from certify.bounds.compute import BoundsResult
     from certify.certificate.record import CertificateRecord
     from certify.check import CheckReport
 
 __all__ = [
+    "bounds_notes",
     "gap_text",
     "margin_text",
     "print_check",
@@ -41,6 +43,14 @@ def progress_bar() -> Iterator[Callable[[str, int, int], None]]:
         task = bar.add_task("reach sets", total=None)
 
         def progress(label: str, done: int, total: int) -> None:
+            if label.startswith("reach sets"):
+                # On a terminal every attempt of the reach sets' step choice after the first
+                # keeps its own line, so a long choice says what it is doing; the run's
+                # summary states the choice either way.
+                if not label.endswith(" 1 step(s)") and sys.stderr.isatty():
+                    bar.console.print(label)
+                bar.update(task, description=label, completed=0, total=None)
+                return
             bar.update(task, description=f"bound {label}", completed=done, total=total)
 
         yield progress
@@ -120,6 +130,8 @@ def print_run(
             f"10^{record.nominal_log10_states:.1f}; "
             f"this robust design has 10^{record.nominal_log10_ratio:.1f} times more states"
         )
+    for line in bounds_notes(run.bounds):
+        console.print(line, markup=False)
     for f in record.failed:
         console.print(f"[red]failed[/red] {f.agent} {f.condition} (slack {f.slack})")
     if path is not None:
@@ -132,6 +144,37 @@ def print_run(
     if times:
         shown = ", ".join(f"{k} {v:.1f} s" for k, v in times.items())
         console.print(f"times: {shown} (total {sum(times.values()):.1f} s)")
+
+
+def bounds_notes(bounds: BoundsResult, limit: int = 8) -> list[str]:
+    """What the bounds' searches settled on: the reach sets' steps and why, the gaps against
+    tol, and every bound whose search stopped before reaching tol (agent, bound, why)."""
+    settings = bounds.settings
+    lines = [f"reach sets: {bounds.reach.choice or f'{bounds.reach.steps} step(s)'}"]
+    short: list[str] = []
+    worst: dict[str, float] = {}
+    for a in bounds.agents:
+        for label, b in (("M", a.M), ("L_1", a.L1), ("L_2", a.L2)):
+            worst[label] = max(worst.get(label, 0.0), b.gap)
+            if b.stopped == "budget":
+                short.append(
+                    f"{a.name} {label}: budget of {settings.max_boxes:,} boxes reached at gap "
+                    f"{gap_text(b.gap)}"
+                )
+            elif b.stopped == "widened":
+                short.append(
+                    f"{a.name} {label}: gap {gap_text(b.gap)}, widened by proving it over "
+                    "slightly larger sets or by the checker's confirmation"
+                )
+    summary = ", ".join(f"{k} {gap_text(v)}" for k, v in worst.items())
+    within = "every gap within" if not short else f"{len(short)} bound(s) above"
+    lines.append(f"largest gaps: {summary} ({within} tol {gap_text(settings.tol)})")
+    lines += short[:limit]
+    if len(short) > limit:
+        lines.append(f"... {len(short) - limit} more bounds stopped above tol")
+    if short:
+        lines.append("  (a larger --max-boxes lets those searches reach tol)")
+    return lines
 
 
 def margin_text(record: CertificateRecord) -> str:

@@ -192,7 +192,7 @@ def _add_bounds(sub: Any, handlers: Mapping[str, Handler]) -> None:
         "--steps",
         type=_positive_int,
         default=None,
-        help="steps of [0, T] for the reach sets (default: fewest that work)",
+        help="steps of [0, T] for the reach sets (default: doubled while the sets still shrink)",
     )
     bounds.add_argument("--all", action="store_true", help="list every agent")
     _add_cluster(bounds)
@@ -235,7 +235,12 @@ def _add_run(sub: Any, handlers: Mapping[str, Handler]) -> None:
         default=20_000,
         help="branch-and-bound budget per agent and bound",
     )
-    run.add_argument("--steps", type=_positive_int, default=None, help="reach-set steps")
+    run.add_argument(
+        "--steps",
+        type=_positive_int,
+        default=None,
+        help="reach-set steps (default: doubled while the sets still shrink)",
+    )
     _add_margin(run)
     run.add_argument(
         "--no-check",
@@ -314,6 +319,12 @@ def _add_online(sub: Any, handlers: Mapping[str, Handler]) -> None:
     online.add_argument("--tol", type=_positive_float, default=0.01, help="bounds' target gap")
     online.add_argument(
         "--max-boxes", type=_positive_int, default=20_000, help="branch-and-bound budget"
+    )
+    online.add_argument(
+        "--steps",
+        type=_positive_int,
+        default=None,
+        help="reach-set steps of every horizon (default: chosen per horizon)",
     )
     _add_margin(online)
     _add_cluster(online)
