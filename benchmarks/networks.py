@@ -13,7 +13,8 @@ examples share show up here.
 - ``swing5``: five generators in a line, ``theta' = omega``,
   ``omega' = -d*omega + sum k*sin(theta_j - theta)``, T = 1, with per-generator damping.
 - ``lattice3d``: a 3-D network of degree 6 (a 3 x 3 x 3 torus, each agent reading its six
-  lattice neighbours) with linear-plus-cubic coupling.
+  lattice neighbours) with linear coupling and a common drift (each bound is a search in
+  21 dimensions), T = 0.2.
 """
 
 from __future__ import annotations
@@ -123,15 +124,12 @@ def lattice3d() -> dict[str, Any]:
     return {
         "name": "lattice3d",
         "state": ["x", "y", "z"],
-        "horizon": {"T": 0.4, "tau": 0.15},
-        "parameters": {"k": 0.1, "q": 0.01},
+        "horizon": {"T": 0.2, "tau": 0.08},
+        "parameters": {"k": 0.1},
         "design": {"lambda": 0.5},
         "coupling": {
-            "pair": [
-                "k*(x_j - x) - q*(x_j - x)**3",
-                "k*(y_j - y) - q*(y_j - y)**3",
-                "k*(z_j - z) - q*(z_j - z)**3",
-            ]
+            "pair": ["k*(x_j - x)", "k*(y_j - y)", "k*(z_j - z)"],
+            "self": ["1", "0", "0"],
         },
         "agents": agents,
     }

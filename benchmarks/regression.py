@@ -5,7 +5,7 @@ Run:  python benchmarks/regression.py [--quick] [--only NAME ...] [--baseline FI
 
 The fixed set: the five built-in examples, the heterogeneous ring (agents that all differ)
 at N = 100 and 1000, the swing-like 5-generator line and a 3-D lattice of degree 6 (see
-``benchmarks/networks.py``). Per network it runs ``certify run`` in process (bounds, design,
+``benchmarks/networks.py``; it runs with a budget of 2,000 boxes per bound). Per network it runs ``certify run`` in process (bounds, design,
 certificate) and then the default check, and prints: wall and CPU seconds of each stage,
 boxes, log10 of the product state count, the reach steps, and the worst and median gap of
 each bound; then the same figures of the baseline (which names the commit that made it).
@@ -31,6 +31,7 @@ from typing import Any
 from networks import heterogeneous_ring, lattice3d, swing5
 
 import dynamics
+from certify.bounds.compute import BoundSettings
 from certify.check import check_certificate
 from certify.format import certificate_json
 from certify.pipeline import certify_network
@@ -39,6 +40,10 @@ BASELINE = Path(__file__).with_name("baseline.json")
 
 #: Slower than the baseline by more than this fraction fails.
 SLOWER = 0.10
+
+#: Networks run with a smaller box budget than the default: each bound of the 3-D lattice is
+#: a search in 21 dimensions, which at 20,000 boxes per bound takes tens of minutes.
+BUDGETS = {"lattice3d": 2000}
 
 
 def _networks(quick: bool) -> dict[str, dynamics.Network]:
@@ -61,8 +66,9 @@ def _gaps(values: list[float]) -> dict[str, float | None]:
 
 def measure(network: dynamics.Network) -> dict[str, Any]:
     """One network's figures: times per stage, boxes, states, steps and gaps."""
+    settings = BoundSettings(max_boxes=BUDGETS.get(network.name, 20_000))
     wall, cpu = time.perf_counter(), time.process_time()
-    run = certify_network(network)
+    run = certify_network(network, settings)
     run_wall, run_cpu = time.perf_counter() - wall, time.process_time() - cpu
     text = certificate_json(run.certificate)
     wall, cpu = time.perf_counter(), time.process_time()

@@ -265,7 +265,6 @@ def _bound_all(
     settings: SearchSettings,
     progress: Callable[[int], None] | None = None,
     confirm: bool = False,
-    only: set[int] | None = None,
 ) -> list[Bound | None]:
     """Every agent's bound of ``quantity``; with ``confirm``, as the checker confirms it.
 
@@ -285,9 +284,7 @@ def _bound_all(
 
     tasks: list[_SearchTask] = []
     for g, group in enumerate(context.groups):
-        members = [i for i in group.agents if only is None or i in only]
-        if not members:
-            continue
+        members = group.agents
         if group.is_trivial(quantity):
             for index in members:
                 out[index] = Bound(0.0, 0.0, (), 0, "", None, radii_of(group, index))
@@ -375,14 +372,15 @@ def compute_bounds(
     start, start_cpu = time.perf_counter(), time.process_time()
     groups = group_agents(network)
     coarse = SearchSettings(tol=0.05, max_boxes=min(settings.max_boxes, 1000))
-    # Each step's rate is searched to tol once, over the balls of the coarse post-fixed
-    # point (no second round over balls closer to the final sets: M(i) itself is searched
-    # over the final sets below wherever the last step's cover leaves its gap above tol).
+    # Each step's rate is searched to 2 tol over the balls of the coarse post-fixed point:
+    # a rate 1% looser moves a radius by 1% of M h, which changes the sets (and the states)
+    # far less than the cover's size changes the cost of confirming it.
+    step = SearchSettings(tol=2 * settings.tol, max_boxes=settings.max_boxes)
     fine = SearchSettings(tol=settings.tol, max_boxes=settings.max_boxes)
     # M(i) is the largest step rate, proven over balls containing the final sets, and its
     # lower end is attained inside them: the last step is searched a little tighter, over
     # balls brought onto the final sets, so that M's stated gap stays within tol.
-    final = SearchSettings(tol=0.7 * settings.tol, max_boxes=settings.max_boxes)
+    final = SearchSettings(tol=0.8 * settings.tol, max_boxes=settings.max_boxes)
     centers = [a.x0 for a in network.agents]
     total = len(network)
     confirm = CheckerConfirmation(network)
@@ -434,7 +432,7 @@ def compute_bounds(
             network,
             lambda radii: m_over(radii, coarse),
             settings.steps,
-            refine=lambda radii: m_over(radii, fine, "M"),
+            refine=lambda radii: m_over(radii, step, "M"),
             close=0.05,
             polish=lambda radii: m_over(radii, final, "M"),
             settle=settings.tol / 10,

@@ -336,43 +336,46 @@ def _step(
     balls onto the step's own sets.
 
     Each round bounds |f| with ``polish`` over the balls the current rates R end with; the
-    round is kept (and its covers confirmed) when every new rate is at most R, which makes it
-    a post-fixed point proven over balls just containing the sets. Rounds stop when no rate
-    falls by more than the fraction ``settle`` (at most four rounds). The step whose rate is
-    M(i) needs this: M's lower end is attained inside the final sets, and a cover over wider
-    balls leaves its gap above tol.
+    round is kept when every new rate is at most R, which makes it a post-fixed point proven
+    over balls just containing the sets. Rounds stop when no rate falls by more than the
+    fraction ``settle`` (at most four rounds). Only the round that is stated is confirmed.
+    The step whose rate is M(i) needs this: M's lower end is attained inside the final sets,
+    and a cover over wider balls leaves its gap above tol.
     """
-    rates, proof_radii, proofs = _step_once(
-        radii, v, h, bound, network, refine, close, confirm, estimate, guess
-    )
     if polish is None:
-        return rates, proof_radii, proofs
+        return _step_once(radii, v, h, bound, network, refine, close, confirm, estimate, guess)
     stated = confirm or _as_found
 
     def ends(m: list[Fraction]) -> list[Fraction]:
         return [r + (mi + vi) * h for r, mi, vi in zip(radii, m, v, strict=True)]
 
+    # The rounds are searched first and only the one that is stated is confirmed: the last
+    # whose confirmed rates c still satisfy ends(c) <= its proof radii (then c is a
+    # post-fixed point proven over balls containing the step's sets), else the one before.
+    rates, proof_radii, proofs = _step_once(
+        radii, v, h, bound, network, refine, close, None, estimate, guess
+    )
+    rounds = [(rates, proof_radii, proofs)]
     for _ in range(4):
         values, _, found = polish(ends(rates))
         again = [Fraction(float(b)) if math.isfinite(float(b)) else None for b in values]
         if not all(b is not None and b <= r for b, r in zip(again, rates, strict=True)):
             break
-        claimed = [b for b in again if b is not None]
-        confirmed = stated(list(range(len(rates))), list(found), claimed)
-        new = [Fraction(c) if math.isfinite(c) else None for c, _ in confirmed]
-        if not all(c is not None and c <= r for c, r in zip(new, rates, strict=True)):
-            break
-        fell = max(
-            (float(1 - c / r) for c, r in zip(new, rates, strict=True) if c and r), default=0
-        )
-        rates, proof_radii, proofs = (
-            [c for c in new if c is not None],
-            ends(rates),
-            [p for _, p in confirmed],
-        )
+        new = [b for b in again if b is not None]
+        fell = max((float(1 - b / r) for b, r in zip(new, rates, strict=True) if r), default=0)
+        rounds.append((new, ends(rates), list(found)))
+        rates = new
         if fell <= settle:
             break
-    return rates, proof_radii, proofs
+    for rates, proof_radii, proofs in reversed(rounds):
+        confirmed = stated(list(range(len(rates))), list(proofs), list(rates))
+        held = [Fraction(c) if math.isfinite(c) else None for c, _ in confirmed]
+        if all(c is not None for c in held):
+            final = [c for c in held if c is not None]
+            if all(e <= p for e, p in zip(ends(final), proof_radii, strict=True)):
+                return final, proof_radii, [p for _, p in confirmed]
+    # No round confirms as it stands: the step as it is built without polishing.
+    return _step_once(radii, v, h, bound, network, refine, close, confirm, estimate, guess)
 
 
 def _confirm_coarse(
@@ -536,6 +539,14 @@ def choose_steps(
                         reason += f", {_plural(best[0] // 2)} gave radii {gain_before:.3g}x larger"
                     break
                 best, rates = (s, final), found
+                if gain < 1 + 2 * (STEP_GAIN - 1):
+                    # The excess over the limit roughly halves with each doubling, so the
+                    # next one would shrink the radii by less than STEP_GAIN.
+                    reason = (
+                        f"{_plural(s)}; {_plural(s // 2)} gave radii {gain:.3g}x larger; "
+                        "another doubling would gain about half that"
+                    )
+                    break
                 if orders < STEP_ORDERS:
                     # The radii converge geometrically (each doubling gains about half the
                     # last), so more doublings together gain less than this one did.

@@ -1,0 +1,89 @@
+"""The reach sets' steps are chosen for the design, and a run's check proves nothing twice."""
+
+from __future__ import annotations
+
+import json
+from fractions import Fraction
+
+import pytest
+
+import dynamics
+from certify.bounds.compute import BoundSettings, compute_bounds
+from certify.bounds.confirmation import ProvenCovers
+from certify.check import check_certificate
+from certify.cli import main
+from certify.format import certificate_json
+from certify.pipeline import certify_network
+
+
+def _growing() -> dynamics.Network:
+    """One agent that drives itself away (x' = x): one step of [0, 1] is very coarse."""
+    spec = {
+        "name": "growing",
+        "state": ["x"],
+        "horizon": {"T": 0.8, "tau": 0.2},
+        "agents": [{"name": "a", "x0": [1], "v_max": 1, "neighbors": [], "f": ["x"]}],
+    }
+    return dynamics.network_from_mapping(spec, "growing")
+
+
+def test_steps_double_while_the_sets_shrink() -> None:
+    tried: list[int] = []
+    network = _growing()
+    chosen = compute_bounds(
+        network, None, lambda label, done, total: label.startswith("reach") and tried.append(1)
+    )
+    one = compute_bounds(network, BoundSettings(steps=1))
+    assert chosen.reach.steps > 1
+    assert chosen.agents[0].reach.radius < one.agents[0].reach.radius
+    assert "steps" in chosen.reach.choice and "larger" in chosen.reach.choice
+    assert len(tried) >= 2  # every attempt is announced
+    assert one.reach.choice == "1 step (given)"
+
+
+def test_a_given_step_count_that_fails_says_what_to_try() -> None:
+    spec = {
+        "name": "fast",
+        "state": ["x"],
+        "horizon": {"T": 3, "tau": 0.5},
+        "agents": [{"name": "a", "x0": [1], "v_max": 1, "neighbors": [], "f": ["2*x"]}],
+    }
+    network = dynamics.network_from_mapping(spec, "fast")
+    with pytest.raises(Exception, match="--steps"):
+        compute_bounds(network, BoundSettings(steps=1))
+
+
+def test_online_takes_steps(tmp_path: object) -> None:
+    from certify.cli.parser import build_parser
+
+    args = build_parser().parse_args(["online", "example:consensus", "--steps", "2"])
+    assert args.steps == 2
+    del tmp_path
+
+
+def test_run_check_answers_confirmed_covers_and_proves_the_rest() -> None:
+    run = certify_network(dynamics.load_network("example:consensus"))
+    cert = json.loads(certificate_json(run.certificate))
+    assert run.bounds.confirmation is not None
+    prover = ProvenCovers([run.bounds.confirmation])
+    report = check_certificate(json.loads(json.dumps(cert)), prover)
+    assert report.ok, [str(f) for f in report.failures]
+    assert prover.remembered > 0
+    # A claim below what the confirmation proved is not answered from the record: it is
+    # proven (and refused) as by certify check.
+    forged = json.loads(json.dumps(cert))
+    rows = forged["agents"][0]["reach_steps"]
+    rows[-1]["rate"] = float(Fraction(rows[-1]["rate"]) / 2)
+    report = check_certificate(forged, ProvenCovers([run.bounds.confirmation]))
+    assert not report.ok
+    # Another network's records answer nothing.
+    other = ProvenCovers([])
+    assert check_certificate(json.loads(json.dumps(cert)), other).ok
+    assert other.remembered == 0
+
+
+def test_bounds_output_names_the_choice_and_the_gaps(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bounds", "example:consensus", "--steps", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "reach sets: 1 step (given)" in out
+    assert "every gap within tol 1.0%" in out
