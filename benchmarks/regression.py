@@ -5,10 +5,11 @@ Run:  python benchmarks/regression.py [--quick] [--only NAME ...] [--baseline FI
 
 The fixed set: the five built-in examples, the heterogeneous ring (agents that all differ)
 at N = 100 and 1000, the swing-like 5-generator line and a 3-D lattice of degree 6 (see
-``benchmarks/networks.py``; it runs with a budget of 2,000 boxes per bound). Per network it runs ``certify run`` in process (bounds, design,
-certificate) and then the default check, and prints: wall and CPU seconds of each stage,
-boxes, log10 of the product state count, the reach steps, and the worst and median gap of
-each bound; then the same figures of the baseline (which names the commit that made it).
+``benchmarks/networks.py``; it runs with a budget of 2,000 boxes per bound). Per network it
+runs ``certify run`` in process (bounds, design, certificate) and then the check, and prints:
+wall and CPU seconds of each stage, boxes, log10 of the product state count, the reach steps,
+and the worst and median gap of each bound; then the same figures of the baseline (which
+names the commit that made it).
 A network more than 10% slower (run or check, wall) or with more states than its baseline
 fails the benchmark (exit code 1). ``--quick`` leaves out the 1000-agent ring.
 

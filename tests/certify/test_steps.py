@@ -36,7 +36,8 @@ def test_steps_double_while_the_sets_shrink() -> None:
     one = compute_bounds(network, BoundSettings(steps=1))
     assert chosen.reach.steps > 1
     assert chosen.agents[0].reach.radius < one.agents[0].reach.radius
-    assert "steps" in chosen.reach.choice and "larger" in chosen.reach.choice
+    assert "steps" in chosen.reach.choice
+    assert "larger" in chosen.reach.choice
     assert len(tried) >= 2  # every attempt is announced
     assert one.reach.choice == "1 step (given)"
 
