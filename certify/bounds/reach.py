@@ -478,9 +478,9 @@ def choose_steps(
 
     Tries 1, 2, 4, ... ``most`` steps with the cheap bound ``bound`` alone (no tight round,
     no confirmation: only the radii are compared) and keeps doubling while some agent's final
-    radius shrinks by more than :data:`STEP_GAIN`, within ``budget`` seconds. A count that
-    fails because f is undefined or unbounded on the sets stops the search (more steps do not
-    help); one that fails otherwise is followed by twice as many. ``announce(s)`` is called
+    radius shrinks by more than :data:`STEP_GAIN`, within ``budget`` seconds. Where f is
+    undefined or unbounded on the initial balls the search stops at once (no number of steps
+    helps); a count that fails is followed by twice as many. ``announce(s)`` is called
     before each attempt.
 
     Raises
@@ -489,6 +489,11 @@ def choose_steps(
         When no count up to ``most`` (or within the budget) gives an enclosure.
     """
     v = [a.v_max for a in network.agents]
+    # Where f is undefined or unbounded on the initial balls themselves, no number of steps
+    # helps: say so at once.
+    initial = [EPSILON + a.x0_radius for a in network.agents]
+    values, faults, _ = bound(initial)
+    _require_finite(values, faults, network, initial)
     clock = time.perf_counter()
     best: tuple[int, list[Fraction]] | None = None
     rates: list[list[Fraction]] | None = None  # per agent, per step, of the best count
@@ -517,8 +522,9 @@ def choose_steps(
 
             radii, found = _grow(network, s, cheap)[:2]
         except NotCertifiableError as exc:
-            if _incurable(exc):
-                raise
+            # f is defined and bounded on the initial balls (checked above), so a failure is
+            # a search for a fixed point that ran the rates up to where f is not: finer steps
+            # may cure it.
             if best is not None:
                 reason = f"{_plural(best[0])}; {_plural(s)} found no enclosure"
                 break
@@ -570,6 +576,8 @@ def choose_steps(
         s *= 2
     if best is None:
         assert last is not None  # noqa: S101 - no success means some attempt failed
+        if _incurable(last):
+            raise last
         raise NotCertifiableError(
             f"{str(last).rstrip('.')} even with {_plural(s)}: the coupling grows faster than "
             "the reach sets can contain; shorten the horizon T, lower v_max or weaken the "

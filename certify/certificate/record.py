@@ -39,6 +39,8 @@ class BoundRecord:
     upper: float
     gap: float
     boxes: int
+    #: Why the search stopped (``tol``, ``budget``, ``widened``; empty when not recorded).
+    stopped: str = ""
 
 
 @dataclass(frozen=True)
@@ -167,6 +169,17 @@ class CertificateRecord:
     nominal_parameters: dict[str, Fraction] = field(default_factory=dict)
     nominal_log10_states: float | None = None
     nominal_log10_ratio: float | None = None
+    #: Why the reach sets have ``steps`` steps (empty when the certificate does not say).
+    steps_choice: str = ""
+
+    def short_bounds(self) -> list[tuple[str, str, BoundRecord]]:
+        """(agent, bound, record) of every bound whose search did not stop at tol."""
+        return [
+            (a.name, label, b)
+            for a in self.agents
+            for label, b in (("M", a.M), ("L_1", a.L1), ("L_2", a.L2))
+            if b.stopped in ("budget", "widened")
+        ]
 
     @property
     def robust(self) -> bool:
@@ -314,7 +327,14 @@ def _bound(rd: _Reader, obj: Any, where: str) -> BoundRecord:
     gap_raw = obj.get("gap") if isinstance(obj, Mapping) else None
     gap = math.inf if gap_raw is None else rd.real(gap_raw, f"{where}.gap")
     boxes = obj.get("boxes", 0) if isinstance(obj, Mapping) else 0
-    return BoundRecord(lower, upper, gap, boxes if isinstance(boxes, int) else 0)
+    stopped = obj.get("stopped", "") if isinstance(obj, Mapping) else ""
+    return BoundRecord(
+        lower,
+        upper,
+        gap,
+        boxes if isinstance(boxes, int) else 0,
+        stopped if isinstance(stopped, str) else "",
+    )
 
 
 def _agent(rd: _Reader, index: int, obj: Any) -> AgentRecord:
@@ -461,6 +481,7 @@ def read_certificate(cert: Mapping[str, Any], source: str = "certificate") -> Ce
         max_boxes=rd.integer(
             g(settings, "max_boxes", "bounds_settings"), "bounds_settings.max_boxes"
         ),
+        steps_choice=str(settings.get("steps_choice", "")) if isinstance(settings, Mapping) else "",
         product_log10_states=rd.real(g(cert, "product_log10_states", ""), "product_log10_states"),
         agents=agents,
         mu=mu,

@@ -15,7 +15,7 @@ from reports.document import (
     Math,
     Table,
 )
-from reports.rounding import down, exact_text, near, up
+from reports.rounding import down, exact_text, near, percent_up, up
 from reports.sections.common import (
     FULL_TABLE_LIMIT,
     TIGHTEST_SHOWN,
@@ -71,6 +71,7 @@ def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) ->
         if view.uncertain_start
         else "",
     )
+    _stops(doc, view)
     m = view.margin
     if m:
         paragraph(
@@ -194,3 +195,30 @@ def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) ->
         doc.add(Figure(figs.slacks, "Relative slack of each strict inequality, per agent."))
     if figs.gaps:
         doc.add(Figure(figs.gaps, "Gap of each bound to an attained value, per agent."))
+
+
+def _stops(doc: Document, view: CertificateRecord) -> None:
+    """The reach sets' steps and why, and every bound whose search stopped short of tol."""
+    if view.steps_choice:
+        paragraph(doc, f"Reach sets: {view.steps_choice}.")
+    short = view.short_bounds()
+    if not short:
+        paragraph(doc, f"Every bound's gap is within the target tol {percent_up(view.tol)}.")
+        return
+    listed = "; ".join(
+        f"{name} {label}: "
+        + (
+            f"budget of {view.max_boxes:,} boxes reached at gap {percent_up(b.gap)}"
+            if b.stopped == "budget"
+            else f"gap {percent_up(b.gap)}, widened over slightly larger sets or by the "
+            "checker's confirmation"
+        )
+        for name, label, b in short[:12]
+    )
+    more = f"; and {len(short) - 12} more" if len(short) > 12 else ""
+    paragraph(
+        doc,
+        f"{len(short)} bound(s) stopped above the target tol {percent_up(view.tol)}: "
+        f"{listed}{more}. Their upper ends are as rigorous as the others; a larger "
+        "--max-boxes lets their searches reach tol.",
+    )

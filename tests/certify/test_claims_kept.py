@@ -110,7 +110,9 @@ def test_a_large_margin_finds_the_design_that_exists(
         load_network("example:consensus"), BoundSettings(tol=0.05), margin=Fraction(995, 1000)
     )
     assert run.check.ok
-    assert run.point.ell >= 240
+    # dt <= (1 - m) dt_max: a fine time step (about 240 with one reach step, fewer with the
+    # smaller sets of the steps the tool chooses).
+    assert run.point.ell >= 200
     assert check_certificate(json.loads(json.dumps(run.certificate))).ok
 
 

@@ -337,6 +337,7 @@ def test_forged_spec_is_caught_by_the_users_spec(honest: dict[str, Any], tmp_pat
     for label in ("M", "L1", "L2"):  # and the lower ends, no longer attained, claim nothing
         bound = agent(cert, "b")[label]
         bound.update(lower=0.0, gap=None, witness=[])
+        bound.pop("stopped", None)  # a gap of inf is no stop at tol
     rehash(cert)
     assert checked(cert) == []  # a true claim about another network
     failures = checked(cert, SPEC)

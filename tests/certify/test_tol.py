@@ -89,3 +89,23 @@ def test_a_bound_that_runs_out_of_boxes_says_so() -> None:
         for b in (a.M, a.L1, a.L2):
             if b.stopped == "tol":
                 assert b.gap <= 1e-6
+
+
+def test_a_forged_stop_at_tol_is_caught() -> None:
+    import json
+
+    from certify.check import check_certificate
+    from certify.format import certificate_json
+    from certify.pipeline import certify_network
+
+    run = certify_network(_weighted_consensus(), BoundSettings(tol=0.05))
+    cert = json.loads(certificate_json(run.certificate))
+    assert check_certificate(json.loads(json.dumps(cert))).ok
+    bound = cert["agents"][0]["M"]
+    assert bound["stopped"] == "tol"
+    # Consistent arithmetic (gap = upper / lower - 1), a claim that still holds (a larger
+    # upper end), but not the stop it states.
+    bound["lower"] = bound["upper"] / 1.2
+    bound["gap"] = bound["upper"] / bound["lower"] - 1
+    report = check_certificate(cert)
+    assert any("stopped at tol" in str(f) for f in report.failures), report.failures

@@ -182,9 +182,10 @@ def test_check_names_the_start_it_expects(run: Certification) -> None:
     cert = copy.deepcopy(run.certificate)
     _set_radius("both", "a2", "0.1")(cert)
     report = check_certificate(json.loads(json.dumps(cert)))
-    (failure,) = [f for f in report.failures if f.condition == "reach sets"]
+    (failure,) = [
+        f for f in report.failures if f.condition == "reach sets" and "step 0 starts" in f.detail
+    ]
     assert failure.agent == "a2"
-    assert "step 0 starts at" in failure.detail
     assert f"eps + x0_radius = {EPSILON + Fraction(1, 10)}" in failure.detail
 
 
