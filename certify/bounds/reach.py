@@ -356,12 +356,27 @@ def _step(
         radii, v, h, bound, network, refine, close, None, estimate, guess
     )
     rounds = [(rates, proof_radii, proofs)]
+
+    def below(values: Any, found: list[Any]) -> list[tuple[Fraction, Any] | None]:
+        out: list[tuple[Fraction, Any] | None] = []
+        for value, p, r in zip(values, found, rates, strict=True):
+            b = Fraction(float(value)) if math.isfinite(float(value)) else None
+            out.append((b, p) if b is not None and b <= r else None)
+        return out
+
     for _ in range(4):
         values, _, found = polish(ends(rates))
-        again = [Fraction(float(b)) if math.isfinite(float(b)) else None for b in values]
-        if not all(b is not None and b <= r for b, r in zip(again, rates, strict=True)):
+        picked = below(values, list(found))
+        if any(x is None for x in picked) and refine is not None:
+            # An agent whose tight search ran out of boxes over these balls may still be
+            # bounded below its rate by the steps' own (looser) search over them.
+            values, _, found = refine(ends(rates))
+            again = below(values, list(found))
+            picked = [x if x is not None else y for x, y in zip(picked, again, strict=True)]
+        if any(x is None for x in picked):
             break
-        new = [b for b in again if b is not None]
+        new = [x[0] for x in picked if x is not None]
+        found = [x[1] for x in picked if x is not None]
         fell = max((float(1 - b / r) for b, r in zip(new, rates, strict=True) if r), default=0)
         rounds.append((new, ends(rates), list(found)))
         rates = new
