@@ -493,7 +493,8 @@ def choose_steps(
 
     Tries 1, 2, 4, ... ``most`` steps with the cheap bound ``bound`` alone (no tight round,
     no confirmation: only the radii are compared) and keeps doubling while some agent's final
-    radius shrinks by more than :data:`STEP_GAIN`, within ``budget`` seconds. Where f is
+    radius shrinks by more than :data:`STEP_GAIN`, within ``budget`` seconds once a count
+    works (the search for a first one is not cut short). Where f is
     undefined or unbounded on the initial balls the search stops at once (no number of steps
     helps); a count that fails is followed by twice as many. ``announce(s)`` is called
     before each attempt.
@@ -580,7 +581,10 @@ def choose_steps(
             else:
                 best, rates = (s, final), found
         spent = time.perf_counter() - clock
-        if 2 * s > most or spent + 2 * (time.perf_counter() - started) > budget:
+        over = best is not None and spent + 2 * (time.perf_counter() - started) > budget
+        if 2 * s > most or over:
+            # The time budget bounds the refinement of a count that works, never the search
+            # for one (which, as before the choice existed, tries up to ``most`` steps).
             if best is None:
                 break
             limit = "the most tried" if 2 * s > most else f"the {budget:g} s budget for the choice"
