@@ -551,6 +551,7 @@ class _Search:
             self.problem, self.quantity, lo, hi, owner, self.domain
         )
         upper = np.where(invalid, np.inf, _phi_upper(self.problem, self.quantity, entries))
+        self.tree.upper[node] = upper
         bad = invalid & (self.fault[owner] < 0)
         self.fault[owner[bad]] = box_fault[bad]
         cand = _project(0.5 * (lo + hi), owner, self.domain)
@@ -639,7 +640,7 @@ def maximise(
         upper = np.concatenate([upper, c_up])
         smear = np.concatenate([smear, c_smear])
     return SearchResult(
-        phi_lower, leaf_upper, search.witness, boxes, tree.encode(), search.fault.tolist()
+        phi_lower, leaf_upper, search.witness, boxes, tree.encode(leaf_upper), search.fault.tolist()
     )
 
 
@@ -688,6 +689,10 @@ class _Tree:
         self.kind = np.zeros(max(1024, 4 * roots), dtype=np.int8)
         self.dim = np.zeros_like(self.kind, dtype=np.int16)
         self.child = np.zeros_like(self.kind, dtype=np.int64)
+        #: The upper bound of phi over each evaluated node's box (inf where undefined).
+        self.upper = np.full(self.kind.shape[0], np.inf)
+        self.owner = np.zeros_like(self.kind, dtype=np.int64)
+        self.owner[:roots] = np.arange(roots)
         self.size = roots
         self.roots = np.arange(roots)
 
@@ -696,9 +701,9 @@ class _Tree:
         if need <= self.kind.shape[0]:
             return
         cap = max(need, 2 * self.kind.shape[0])
-        for name in ("kind", "dim", "child"):
+        for name in ("kind", "dim", "child", "upper", "owner"):
             old = getattr(self, name)
-            new = np.zeros(cap, dtype=old.dtype)
+            new = np.full(cap, np.inf) if name == "upper" else np.zeros(cap, dtype=old.dtype)
             new[: old.shape[0]] = old
             setattr(self, name, new)
 
@@ -713,12 +718,23 @@ class _Tree:
         self.kind[nodes] = _SPLIT
         self.dim[nodes] = dims
         self.child[nodes] = first
+        self.owner[first] = self.owner[nodes]
+        self.owner[first + 1] = self.owner[nodes]
         return first
 
-    def encode(self) -> list[str]:
+    def encode(self, claim: np.ndarray) -> list[str]:
+        """Each root's tree in preorder, as small as ``claim`` (per root) allows.
+
+        A split box whose own upper bound is at most its agent's claim proves the claim by
+        itself: it is stated as a leaf, and its subtree (split because the bound was then
+        above the search's target, which lies below the claim) is left out, so that whoever
+        replays the cover encloses fewer boxes.
+        """
         kind = self.kind.tolist()
         dim = self.dim.tolist()
         child = self.child.tolist()
+        size = self.size
+        enough = (self.upper[:size] <= claim[self.owner[:size]]).tolist()
         marks = {_LEAF: "L", _PRUNED: "P", _UNKNOWN: "L"}
         out = []
         for root in self.roots.tolist():
@@ -726,7 +742,9 @@ class _Tree:
             stack = [root]
             while stack:
                 nd = stack.pop()
-                if kind[nd] == _SPLIT:
+                if kind[nd] == _SPLIT and enough[nd]:
+                    parts.append("L")
+                elif kind[nd] == _SPLIT:
                     parts.append(f"{dim[nd]}.")
                     stack.append(child[nd] + 1)
                     stack.append(child[nd])

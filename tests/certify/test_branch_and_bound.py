@@ -115,7 +115,8 @@ def test_tree_is_a_full_binary_tree() -> None:
             k = end + 1
     splits = sum(isinstance(t, int) for t in tokens)
     assert len(tokens) - splits == splits + 1
-    assert len(tokens) == result.boxes[0]
+    # Subtrees of boxes whose own bound already proves the claim are stated as leaves.
+    assert len(tokens) <= result.boxes[0]
     assert all(0 <= t < 4 for t in tokens if isinstance(t, int))
     # Preorder of a full binary tree: the running count of open slots never hits 0 early.
     open_slots = 1
