@@ -4,12 +4,16 @@ from __future__ import annotations
 
 from enum import IntEnum
 
+from dynamics import SpecError
+
 __all__ = [
     "CertificateFieldError",
     "ClusterLostError",
     "ExitCode",
     "MarginError",
     "NotCertifiableError",
+    "PlanError",
+    "TaskError",
     "UsageError",
 ]
 
@@ -58,3 +62,18 @@ class CertificateFieldError(ValueError):
 
 class ClusterLostError(RuntimeError):
     """The Dask cluster a command ran on went away before the work was done."""
+
+
+class TaskError(SpecError):
+    """A task file cannot be read or does not fit its network (bad input, exit code 2).
+
+    Parameters are those of :class:`dynamics.SpecError`: the file (or ``example:NAME``), the
+    path of the offending field (``goals.a1.radius``), and a full sentence.
+    """
+
+
+class PlanError(RuntimeError):
+    """A plan cannot start or go on (an unreachable goal, a certificate that fails its check).
+
+    The message names the agent (and horizon and step) and says why.
+    """

@@ -681,6 +681,11 @@ def _polish_witnesses(
 
 _UNKNOWN, _LEAF, _PRUNED, _SPLIT = 0, 1, 2, 3
 
+#: A split box is stated as a leaf when its own bound is below its agent's claim by this
+#: factor: then the checker's enclosure (other forms, in arb) proves it too, without the
+#: confirmation having to split it again.
+COLLAPSE = 1 - 2.0**-10
+
 
 class _Tree:
     """The bisection trees of all agents of a group, as flat arrays of nodes."""
@@ -734,7 +739,7 @@ class _Tree:
         dim = self.dim.tolist()
         child = self.child.tolist()
         size = self.size
-        enough = (self.upper[:size] <= claim[self.owner[:size]]).tolist()
+        enough = (self.upper[:size] <= COLLAPSE * claim[self.owner[:size]]).tolist()
         marks = {_LEAF: "L", _PRUNED: "P", _UNKNOWN: "L"}
         out = []
         for root in self.roots.tolist():
