@@ -35,7 +35,7 @@ from certify.abstraction.cells import Cell
 from certify.abstraction.transition_system import Abstraction
 from certify.cluster import Executor, InProcess
 
-__all__ = ["Simulation", "Violation", "simulate"]
+__all__ = ["ClosedLoop", "Simulation", "Violation", "closed_loop", "simulate"]
 
 
 @dataclass(frozen=True)
@@ -392,6 +392,70 @@ def _sample_targets(
     return TARGET, target_cells
 
 
+@dataclass
+class ClosedLoop:
+    """One closed-loop step of S network states: what :func:`closed_loop` integrated.
+
+    Attributes
+    ----------
+    path
+        (steps + 1, 2, S, N, n): at each node, the states x (index 0) and the reference
+        trajectories chi (index 1).
+    worst
+        (S, N): the largest |v_i(t)| / v_max(i) over the nodes.
+    chi_end
+        (S, N, n): chi_i(dt) integrated alone at the tight tolerance.
+    """
+
+    path: np.ndarray
+    worst: np.ndarray
+    chi_end: np.ndarray
+
+
+def closed_loop(
+    ab: Abstraction, X0: np.ndarray, REF: np.ndarray, TARGET: np.ndarray, steps: int
+) -> ClosedLoop:
+    """Integrate every agent under its feedback law for one step, for S network states.
+
+    ``X0`` (S, N, n) are the start points, ``REF`` the reference points of their cells and
+    ``TARGET`` the target points; the law is (feedback:ki1..3) with the neighbours'
+    references frozen (see the module docstring). The inputs are evaluated at ``steps`` + 1
+    equally spaced nodes of [0, dt].
+    """
+    v_max = np.array([float(a.v_max) for a in ab.network.agents])
+    dt = float(ab.dt)
+    S = X0.shape[0]
+    N = X0.shape[1]
+    # Pass 1: the reference trajectories chi_i (neighbours frozen at their references).
+    nodes = np.linspace(0.0, dt, steps + 1)
+
+    def chi_rhs(_t: float, chi: np.ndarray) -> np.ndarray:
+        return ab.flows.evaluate(chi, REF)
+
+    chi_T = _integrate(chi_rhs, REF, dt, nodes[-1:], rtol=1e-12)[-1]
+    drift = (REF - X0) / dt + (TARGET - chi_T) / dt
+
+    def joint_rhs(_t: float, y: np.ndarray) -> np.ndarray:
+        g = ab.flows.evaluate(y[1], REF)
+        return np.stack([g + drift, g])
+
+    # Pass 2: every agent under its feedback law at once; the checks run at every node.
+    path = _integrate(joint_rhs, np.stack([X0, REF]), dt, nodes, rtol=1e-10)
+    worst = np.zeros((S, N))
+    # NODES_PER_EVALUATION nodes at once: that many times S network states per call of f.
+    for first in range(0, path.shape[0], NODES_PER_EVALUATION):
+        x = path[first : first + NODES_PER_EVALUATION, 0]
+        chi = path[first : first + NODES_PER_EVALUATION, 1]
+        k = x.shape[0]
+        refs = np.broadcast_to(REF, (k, *REF.shape)).reshape(k * S, N, -1)
+        v = ab.flows.evaluate(chi.reshape(k * S, N, -1), refs) - ab.flows.evaluate(
+            x.reshape(k * S, N, -1)
+        )
+        v = v.reshape(x.shape) + drift
+        np.maximum(worst, np.max(np.linalg.norm(v, axis=3), axis=0) / v_max, out=worst)
+    return ClosedLoop(path, worst, chi_T)
+
+
 def _batch(
     ab: Abstraction,
     S: int,
@@ -405,51 +469,22 @@ def _batch(
     """Sample, integrate and check S transitions (numbered from ``done``) into ``result``."""
     net = ab.network
     N = len(net.agents)
-    v_max = np.array([float(a.v_max) for a in net.agents])
     centers = np.array([[float(x) for x in d.center] for d in ab.cells])
     outer = np.array([float(d.outer) for d in ab.cells])
-    dt = float(ab.dt)
     hard = rng.random(S) < adversarial
     result.adversarial += int(hard.sum())
     X0, REF, REF_LO, REF_HI = _sample_starts(ab, S, rng, hard, boxes)
     LO, HI = ab.enclose_all(REF_LO, REF_HI)
     TARGET, target_cells = _sample_targets(ab, S, done, rng, hard, LO, HI, result)
-    # Pass 1: the reference trajectories chi_i (neighbours frozen at their references).
-    nodes = np.linspace(0.0, dt, steps + 1)
-
-    def chi_rhs(_t: float, chi: np.ndarray) -> np.ndarray:
-        return ab.flows.evaluate(chi, REF)
-
-    chi_T = _integrate(chi_rhs, REF, dt, nodes[-1:], rtol=1e-12)[-1]
-    outside = (chi_T < LO - 1e-12) | (chi_T > HI + 1e-12)
+    loop = closed_loop(ab, X0, REF, TARGET, steps)
+    outside = (loop.chi_end < LO - 1e-12) | (loop.chi_end > HI + 1e-12)
     for s, i in zip(*np.nonzero(outside.any(axis=2)), strict=True):
         result.violations.append(
             Violation(done + int(s), net.agents[int(i)].name, "enclosure",
-                      float(np.max(np.abs(chi_T[s, i] - (LO[s, i] + HI[s, i]) / 2))),
+                      float(np.max(np.abs(loop.chi_end[s, i] - (LO[s, i] + HI[s, i]) / 2))),
                       "the integrated chi_i(dt) left its validated enclosure"))  # fmt: skip
-    drift = (REF - X0) / dt + (TARGET - chi_T) / dt
-
-    def joint_rhs(_t: float, y: np.ndarray) -> np.ndarray:
-        g = ab.flows.evaluate(y[1], REF)
-        return np.stack([g + drift, g])
-
-    # Pass 2: every agent under its feedback law at once; the checks run at every node.
-    path = _integrate(joint_rhs, np.stack([X0, REF]), dt, nodes, rtol=1e-10)
-    worst = np.zeros((S, N))
-    margin = np.full((S, N), np.inf)
-    # NODES_PER_EVALUATION nodes at once: that many times S network states per call of f.
-    for first in range(0, path.shape[0], NODES_PER_EVALUATION):
-        x = path[first : first + NODES_PER_EVALUATION, 0]
-        chi = path[first : first + NODES_PER_EVALUATION, 1]
-        k = x.shape[0]
-        refs = np.broadcast_to(REF, (k, *REF.shape)).reshape(k * S, N, -1)
-        v = ab.flows.evaluate(chi.reshape(k * S, N, -1), refs) - ab.flows.evaluate(
-            x.reshape(k * S, N, -1)
-        )
-        v = v.reshape(x.shape) + drift
-        np.maximum(worst, np.max(np.linalg.norm(v, axis=3), axis=0) / v_max, out=worst)
-        reach = np.min(outer - np.linalg.norm(x - centers, axis=3), axis=0)
-        np.minimum(margin, reach, out=margin)
+    path, worst, chi_T = loop.path, loop.worst, loop.chi_end
+    margin = np.min(outer - np.linalg.norm(path[:, 0] - centers, axis=3), axis=0)
     final = path[-1]
     # The joint pass integrates chi again at the looser tolerance: the difference estimates
     # its integration error.

@@ -31,7 +31,7 @@ from certify.cli.display import (
 )
 from certify.cli.parser import DEMO_EXAMPLE, build_parser
 from certify.cluster import Executor, InProcess
-from certify.errors import ClusterLostError, ExitCode, NotCertifiableError, UsageError
+from certify.errors import ClusterLostError, ExitCode, NotCertifiableError, PlanError, UsageError
 from certify.files import write_text_atomic
 from dynamics import ModelError, Network, SpecError, example_names, load_network
 from dynamics.numbers import format_exact
@@ -538,6 +538,69 @@ def _cmd_online(args: argparse.Namespace) -> int:
     return ExitCode.OK if ok else ExitCode.NOT_CERTIFIED
 
 
+def _cmd_plan(args: argparse.Namespace) -> int:
+    import json
+
+    from certify.bounds.compute import BoundSettings
+    from certify.planning import HorizonRecord, PlanResult, load_task, plan
+    from reports.plan_report import write_plan_report
+
+    _check_objective(args.objective)
+    network = _load(args.spec)
+    task = load_task(args.task, network)
+    out = _output_folder(args.output)
+    certificate = _read_json(Path(args.certificate)) if args.certificate else None
+    console = terminal()
+    settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes, steps=args.steps)
+    console.print(
+        f"[bold]certify plan[/bold] {network.name} ({len(network)} agents, "
+        f"{len(task.goals)} with a goal, {len(task.obstacles)} obstacles, separation "
+        f"{format_exact(task.separation)}), at most {task.horizons} horizons"
+    )
+    from rich.progress import Progress
+
+    with (
+        Progress(console=console_err(), transient=True, disable=not sys.stderr.isatty()) as bar,
+        _executor(args) as executor,
+    ):
+        job = bar.add_task("horizon 1: certifying", total=task.horizons)
+
+        def show(h: HorizonRecord, r: PlanResult) -> None:
+            s = h.seconds
+            console.print(
+                f"horizon {h.index}: t = {h.start:g}, dt = T/{h.ell}, {len(h.steps)} steps, "
+                f"10^{h.log10_states:.1f} product states, arrived {len(h.arrived)}/"
+                f"{len(task.goals)}; certify {s['certify']:.1f} s, check {s['check']:.1f} s, "
+                f"plan {s['plan']:.1f} s, execute {s['execute']:.1f} s"
+            )
+            bar.update(job, completed=h.index, description=f"horizon {h.index + 1}: certifying")
+
+        result = plan(
+            network, task, out, settings, args.objective, executor, args.margin, args.seed,
+            certificate, show, lambda run: _run_prover(run, executor),
+        )  # fmt: skip
+    write_text_atomic(out / "plan.json", json.dumps(result.to_json(), indent=1) + "\n")
+    written = write_plan_report(result, out, animate=args.animate)
+    if result.violations:
+        for v in result.violations:
+            console.print(f"[red]violation[/red]: {v.text()}")
+    for line in result.stuck:
+        console.print(f"stuck: {line}")
+    shown = ", ".join(str(p) for p in [out / "plan.json", *written] if p.suffix)
+    console.print(
+        f"[bold]{result.verdict}[/bold]: {len(result.horizons)} horizon(s), "
+        f"{result.seconds:.1f} s; wrote {shown}"
+    )
+    return ExitCode.OK if result.ok else ExitCode.NOT_CERTIFIED
+
+
+def console_err() -> Any:
+    """The console of progress bars (stderr)."""
+    from rich.console import Console
+
+    return Console(stderr=True)
+
+
 def _fail(message: str, code: int, debug: bool) -> int:
     if debug:
         traceback.print_exc()
@@ -556,6 +619,7 @@ HANDLERS: dict[str, Callable[[argparse.Namespace], int]] = {
     "report": _cmd_report,
     "simulate": _cmd_simulate,
     "online": _cmd_online,
+    "plan": _cmd_plan,
     "abstraction": _cmd_abstraction,
     "demo": _cmd_demo,
 }
@@ -582,7 +646,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return int(run(args))
     except (UsageError, SpecError) as exc:
         return _fail(str(exc), ExitCode.BAD_INPUT, debug)
-    except (NotCertifiableError, ClusterLostError) as exc:
+    except (NotCertifiableError, ClusterLostError, PlanError) as exc:
         return _fail(str(exc), ExitCode.NOT_CERTIFIED, debug)
     except KeyboardInterrupt:
         return _fail("interrupted.", 130, debug)

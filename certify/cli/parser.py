@@ -155,6 +155,7 @@ def build_parser(handlers: Mapping[str, Handler] | None = None) -> argparse.Argu
     _add_report(sub, handlers)
     _add_simulate(sub, handlers)
     _add_online(sub, handlers)
+    _add_plan(sub, handlers)
     _add_abstraction(sub, handlers)
     _add_demo(sub, handlers)
     return parser
@@ -329,6 +330,40 @@ def _add_online(sub: Any, handlers: Mapping[str, Handler]) -> None:
     _add_margin(online)
     _add_cluster(online)
     online.set_defaults(run=handlers["online"])
+
+
+def _add_plan(sub: Any, handlers: Mapping[str, Handler]) -> None:
+    plan = sub.add_parser(
+        "plan",
+        help="reach-avoid: plan on the certified abstraction, horizon after horizon, and "
+        "execute the plan with the feedback law",
+    )
+    plan.add_argument("spec", metavar="SPEC", help="spec file or example:NAME")
+    plan.add_argument("task", metavar="TASK", help="task file (YAML, JSON, TOML) or example:NAME")
+    plan.add_argument(
+        "-o", "--output", default="certify-plan", metavar="DIR",
+        help="folder for plan.json, plan.md, plan.pdf and horizon-NNN/certificate.json",
+    )  # fmt: skip
+    plan.add_argument(
+        "--certificate", default=None, metavar="CERT.json",
+        help="use this certificate of SPEC for the first horizon (it is checked in full first)",
+    )  # fmt: skip
+    plan.add_argument("--animate", action="store_true", help="also write DIR/plan.gif")
+    plan.add_argument("--seed", type=int, default=0, help="draws the plant in parameter ranges")
+    plan.add_argument("--objective", default="product", help="as for run")
+    plan.add_argument("--tol", type=_positive_float, default=0.01, help="bounds' target gap")
+    plan.add_argument(
+        "--max-boxes", type=_positive_int, default=20_000, help="branch-and-bound budget"
+    )
+    plan.add_argument(
+        "--steps",
+        type=_positive_int,
+        default=None,
+        help="reach-set steps of every horizon (default: chosen per horizon)",
+    )
+    _add_margin(plan)
+    _add_cluster(plan)
+    plan.set_defaults(run=handlers["plan"])
 
 
 def _add_abstraction(sub: Any, handlers: Mapping[str, Handler]) -> None:

@@ -1,0 +1,495 @@
+"""Plan on the certified abstraction, horizon after horizon, and execute the plan.
+
+Per horizon: certify the network from the agents' current states and check the certificate
+(refusing to go on when it does not pass), build its transition systems, and for each of the
+horizon's steps let every agent choose a certified, provably safe successor cell
+(:class:`~certify.planning.planner.StepPlanner`), then execute the step on the real coupled
+dynamics with the hybrid feedback law (:func:`certify.abstraction.simulate.closed_loop`, the
+same integration as ``certify simulate``) and confirm in continuous time what was proven:
+no sample of a trajectory in an obstacle or closer than the separation to a neighbour,
+|v_i| < v_max(i), every agent in its planned cell at the end of the step. The next horizon
+starts from the states reached (exactly: each binary64 state is the next spec's x0).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from certify.abstraction.simulate import closed_loop
+from certify.abstraction.transition_system import Abstraction
+from certify.bounds.compute import BoundSettings
+from certify.certificate.record import read_certificate
+from certify.check import CoverProver, check_certificate
+from certify.cluster import Executor
+from certify.errors import PlanError
+from certify.files import write_text_atomic
+from certify.format import certificate_json
+from certify.pipeline import certify_network
+from certify.planning.field import DistanceField, distance_fields
+from certify.planning.planner import Choice, StepPlanner
+from certify.planning.task import Region, Task, neighbour_pairs
+from dynamics import Network
+
+__all__ = ["HorizonRecord", "PlanResult", "StepRecord", "Violation", "plan"]
+
+#: Nodes per step at which the executed trajectories are checked.
+NODES = 100
+
+#: Validated integration steps of each reference trajectory's enclosure.
+ENCLOSURE_STEPS = 16
+
+#: Nodes per step kept in the result for figures.
+KEPT_NODES = 10
+
+
+@dataclass(frozen=True)
+class Violation:
+    """A broken promise of the executed plan (a bug): where, who, what, by how much."""
+
+    horizon: int
+    step: int
+    agent: str
+    kind: str
+    value: float
+    seed: int
+
+    def text(self) -> str:
+        """One line naming the horizon, step, agent and seed."""
+        return (
+            f"horizon {self.horizon}, step {self.step}, agent {self.agent}: {self.kind} "
+            f"({self.value:.6g}; seed {self.seed})"
+        )
+
+
+@dataclass
+class StepRecord:
+    """One executed step: every agent's cell key, reference point and target point."""
+
+    cells: list[str]
+    targets: list[list[float]]
+
+
+@dataclass
+class HorizonRecord:
+    """What one horizon certified, planned and executed."""
+
+    index: int
+    certificate: Path | None
+    verdict: str
+    checked: bool
+    dt: Fraction
+    ell: int
+    log10_states: float
+    steps: list[StepRecord] = field(default_factory=list)
+    seconds: dict[str, float] = field(default_factory=dict)
+    arrived: list[str] = field(default_factory=list)
+    min_obstacle_distance: float = float("inf")
+    min_separation: float = float("inf")
+    worst_v_ratio: float = 0.0
+    start: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        """The horizon's entry of ``plan.json``."""
+        return {
+            "horizon": self.index,
+            "start_time": self.start,
+            "certificate": str(self.certificate) if self.certificate else None,
+            "verdict": self.verdict,
+            "checked": self.checked,
+            "dt": str(self.dt),
+            "ell": self.ell,
+            "product_log10_states": self.log10_states,
+            "steps": [{"cells": s.cells, "targets": s.targets} for s in self.steps],
+            "continuous_check": {
+                "min_obstacle_distance": _finite(self.min_obstacle_distance),
+                "min_neighbour_distance": _finite(self.min_separation),
+                "worst_v_over_v_max": self.worst_v_ratio,
+            },
+            "arrived": self.arrived,
+            "seconds": {k: round(v, 3) for k, v in self.seconds.items()},
+        }
+
+
+def _finite(x: float) -> float | None:
+    return None if not np.isfinite(x) else float(x)
+
+
+@dataclass
+class PlanResult:
+    """The outcome of :func:`plan`."""
+
+    network: Network
+    task: Task
+    horizons: list[HorizonRecord]
+    reached: bool
+    violations: list[Violation]
+    stuck: list[str]
+    seed: int
+    #: Per agent, the executed trajectory (sampled nodes), shape (samples, n).
+    trajectories: list[np.ndarray]
+    #: Per agent, the boxes (lo, hi) of the cells it passed through.
+    cells: list[list[tuple[list[float], list[float]]]]
+    seconds: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        """Every goal reached with no violation."""
+        return self.reached and not self.violations
+
+    @property
+    def verdict(self) -> str:
+        """``reached``, ``violation`` or ``not reached``."""
+        if self.violations:
+            return "violation"
+        return "reached" if self.reached else "not reached"
+
+    def to_json(self) -> dict[str, Any]:
+        """``plan.json`` (see ``certify/planning/plan.schema.json``)."""
+        return {
+            "format": "certify-plan/1",
+            "network": self.network.name,
+            "verdict": self.verdict,
+            "task": self.task.to_json(),
+            "seed": self.seed,
+            "agents": list(self.network.names),
+            "horizons": [h.to_json() for h in self.horizons],
+            "violations": [dataclasses.asdict(v) for v in self.violations],
+            "stuck": self.stuck,
+            "seconds": round(self.seconds, 3),
+        }
+
+
+def _rho(ab: Abstraction, record: Any) -> list[Fraction]:
+    """rho_i = (M(i) + v_max(i)) dt / 2 from the certificate's numbers, exactly."""
+    return [(Fraction(a.M.upper) + a.v_max) * ab.dt / 2 for a in record.agents]
+
+
+def _moved(network: Network, states: np.ndarray) -> Network:
+    """The network started at ``states`` exactly (each binary64 number is its own x0)."""
+    agents = tuple(
+        dataclasses.replace(a, x0=tuple(Fraction(float(v)) for v in s))
+        for a, s in zip(network.agents, states, strict=True)
+    )
+    return dataclasses.replace(network, agents=agents)
+
+
+def _region_distance(p: np.ndarray, region: Region) -> np.ndarray:
+    """Binary64 distance of points (..., n) to a region: only for the continuous check."""
+    a = np.array([float(x) for x in region.a])
+    if region.kind == "ball":
+        out: np.ndarray = np.linalg.norm(p - a, axis=-1) - float(region.radius)
+        return out
+    b = np.array([float(x) for x in region.b])
+    outside = np.linalg.norm(np.maximum(np.maximum(a - p, p - b), 0.0), axis=-1)
+    inside = np.min(np.minimum(p - a, b - p), axis=-1)
+    signed: np.ndarray = np.where(outside > 0, outside, -inside)
+    return signed
+
+
+def _certify(
+    current: Network,
+    k: int,
+    settings: BoundSettings | None,
+    objective: str,
+    executor: Executor | None,
+    margin: Fraction | float,
+    certificate: dict[str, Any] | None,
+    prover: Callable[[Any], CoverProver | None] | None,
+) -> tuple[dict[str, Any], Any, float, float]:
+    """The horizon's certificate, checked; (certificate, check report, seconds, seconds)."""
+    t0 = time.perf_counter()
+    if certificate is None:
+        run = certify_network(
+            current, settings, objective, command=f"certify plan (horizon {k})",
+            executor=executor, margin=margin,
+        )  # fmt: skip
+        cert = run.certificate
+        own = prover(run) if prover is not None else _own_prover(run)
+    else:
+        cert, own = certificate, None
+    t1 = time.perf_counter()
+    # A given certificate is checked in full, and against this spec.
+    report = check_certificate(cert, own, spec=current if certificate is not None else None)
+    return cert, report, t1 - t0, time.perf_counter() - t1
+
+
+def _own_prover(run: Any) -> CoverProver | None:
+    from certify.bounds.confirmation import ProvenCovers
+
+    confirmation = run.bounds.confirmation
+    return None if confirmation is None else ProvenCovers([confirmation])
+
+
+def plan(
+    network: Network,
+    task: Task,
+    out_dir: Path | None = None,
+    settings: BoundSettings | None = None,
+    objective: str = "product",
+    executor: Executor | None = None,
+    margin: Fraction | float = 0,
+    seed: int = 0,
+    certificate: dict[str, Any] | None = None,
+    report: Callable[[HorizonRecord, PlanResult], None] | None = None,
+    prover: Callable[[Any], CoverProver | None] | None = None,
+) -> PlanResult:
+    """Plan and execute ``task`` on ``network``, horizon after horizon; see the module doc.
+
+    Parameters
+    ----------
+    network, task
+        The network (its x0 are the start) and the task for it.
+    out_dir
+        Where every horizon's ``horizon-NNN/certificate.json`` is written (none if None).
+    settings, objective, executor, margin
+        As for :func:`certify.pipeline.certify_network`, for every horizon.
+    seed
+        Draws the plant's parameters when the network has ranges (one point for the run).
+    certificate
+        A certificate of ``network`` to use for the first horizon instead of certifying it;
+        it is checked in full first.
+    report
+        Called after each horizon.
+    prover
+        ``prover(run)`` gives the cover prover of a run's own check (default: the covers its
+        confirmation proved are not proved twice, the rest in this process).
+
+    Raises
+    ------
+    PlanError
+        When a goal cannot be reached around the obstacles from its agent's start, a
+        certificate does not pass its check, or a horizon's start leaves no safe step.
+    NotCertifiableError
+        When a horizon cannot be certified.
+    """
+    start = time.perf_counter()
+    pairs = neighbour_pairs(network)
+    N = len(network)
+    rng = np.random.default_rng(seed)
+    values = (
+        {
+            k: lo + (hi - lo) * Fraction(float(rng.random()))
+            for k, (lo, hi) in network.ranges.items()
+        }
+        if network.ranges
+        else None
+    )
+    starts = np.array([[float(x) for x in a.x0] for a in network.agents])
+    result = PlanResult(
+        network, task, [], False, [], [], seed,
+        [starts[i][None] for i in range(N)], [[] for _ in range(N)],
+    )  # fmt: skip
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    fields: dict[str, DistanceField] | None = None
+    current = network
+    states = starts.copy()
+    clock = 0.0
+    best = {name: float("inf") for name in task.goals}
+    for k in range(1, task.horizons + 1):
+        cert, check, t_cert, t_check = _certify(
+            current, k, settings, objective, executor, margin,
+            certificate if k == 1 else None, prover,
+        )  # fmt: skip
+        if not check.ok:
+            first = check.failures[0]
+            raise PlanError(
+                f"The certificate of horizon {k} does not pass its check "
+                f"({len(check.failures)} failure(s), first: {first}); the plan does not start "
+                "on it."
+                if k == 1
+                else f"The certificate of horizon {k} does not pass its check ({first})."
+            )
+        record = read_certificate(cert)
+        path = None
+        if out_dir is not None:
+            folder = out_dir / f"horizon-{k:03d}"
+            folder.mkdir(exist_ok=True)
+            path = write_text_atomic(folder / "certificate.json", certificate_json(cert))
+        horizon = HorizonRecord(
+            k,
+            path,
+            record.verdict,
+            True,
+            record.dt,
+            record.ell,
+            record.product_log10_states,
+            start=clock,
+        )
+        horizon.seconds = {"certify": t_cert, "check": t_check, "plan": 0.0, "execute": 0.0}
+        result.horizons.append(horizon)
+        if not record.certified:
+            raise PlanError(f"Horizon {k} is not certified (verdict {record.verdict}).")
+        ab = Abstraction.from_certificate(record, values)
+        # chi_i(dt) enclosed in 16 validated steps (not 128): the guaranteed balls lose a
+        # relative 1e-5 of their radius, the enclosures cost 8x less.
+        ab.enclosure_steps = ENCLOSURE_STEPS
+        rho = _rho(ab, record)
+        if fields is None:
+            inflate = max(float(r) for r in rho) + max(float(d) for d in ab.d_max)
+            t0 = time.perf_counter()
+            fields = distance_fields(dict(task.goals), starts, task.obstacles, inflate)
+            for name, f in fields.items():
+                i = network.index(name)
+                if not np.isfinite(f(starts[i][None])[0]):
+                    raise PlanError(
+                        f"Agent {name} cannot reach its goal ({task.goals[name].describe()}): "
+                        "no path leads there from its start around the obstacles, inflated by "
+                        f"{inflate:.3g} (its clearance)."
+                    )
+            horizon.seconds["plan"] += time.perf_counter() - t0
+        planner = StepPlanner(ab, task, fields, rho, pairs)
+        points = [tuple(Fraction(float(x)) for x in s) for s in states]
+        why = planner.start_problem(points)
+        if why:
+            raise PlanError(f"Horizon {k}: {why}; no step from here is provably safe.")
+        cells = [ab.cells[i].locate(points[i]) for i in range(N)]
+        done = _execute_horizon(ab, task, planner, cells, states, horizon, result, pairs)
+        states = done
+        clock += len(horizon.steps) * float(ab.dt)
+        progress = False
+        for name, f in fields.items():
+            i = network.index(name)
+            value = float(f(states[i][None])[0])
+            if value < best[name] - 1e-9:
+                progress = True
+            best[name] = min(best[name], value)
+        if report is not None:
+            report(horizon, result)
+        if result.violations or result.reached:
+            break
+        if not progress:
+            result.stuck = _stuck(planner, task, network, states, fields)
+            break
+        current = _moved(current, states)
+    if not result.reached and not result.violations and not result.stuck:
+        result.stuck = _stuck(planner, task, network, states, fields or {})
+    result.seconds = time.perf_counter() - start
+    return result
+
+
+def _stuck(
+    planner: StepPlanner, task: Task, network: Network, states: np.ndarray,
+    fields: dict[str, DistanceField],
+) -> list[str]:  # fmt: skip
+    """One line per agent that has not reached its goal: where it is and what held it."""
+    out = []
+    for name, f in fields.items():
+        i = network.index(name)
+        value = float(f(states[i][None])[0])
+        if value <= 0:
+            continue
+        why = planner.refused[i]
+        held = f"; its best successor came too close to {why}" if why else ""
+        out.append(f"{name} is {value:.3g} from its goal ({task.goals[name].describe()}){held}")
+    return out
+
+
+def _execute_horizon(
+    ab: Abstraction,
+    task: Task,
+    planner: StepPlanner,
+    cells: list[Any],
+    states: np.ndarray,
+    horizon: HorizonRecord,
+    result: PlanResult,
+    pairs: list[tuple[int, int]],
+) -> np.ndarray:
+    """Plan and execute the horizon's steps (until every goal is reached); the end states."""
+    N = len(cells)
+    names = planner.names
+    goals = [i for i in range(N) if planner.goal[i] is not None]
+    x = states.copy()
+    for m in range(horizon.ell):
+        t0 = time.perf_counter()
+        ref = [ab.reference(i, c) for i, c in enumerate(cells)]
+        boxes = [ab.reference_box(i, c) for i, c in enumerate(cells)]
+        ref_lo = np.array([b[0] for b in boxes])[None]
+        ref_hi = np.array([b[1] for b in boxes])[None]
+        lo, hi = ab.enclose_all(ref_lo, ref_hi)
+        balls = [ab.target_ball(i, lo[0, i], hi[0, i]) for i in range(N)]
+        choices, why = planner.step(balls)
+        horizon.seconds["plan"] += time.perf_counter() - t0
+        if choices is None:
+            raise PlanError(f"Horizon {horizon.index}, step {m + 1}: {why}.")
+        t1 = time.perf_counter()
+        _execute_step(ab, task, x, ref, choices, lo[0], hi[0], horizon, m + 1, result, pairs)
+        horizon.seconds["execute"] += time.perf_counter() - t1
+        if result.violations:
+            return x
+        cells = [c.cell for c in choices]
+        horizon.steps.append(
+            StepRecord([c.key() for c in cells], [[float(v) for v in c.target] for c in choices])
+        )
+        for i, c in enumerate(choices):
+            result.cells[i].append(([float(v) for v in c.lo], [float(v) for v in c.hi]))
+        arrived = [i for i in goals if planner.in_goal(i, cells[i])]
+        horizon.arrived = [names[i] for i in arrived]
+        if len(arrived) == len(goals):
+            result.reached = True
+            return x
+    return x
+
+
+def _execute_step(
+    ab: Abstraction,
+    task: Task,
+    x: np.ndarray,
+    ref: list[tuple[Fraction, ...]],
+    choices: list[Choice],
+    lo: np.ndarray,
+    hi: np.ndarray,
+    horizon: HorizonRecord,
+    step: int,
+    result: PlanResult,
+    pairs: list[tuple[int, int]],
+) -> None:
+    """Integrate one step under the feedback law; check it in continuous time (in place)."""
+    names = list(ab.network.names)
+    REF = np.array([[float(v) for v in r] for r in ref])[None]
+    TARGET = np.array([[float(v) for v in c.target] for c in choices])[None]
+    loop = closed_loop(ab, x[None], REF, TARGET, NODES)
+    path = loop.path[:, 0, 0]  # (nodes, N, n)
+    seed = result.seed
+
+    def bad(i: int, kind: str, value: float) -> None:
+        result.violations.append(Violation(horizon.index, step, names[i], kind, value, seed))
+
+    worst = loop.worst[0]
+    horizon.worst_v_ratio = max(horizon.worst_v_ratio, float(worst.max()))
+    for a in np.flatnonzero(worst >= 1.0).tolist():
+        bad(a, "|v| >= v_max", float(worst[a]))
+    chi_ok = (loop.chi_end[0] >= lo - 1e-12) & (loop.chi_end[0] <= hi + 1e-12)
+    for a in np.flatnonzero(~chi_ok.all(axis=1)).tolist():
+        bad(a, "chi_i(dt) left its validated enclosure", 0.0)
+    for k, obstacle in enumerate(task.obstacles):
+        d = _region_distance(path, obstacle)  # (nodes, N)
+        horizon.min_obstacle_distance = min(horizon.min_obstacle_distance, float(d.min()))
+        for a in np.flatnonzero(d.min(axis=0) <= 0).tolist():
+            bad(a, f"entered obstacles[{k}]", float(d[:, a].min()))
+    for i, j in pairs:
+        d = np.linalg.norm(path[:, i] - path[:, j], axis=-1)
+        horizon.min_separation = min(horizon.min_separation, float(d.min()))
+        if float(d.min()) < float(task.separation):
+            bad(i, f"closer than the separation to {names[j]}", float(d.min()))
+    end = path[-1]
+    for i, c in enumerate(choices):
+        got = ab.cells[i].locate_float(tuple(float(v) for v in end[i]))
+        if got != c.cell:
+            bad(
+                i,
+                f"ended outside its planned cell {c.cell.key()}",
+                float(np.linalg.norm(end[i] - TARGET[0, i])),
+            )
+    keep = np.linspace(0, path.shape[0] - 1, KEPT_NODES + 1).round().astype(int)[1:]
+    for i in range(len(names)):
+        result.trajectories[i] = np.concatenate([result.trajectories[i], path[keep, i]])
+    x[:] = end

@@ -1,0 +1,198 @@
+"""Reach-avoid planning: task files, the safety geometry, certified transitions, refusals."""
+
+from __future__ import annotations
+
+import copy
+import json
+from fractions import Fraction
+from importlib import resources
+from pathlib import Path
+
+import jsonschema
+import pytest
+
+import dynamics
+from certify.abstraction.cells import Cell
+from certify.abstraction.transition_system import Abstraction
+from certify.bounds.compute import BoundSettings
+from certify.cli import main
+from certify.errors import PlanError, TaskError
+from certify.pipeline import certify_network
+from certify.planning import load_task, plan, task_from_mapping, task_names
+from certify.planning.geometry import boxes_apart, clear_of
+from certify.planning.run import ENCLOSURE_STEPS
+from certify.planning.task import Region
+
+F = Fraction
+SETTINGS = BoundSettings(steps=1, max_boxes=2000)
+
+
+@pytest.fixture(scope="module")
+def swap4() -> dynamics.Network:
+    return dynamics.load_network("example:swap4")
+
+
+def _task(**changes: object) -> dict[str, object]:
+    base: dict[str, object] = {
+        "network": "swap4",
+        "goals": {"a1": {"center": [-2.3, -3], "radius": 0.4}},
+        "obstacles": [{"center": [0, 0], "radius": 1}],
+        "separation": 0.3,
+        "horizons": 3,
+    }
+    base.update(changes)
+    return base
+
+
+# -- task files -----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("changes", "field", "words"),
+    [
+        ({"goals": {"zz": {"center": [0, 3], "radius": 1}}}, "goals.zz", "not an agent"),
+        ({"goals": {"a1": {"center": [0, 3, 1], "radius": 1}}}, "goals.a1.center", "2 numbers"),
+        ({"goals": {"a1": {"center": [0, 3], "radius": -1}}}, "goals.a1.radius", "> 0"),
+        ({"goals": {"a1": {"lo": [0, 3], "hi": [0, 4]}}}, "goals.a1.hi[0]", "above"),
+        ({"goals": {"a1": {"center": [0, 0], "radius": 0.2}}}, "goals.a1", "inside obstacles[0]"),
+        ({"obstacles": [{"center": [-3, -3], "radius": 0.5}]}, "obstacles[0]", "starts inside"),
+        ({"separation": 7}, "separation", "closer than the separation"),
+        ({"separation": -1}, "separation", ">= 0"),
+        ({"horizons": 0}, "horizons", ">= 1"),
+        ({"network": "other"}, "network", "'other'"),
+        ({"speed": 3}, "speed", "unknown key"),
+        ({"obstacles": [{"center": [5, 5]}]}, "obstacles[0]", "center and radius"),
+    ],
+)
+def test_bad_tasks_name_the_field(
+    swap4: dynamics.Network, changes: dict[str, object], field: str, words: str
+) -> None:
+    with pytest.raises(TaskError) as err:
+        task_from_mapping(_task(**changes), swap4, "t.yaml")
+    assert err.value.location == field
+    assert words in str(err.value)
+    assert str(err.value).startswith("t.yaml: ")
+
+
+def test_task_numbers_are_exact_and_files_read(swap4: dynamics.Network, tmp_path: Path) -> None:
+    path = tmp_path / "t.json"
+    path.write_text(json.dumps(_task()).replace("-2.3", "-2.30000000000000001"), "utf-8")
+    task = load_task(path, swap4)
+    assert task.goals["a1"].a == (F("-2.30000000000000001"), F(-3))
+    assert task.separation == F(3, 10)
+    assert set(task_names()) >= {"swap4", "maze", "lattice100"}
+    for name in task_names():
+        load_task(f"example:{name}", dynamics.load_network(f"example:{name}"))
+
+
+def test_bad_task_on_the_command_line_is_one_line_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "t.yaml"
+    path.write_text("network: swap4\ngoals:\n  a9: {center: [0, 3], radius: 1}\n", "utf-8")
+    out = tmp_path / "out"
+    assert main(["plan", "example:swap4", str(path), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert "goals.a9" in err[0]
+    assert str(path) in err[0]
+    assert not out.exists() or not any(out.iterdir())
+
+
+# -- the safety geometry, on hand-computed cases ---------------------------------------------
+
+
+def test_clearance_of_a_box_from_a_ball_and_a_box() -> None:
+    ball = Region.ball((F(0), F(0)), F(1))
+    # The box [2, 3] x [0, 1] is at distance exactly 1 from the ball (its corner (2, 0)).
+    lo, hi = (F(2), F(0)), (F(3), F(1))
+    assert clear_of(lo, hi, ball, F(1) - F(1, 10**12))
+    assert not clear_of(lo, hi, ball, F(1))  # closed obstacle: touching is not clear
+    # From its corner (4, 4) to the box corner (3, 1): distance sqrt(1 + 9) = sqrt(10).
+    box = Region.box((F(4), F(4)), (F(5), F(6)))
+    assert clear_of(lo, hi, box, F(3))
+    assert not clear_of(lo, hi, box, F(316228, 100000))  # sqrt(10) < 3.16228
+    assert clear_of(lo, hi, box, F(316227, 100000))
+
+
+def test_separation_of_two_boxes_is_decided_exactly() -> None:
+    a = ((F(0), F(0)), (F(1), F(1)))
+    b = ((F(4), F(5)), (F(6), F(6)))  # gap (3, 4): distance 5
+    assert boxes_apart(*a, *b, F(5))
+    assert not boxes_apart(*a, *b, F(5) + F(1, 10**30))
+    third = F(1, 3)
+    c = ((third, F(2)), (F(1), F(3)))  # overlapping in x, gap 1 in y
+    assert boxes_apart(*a, *c, F(1))
+    assert not boxes_apart(*a, *c, F(1) + F(1, 10**20))
+
+
+# -- plans ------------------------------------------------------------------------------------
+
+
+def _cell(key: str) -> Cell:
+    layer, rest = key.split(":")
+    cube, _, sub = rest.partition("/")
+    return Cell(
+        int(layer),
+        tuple(int(v) for v in cube.split(",")),
+        tuple(int(v) for v in sub.split(",")) if sub else None,
+    )
+
+
+def test_a_plan_uses_only_certified_transitions_and_is_safe(
+    swap4: dynamics.Network, tmp_path: Path
+) -> None:
+    task = task_from_mapping(_task(), swap4)
+    result = plan(swap4, task, tmp_path, SETTINGS)
+    assert result.ok, result.stuck
+    document = result.to_json()
+    with resources.as_file(resources.files("certify.planning") / "plan.schema.json") as schema_path:
+        jsonschema.validate(document, json.loads(schema_path.read_text("utf-8")))
+    network = swap4
+    for h in result.horizons:
+        assert h.certificate is not None
+        assert h.checked
+        ab = Abstraction.from_certificate(json.loads(h.certificate.read_text("utf-8")))
+        ab.enclosure_steps = ENCLOSURE_STEPS
+        cells = [ab.cells[i].locate(a.x0) for i, a in enumerate(ab.network.agents)]
+        for step in h.steps:
+            nxt = [_cell(k) for k in step.cells]
+            for i in range(len(cells)):
+                config = tuple(cells[j] for j in ab.configuration_agents(i))
+                assert nxt[i] in ab.post(i, config)
+            cells = nxt
+        assert h.min_obstacle_distance > 0
+        assert h.min_separation >= 0.3
+        assert h.worst_v_ratio < 1
+        network = ab.network
+    assert network.name == "swap4"
+    assert task.goals["a1"].contains(tuple(F(float(x)) for x in result.trajectories[0][-1]))
+
+
+def test_an_unreachable_goal_is_refused_naming_the_agent(
+    swap4: dynamics.Network, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    walls = [
+        {"lo": [1, 1], "hi": [5, 1.5]},
+        {"lo": [1, 4.5], "hi": [5, 5]},
+        {"lo": [1, 1], "hi": [1.5, 5]},
+        {"lo": [4.5, 1], "hi": [5, 5]},
+    ]
+    data = _task(goals={"a2": {"center": [3.2, 3.2], "radius": 0.3}}, obstacles=walls)
+    with pytest.raises(PlanError, match="Agent a2 cannot reach its goal"):
+        plan(swap4, task_from_mapping(data, swap4), None, SETTINGS)
+    path = tmp_path / "walled.yaml"
+    path.write_text(json.dumps(data), "utf-8")
+    code = main(["plan", "example:swap4", str(path), "-o", str(tmp_path / "o"), "--steps", "1"])
+    assert code == 1
+    assert "a2" in capsys.readouterr().err
+
+
+def test_a_tampered_certificate_is_refused(swap4: dynamics.Network) -> None:
+    run = certify_network(swap4, SETTINGS)
+    forged = copy.deepcopy(run.certificate)
+    # A smaller M would shrink rho and let the plan pass closer to obstacles.
+    forged["agents"][0]["M"]["upper"] = forged["agents"][0]["M"]["upper"] / 2
+    task = task_from_mapping(_task(), swap4)
+    with pytest.raises(PlanError, match="does not pass its check"):
+        plan(swap4, task, None, SETTINGS, certificate=forged)
