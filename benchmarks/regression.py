@@ -47,8 +47,13 @@ SLOWER = 0.10
 BUDGETS = {"lattice3d": 2000}
 
 
+#: The built-in examples of the fixed set (the planning examples have their own benchmark,
+#: benchmarks/plan.py).
+EXAMPLES = ("consensus", "formation", "kuramoto_grid", "platoon3d", "ring1000")
+
+
 def _networks(quick: bool) -> dict[str, dynamics.Network]:
-    out = {name: dynamics.load_network(f"example:{name}") for name in dynamics.example_names()}
+    out = {name: dynamics.load_network(f"example:{name}") for name in EXAMPLES}
     specs = [heterogeneous_ring(100), swing5(), lattice3d()]
     if not quick:
         specs.insert(1, heterogeneous_ring(1000))

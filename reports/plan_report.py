@@ -74,7 +74,7 @@ def _workspace(ax: Axes, result: PlanResult, axes: tuple[int, int], upto: int | 
                 ax.add_patch(
                     Rectangle(
                         (lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b],
-                        facecolor=colour, alpha=0.18, lw=0,
+                        facecolor=colour, alpha=0.45, edgecolor=colour, lw=0.3,
                     )
                 )  # fmt: skip
         path = result.trajectories[i]
@@ -146,7 +146,7 @@ def plan_document(result: PlanResult, figure: str | None) -> Document:
         doc.bullets([f"stuck: {s}" for s in result.stuck])
     if result.violations:
         doc.bullets([v.text() for v in result.violations])
-    doc.heading(2, "Task")
+    doc.heading(1, "Task")
     rows = [[name, g.describe()] for name, g in task.goals.items()]
     doc.add(Table.of(["agent", "goal"], rows, "ll"))
     obstacles = "; ".join(o.describe() for o in task.obstacles) or "none"
@@ -158,7 +158,7 @@ def plan_document(result: PlanResult, figure: str | None) -> Document:
         doc.add(Figure(figure, "The workspace: each agent's executed trajectory (o start, "
                        "square end) and the cells of its plan; dashed circles and boxes are "
                        "the goals, grey regions the obstacles."))  # fmt: skip
-    doc.heading(2, "Horizons")
+    doc.heading(1, "Horizons")
     rows = []
     for h in result.horizons:
         sec = h.seconds
@@ -189,7 +189,7 @@ def plan_document(result: PlanResult, figure: str | None) -> Document:
             "step); the safety itself is proven per transition, below.",
         )
     )
-    doc.heading(2, "What is proven")
+    doc.heading(1, "What is proven")
     doc.bullets([
         "Every transition is one of the certified transition systems': the target cell meets "
         "the guaranteed ball around the agent's reference trajectory, shown in exact "

@@ -109,17 +109,32 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_examples(args: argparse.Namespace) -> int:
+    from certify.planning import task_names
+    from certify.planning.task import task_text
+
     table = Table(header_style="bold")
     for col in ("spec", "agents", "n", "edges", "description"):
         table.add_column(col)
     for name in example_names():
         net = load_network(dynamics.EXAMPLE_PREFIX + name)
         text = dynamics.example_text(name)
-        comment = " ".join(ln[1:].strip() for ln in text.splitlines()[:6] if ln.startswith("#"))
-        first = comment.split(". ")[0].rstrip(".") + "." if comment else ""
-        table.add_row(f"example:{name}", str(len(net)), str(net.n), str(len(net.edges)), first)
-    terminal().print(table)
+        table.add_row(f"example:{name}", str(len(net)), str(net.n), str(len(net.edges)),
+                      _first_sentence(text))  # fmt: skip
+    console = terminal()
+    console.print(table)
+    tasks = Table(header_style="bold")
+    for col in ("task (certify plan SPEC TASK)", "for the spec", "description"):
+        tasks.add_column(col)
+    for name in task_names():
+        tasks.add_row(f"example:{name}", f"example:{name}", _first_sentence(task_text(name)))
+    console.print(tasks)
     return ExitCode.OK
+
+
+def _first_sentence(text: str) -> str:
+    """The first sentence of a file's leading comment."""
+    comment = " ".join(ln[1:].strip() for ln in text.splitlines()[:6] if ln.startswith("#"))
+    return comment.split(". ")[0].rstrip(".") + "." if comment else ""
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -568,9 +583,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         def show(h: HorizonRecord, r: PlanResult) -> None:
             s = h.seconds
             console.print(
-                f"horizon {h.index}: t = {h.start:g}, dt = T/{h.ell}, {len(h.steps)} steps, "
-                f"10^{h.log10_states:.1f} product states, arrived {len(h.arrived)}/"
-                f"{len(task.goals)}; certify {s['certify']:.1f} s, check {s['check']:.1f} s, "
+                f"horizon {h.index}: t = {h.start:g}, T/{h.ell}, {len(h.steps)} steps, "
+                f"10^{h.log10_states:.1f} states, {len(h.arrived)}/{len(task.goals)} arrived | "
+                f"certify {s['certify']:.1f} s, check {s['check']:.1f} s, "
                 f"plan {s['plan']:.1f} s, execute {s['execute']:.1f} s"
             )
             bar.update(job, completed=h.index, description=f"horizon {h.index + 1}: certifying")

@@ -71,9 +71,10 @@ class Violation:
 
 @dataclass
 class StepRecord:
-    """One executed step: every agent's cell key, reference point and target point."""
+    """One executed step: every agent's cell key, its reference point and the target point."""
 
     cells: list[str]
+    references: list[list[float]]
     targets: list[list[float]]
 
 
@@ -95,6 +96,8 @@ class HorizonRecord:
     min_separation: float = float("inf")
     worst_v_ratio: float = 0.0
     start: float = 0.0
+    #: Whether the executed steps kept every promise (no violation).
+    continuous_ok: bool = True
 
     def to_json(self) -> dict[str, Any]:
         """The horizon's entry of ``plan.json``."""
@@ -107,8 +110,12 @@ class HorizonRecord:
             "dt": str(self.dt),
             "ell": self.ell,
             "product_log10_states": self.log10_states,
-            "steps": [{"cells": s.cells, "targets": s.targets} for s in self.steps],
+            "steps": [
+                {"cells": s.cells, "references": s.references, "targets": s.targets}
+                for s in self.steps
+            ],
             "continuous_check": {
+                "ok": self.continuous_ok,
                 "min_obstacle_distance": _finite(self.min_obstacle_distance),
                 "min_neighbour_distance": _finite(self.min_separation),
                 "worst_v_over_v_max": self.worst_v_ratio,
@@ -427,7 +434,11 @@ def _execute_horizon(
             return x
         cells = [c.cell for c in choices]
         horizon.steps.append(
-            StepRecord([c.key() for c in cells], [[float(v) for v in c.target] for c in choices])
+            StepRecord(
+                [c.key() for c in cells],
+                [[float(v) for v in ab.reference(i, c)] for i, c in enumerate(cells)],
+                [[float(v) for v in c.target] for c in choices],
+            )
         )
         for i, c in enumerate(choices):
             result.cells[i].append(([float(v) for v in c.lo], [float(v) for v in c.hi]))
@@ -461,6 +472,7 @@ def _execute_step(
     seed = result.seed
 
     def bad(i: int, kind: str, value: float) -> None:
+        horizon.continuous_ok = False
         result.violations.append(Violation(horizon.index, step, names[i], kind, value, seed))
 
     worst = loop.worst[0]

@@ -32,7 +32,15 @@ from certify.errors import TaskError
 from dynamics import ModelError, Network, SpecError, read_mapping
 from dynamics.numbers import to_exact
 
-__all__ = ["Region", "Task", "load_task", "neighbour_pairs", "task_from_mapping", "task_names"]
+__all__ = [
+    "Region",
+    "Task",
+    "load_task",
+    "neighbour_pairs",
+    "task_from_mapping",
+    "task_names",
+    "task_text",
+]
 
 Point = tuple[Fraction, ...]
 
@@ -155,6 +163,12 @@ def _folder() -> Any:
 def task_names() -> list[str]:
     """Names of the built-in tasks (each for the built-in network of the same name)."""
     return sorted(p.name[:-5] for p in _folder().iterdir() if p.name.endswith(".yaml"))
+
+
+def task_text(name: str) -> str:
+    """The text of built-in task ``name``."""
+    text: str = (_folder() / f"{name}.yaml").read_text("utf-8")
+    return text
 
 
 def load_task(task: str | Path, network: Network) -> Task:

@@ -1,5 +1,5 @@
-# 100 agents on a 10 x 10 lattice (spacing 1, each coupled to its lattice neighbours,
-# f_i = 0.02 sum_j (x_j - x_i)) translate through a channel: example:lattice100.
+# 100 agents on a 10 x 10 lattice, each weakly coupled to its lattice neighbours (task
+# example:lattice100 moves them through a channel); f_i = 0.02 sum_j (x_j - x_i), spacing 1.
 name: lattice100
 state: [x, y]
 horizon: {T: 1.0, tau: 0.2}

@@ -1,4 +1,4 @@
-# Three agents on a line graph cross a walled maze from left to right (example:maze).
+# Three agents on a line graph, to cross a walled maze from left to right (task example:maze).
 # Each is weakly drawn towards its neighbours, f_i = 0.02 sum_j (x_j - x_i).
 name: maze
 state: [x, y]

@@ -1,4 +1,4 @@
-# Four agents on the corners of a square exchange corners around a central obstacle.
+# Four agents on the corners of a square, to exchange corners around a central obstacle.
 # Each is weakly drawn towards the next one on a ring, f_i = 0.02 (x_next - x_i); the task
 # example:swap4 asks every agent for the opposite corner, neighbours 0.3 apart.
 name: swap4
