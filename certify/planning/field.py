@@ -28,7 +28,7 @@ from certify.planning.task import Region
 __all__ = ["DistanceField", "Workspace", "distance_fields"]
 
 #: Grid nodes per axis of the workspace's longest side.
-NODES_PER_AXIS = {1: 2000, 2: 240, 3: 48}
+NODES_PER_AXIS = {1: 2000, 2: 160, 3: 48}
 
 
 def _region_distance(points: np.ndarray, region: Region) -> np.ndarray:

@@ -32,7 +32,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from certify.abstraction.cells import Cell
+from certify.abstraction.cells import Cell, CellDecomposition
 from certify.abstraction.transition_system import Abstraction
 from certify.planning.field import DistanceField
 from certify.planning.geometry import boxes_apart, clear_of
@@ -67,28 +67,65 @@ def directions(n: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Choice:
-    """An agent's transition: the cell it moves to, the target point, and the box of the cell."""
+    """An agent's transition: the cell it moves to, the target point, and the cell's box
+    (exact, and in binary64 for the quick tests)."""
 
     cell: Cell
     target: Point
     lo: Point
     hi: Point
+    lo_f: np.ndarray
+    hi_f: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass
 class Candidate:
-    """A sampled successor with its ranking key."""
+    """A sampled successor: its ranking key and sample point; its cell and binary64 box
+    are found when it is considered (:meth:`StepPlanner.locate`)."""
 
     key: tuple[float, ...]
-    choice: Choice
+    point: np.ndarray
+    cell: Cell | None = None
+    lo_f: np.ndarray | None = None
+    hi_f: np.ndarray | None = None
 
 
-def _box_in_region_float(lo: Point, hi: Point, region: Region) -> bool | None:
+def _located(cand: Candidate) -> tuple[Cell, np.ndarray, np.ndarray]:
+    """The cell and binary64 box of a located candidate (:meth:`StepPlanner.locate`)."""
+    if cand.cell is None or cand.lo_f is None or cand.hi_f is None:
+        raise ValueError("The candidate has not been located.")
+    return cand.cell, cand.lo_f, cand.hi_f
+
+
+def _float_box(d: CellDecomposition, cell: Cell) -> tuple[np.ndarray, np.ndarray]:
+    """The cell's box in binary64 (within a few ulps of the exact one: for ranking and the
+    quick tests, which leave a relative 1e-9 to the exact ones)."""
+    h = float(d.h)
+    lo = np.array([float(c) for c in d.center]) + (np.array(cell.cube, float) - 0.5) * h
+    if cell.sub is None:
+        return lo, lo + h
+    lo = lo + np.array(cell.sub, float) * (h / 2)
+    return lo, lo + h / 2
+
+
+def _gap(lo1: np.ndarray, hi1: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> float:
+    return float(np.linalg.norm(np.maximum(np.maximum(lo2 - hi1, lo1 - hi2), 0.0)))
+
+
+def _quick(distance: float, bound: float, scale: float) -> bool | None:
+    """distance > bound in binary64 where clear by a relative 1e-9; None where it is not."""
+    guard = 1e-9 * (scale + distance + bound)
+    if distance - bound > guard:
+        return True
+    if bound - distance > guard:
+        return False
+    return None
+
+
+def _box_in_region_float(blo: np.ndarray, bhi: np.ndarray, region: Region) -> bool | None:
     """Whether the box lies in the region, in binary64 where that is clear by 1e-9; None
     where the exact test must decide."""
     a = np.array([float(x) for x in region.a])
-    blo = np.array([float(x) for x in lo])
-    bhi = np.array([float(x) for x in hi])
     scale = 1e-9 * (1.0 + float(np.max(np.abs(a))) + float(np.max(np.abs(bhi - blo))))
     if region.kind == "box":
         b = np.array([float(x) for x in region.b])
@@ -101,6 +138,18 @@ def _box_in_region_float(lo: Point, hi: Point, region: Region) -> bool | None:
     if slack < -scale:
         return False
     return None
+
+
+def _deep_inside(points: np.ndarray, region: Region, depth: float) -> np.ndarray:
+    """Which points (rows) lie at least ``depth`` inside the region, in binary64 (a cell of
+    diameter at most ``depth`` around such a point lies in the region; for ranking only)."""
+    a = np.array([float(x) for x in region.a])
+    if region.kind == "box":
+        b = np.array([float(x) for x in region.b])
+        out: np.ndarray = np.all((points - a >= depth) & (b - points >= depth), axis=1)
+        return out
+    inside: np.ndarray = np.linalg.norm(points - a, axis=1) + depth <= float(region.radius)
+    return inside
 
 
 def _inside_ball(
@@ -151,6 +200,15 @@ class StepPlanner:
             self.neighbours[i].append(j)
             self.neighbours[j].append(i)
         self.dirs = directions(ab.network.n)
+        #: Every obstacle in binary64: box corners (a ball: its centre twice) and radius.
+        self._obstacles = [
+            (
+                np.array([float(x) for x in o.a]),
+                np.array([float(x) for x in o.b]),
+                float(o.radius),
+            )
+            for o in task.obstacles
+        ]
         #: Per agent, why its best-ranked candidate was last refused (for a stuck report).
         self.refused: list[str] = ["" for _ in self.names]
 
@@ -160,62 +218,98 @@ class StepPlanner:
         if goal is None:
             return False
         lo, hi = self.ab.cells[i].box(cell)
-        quick = _box_in_region_float(lo, hi, goal)
+        quick = _box_in_region_float(
+            np.array([float(x) for x in lo]), np.array([float(x) for x in hi]), goal
+        )
         return quick if quick is not None else goal.contains_box(lo, hi)
 
     def candidates(self, i: int, center: Point, radius: Fraction) -> list[Candidate]:
-        """Agent i's sampled successors in B(center; radius), best first.
+        """Agent i's sample points in B(center; radius), best first (a binary64 ranking).
 
-        Every sample is a binary64 point shown to lie strictly inside the ball (in binary64
-        where that is clear by a relative 1e-9, exactly otherwise) and located in its cell
-        exactly (:meth:`~certify.abstraction.cells.CellDecomposition.locate_float`).
+        An agent with a goal ranks by (sample deep enough inside the goal that its cell is,
+        then the distance field at it, then its distance from the centre: the least
+        effort); one without a goal by the distance from the centre. Cells are located only
+        for the candidates considered (:meth:`locate`), so a step costs little more than one
+        location per agent when the best candidate is safe.
         """
-        d = self.ab.cells[i]
         c = np.array([float(x) for x in center])
         rf = float(radius)
-        points = np.concatenate([c[None], c + rf * np.concatenate(
-            [f * self.dirs for f in RADII])])  # fmt: skip
-        seen: dict[Cell, Choice] = {}
-        for p in points:
-            exact = tuple(Fraction(x) for x in p.tolist())
-            if not _inside_ball(p, c, exact, center, radius):
-                continue
-            cell = d.locate_float(p.tolist())
-            if cell is None or cell in seen:
-                continue
-            ref = self.ab.reference(i, cell)
-            ref_f = np.array([float(x) for x in ref])
-            target = ref if _inside_ball(ref_f, c, ref, center, radius) else exact
-            lo, hi = d.box(cell)
-            seen[cell] = Choice(cell, target, lo, hi)
-        if not seen:
-            return []
-        choices = list(seen.values())
-        t = np.array([[float(x) for x in ch.target] for ch in choices])
-        effort = np.linalg.norm(t - c, axis=1)
+        points = np.concatenate([c[None], c + rf * np.concatenate([f * self.dirs for f in RADII])])
+        effort = np.linalg.norm(points - c, axis=1)
+        keep = effort < rf * (1 + 1e-9)
+        points, effort = points[keep], effort[keep]
         field = self.fields.get(self.names[i])
-        out = []
-        if field is None:
-            out = [Candidate((float(e),), ch) for e, ch in zip(effort, choices, strict=True)]
-        else:
-            values = field(t)
-            for e, v, ch in zip(effort, values, choices, strict=True):
-                arrived = 0.0 if self.in_goal(i, ch.cell) else 1.0
-                out.append(Candidate((arrived, float(v), float(e)), ch))
-        return sorted(out, key=lambda k: k.key)
+        goal = self.goal[i]
+        if field is None or goal is None:
+            order = np.argsort(effort, kind="stable")
+            return [Candidate((float(effort[k]),), points[k]) for k in order]
+        values = field(points)
+        deep = _deep_inside(points, goal, float(self.ab.d_max[i]))
+        arrived = np.where(deep, 0.0, 1.0)
+        order = np.lexsort((effort, values, arrived))
+        return [
+            Candidate((float(arrived[k]), float(values[k]), float(effort[k])), points[k])
+            for k in order
+        ]
 
-    def _safe(self, i: int, choice: Choice, chosen: dict[int, Choice]) -> str:
-        """'' when the transition to ``choice`` is provably safe, else why it is not."""
+    def locate(self, i: int, cand: Candidate) -> bool:
+        """Find the candidate's cell and binary64 box; False outside the reach set."""
+        if cand.cell is None:
+            cell = self.ab.cells[i].locate_float(cand.point.tolist())
+            if cell is None:
+                return False
+            cand.cell = cell
+            cand.lo_f, cand.hi_f = _float_box(self.ab.cells[i], cell)
+        return True
+
+    def _choice(self, i: int, cand: Candidate, center: Point, radius: Fraction) -> Choice | None:
+        """The candidate as a transition: its sample shown strictly inside the ball exactly
+        (None if it is not), the target point and the cell's exact box."""
+        cell, lo_f, hi_f = _located(cand)
+        exact = tuple(Fraction(x) for x in cand.point.tolist())
+        c = np.array([float(x) for x in center])
+        if not _inside_ball(cand.point, c, exact, center, radius):
+            return None
+        ref = self.ab.reference(i, cell)
+        ref_f = np.array([float(x) for x in ref])
+        target = ref if _inside_ball(ref_f, c, ref, center, radius) else exact
+        lo, hi = self.ab.cells[i].box(cell)
+        return Choice(cell, target, lo, hi, lo_f, hi_f)
+
+    def _safe(self, i: int, cand: Candidate, chosen: dict[int, Choice]) -> str:
+        """'' when the transition to ``cand``'s cell is provably safe, else why it is not.
+
+        Each test runs in binary64 first and exactly where that is not clear by 1e-9.
+        """
+        cell, lo_f, hi_f = _located(cand)
         rho = self.rho[i]
-        for k, obstacle in enumerate(self.task.obstacles):
-            if not clear_of(choice.lo, choice.hi, obstacle, rho):
+        rho_f = float(rho)
+        exact: tuple[Point, Point] | None = None
+
+        def box() -> tuple[Point, Point]:
+            nonlocal exact
+            if exact is None:
+                exact = self.ab.cells[i].box(cell)
+            return exact
+
+        scale = float(np.max(np.abs(hi_f))) + float(np.max(hi_f - lo_f))
+        for k, (obstacle, (o_lo, o_hi, o_r)) in enumerate(
+            zip(self.task.obstacles, self._obstacles, strict=True)
+        ):
+            quick = _quick(_gap(lo_f, hi_f, o_lo, o_hi), o_r + rho_f, scale)
+            if quick is None:
+                quick = clear_of(*box(), obstacle, rho)
+            if not quick:
                 return f"obstacles[{k}]"
         for j in self.neighbours[i]:
             other = chosen.get(j)
             if other is None:
                 continue
             need = self.task.separation + rho + self.rho[j]
-            if not boxes_apart(choice.lo, choice.hi, other.lo, other.hi, need):
+            quick = _quick(_gap(lo_f, hi_f, other.lo_f, other.hi_f), float(need), scale)
+            if quick is None:
+                quick = boxes_apart(*box(), other.lo, other.hi, need)
+            if not quick:
                 return f"neighbour {self.names[j]}"
         return ""
 
@@ -233,25 +327,33 @@ class StepPlanner:
             failed = -1
             for i in order:
                 pick = None
-                for rank, cand in enumerate(options[i]):
-                    reason = self._safe(i, cand.choice, chosen)
-                    if not reason:
-                        pick = cand.choice
-                        break
-                    if rank == 0:
+                tried: set[Cell] = set()
+                first = True
+                for cand in options[i]:
+                    if not self.locate(i, cand) or cand.cell in tried:
+                        continue
+                    assert cand.cell is not None  # noqa: S101 - located
+                    tried.add(cand.cell)
+                    reason = self._safe(i, cand, chosen)
+                    if first:
                         self.refused[i] = reason
+                        first = False
+                    if not reason:
+                        pick = self._choice(i, cand, *balls[i])
+                        if pick is not None:
+                            break
                 if pick is None:
                     failed = i
                     break
-                if options[i] and pick == options[i][0].choice:
-                    self.refused[i] = ""
                 chosen[i] = pick
             if failed < 0:
                 return [chosen[i] for i in range(count)], ""
-            reasons = sorted({self._safe(failed, c.choice, chosen) for c in options[failed]} - {""})
+            located = [c for c in options[failed] if self.locate(failed, c)]
+            reasons = sorted({self._safe(failed, c, chosen) for c in located} - {""})
+            cells = len({c.cell for c in located})
             why = (
                 f"agent {self.names[failed]} has no provably safe successor among "
-                f"{len(options[failed])} sampled cells of its post set (too close to "
+                f"{cells} sampled cells of its post set (too close to "
                 f"{', '.join(reasons) or 'nothing: no cell was sampled'})"
             )
             order.remove(failed)

@@ -1,5 +1,6 @@
-# 100 agents on a 10 x 10 lattice, each weakly coupled to its lattice neighbours (task
-# example:lattice100 moves them through a channel); f_i = 0.02 sum_j (x_j - x_i), spacing 1.
+# 100 agents on a 10 x 10 lattice (spacing 1), each weakly drawn towards the next one along
+# a snake through the rows (task example:lattice100 moves them through a channel);
+# f_i = 0.02 (x_next - x_i).
 name: lattice100
 state: [x, y]
 horizon: {T: 1.0, tau: 0.2}
@@ -7,103 +8,103 @@ design: {lambda: 0.8}
 coupling:
   pair: ["0.02*(x_j - x)", "0.02*(y_j - y)"]
 agents:
-  - {name: p00, x0: [0, 0], v_max: 1.0, neighbors: [p10, p01]}
-  - {name: p01, x0: [0, 1], v_max: 1.0, neighbors: [p11, p00, p02]}
-  - {name: p02, x0: [0, 2], v_max: 1.0, neighbors: [p12, p01, p03]}
-  - {name: p03, x0: [0, 3], v_max: 1.0, neighbors: [p13, p02, p04]}
-  - {name: p04, x0: [0, 4], v_max: 1.0, neighbors: [p14, p03, p05]}
-  - {name: p05, x0: [0, 5], v_max: 1.0, neighbors: [p15, p04, p06]}
-  - {name: p06, x0: [0, 6], v_max: 1.0, neighbors: [p16, p05, p07]}
-  - {name: p07, x0: [0, 7], v_max: 1.0, neighbors: [p17, p06, p08]}
-  - {name: p08, x0: [0, 8], v_max: 1.0, neighbors: [p18, p07, p09]}
-  - {name: p09, x0: [0, 9], v_max: 1.0, neighbors: [p19, p08]}
-  - {name: p10, x0: [1, 0], v_max: 1.0, neighbors: [p00, p20, p11]}
-  - {name: p11, x0: [1, 1], v_max: 1.0, neighbors: [p01, p21, p10, p12]}
-  - {name: p12, x0: [1, 2], v_max: 1.0, neighbors: [p02, p22, p11, p13]}
-  - {name: p13, x0: [1, 3], v_max: 1.0, neighbors: [p03, p23, p12, p14]}
-  - {name: p14, x0: [1, 4], v_max: 1.0, neighbors: [p04, p24, p13, p15]}
-  - {name: p15, x0: [1, 5], v_max: 1.0, neighbors: [p05, p25, p14, p16]}
-  - {name: p16, x0: [1, 6], v_max: 1.0, neighbors: [p06, p26, p15, p17]}
-  - {name: p17, x0: [1, 7], v_max: 1.0, neighbors: [p07, p27, p16, p18]}
-  - {name: p18, x0: [1, 8], v_max: 1.0, neighbors: [p08, p28, p17, p19]}
-  - {name: p19, x0: [1, 9], v_max: 1.0, neighbors: [p09, p29, p18]}
-  - {name: p20, x0: [2, 0], v_max: 1.0, neighbors: [p10, p30, p21]}
-  - {name: p21, x0: [2, 1], v_max: 1.0, neighbors: [p11, p31, p20, p22]}
-  - {name: p22, x0: [2, 2], v_max: 1.0, neighbors: [p12, p32, p21, p23]}
-  - {name: p23, x0: [2, 3], v_max: 1.0, neighbors: [p13, p33, p22, p24]}
-  - {name: p24, x0: [2, 4], v_max: 1.0, neighbors: [p14, p34, p23, p25]}
-  - {name: p25, x0: [2, 5], v_max: 1.0, neighbors: [p15, p35, p24, p26]}
-  - {name: p26, x0: [2, 6], v_max: 1.0, neighbors: [p16, p36, p25, p27]}
-  - {name: p27, x0: [2, 7], v_max: 1.0, neighbors: [p17, p37, p26, p28]}
-  - {name: p28, x0: [2, 8], v_max: 1.0, neighbors: [p18, p38, p27, p29]}
-  - {name: p29, x0: [2, 9], v_max: 1.0, neighbors: [p19, p39, p28]}
-  - {name: p30, x0: [3, 0], v_max: 1.0, neighbors: [p20, p40, p31]}
-  - {name: p31, x0: [3, 1], v_max: 1.0, neighbors: [p21, p41, p30, p32]}
-  - {name: p32, x0: [3, 2], v_max: 1.0, neighbors: [p22, p42, p31, p33]}
-  - {name: p33, x0: [3, 3], v_max: 1.0, neighbors: [p23, p43, p32, p34]}
-  - {name: p34, x0: [3, 4], v_max: 1.0, neighbors: [p24, p44, p33, p35]}
-  - {name: p35, x0: [3, 5], v_max: 1.0, neighbors: [p25, p45, p34, p36]}
-  - {name: p36, x0: [3, 6], v_max: 1.0, neighbors: [p26, p46, p35, p37]}
-  - {name: p37, x0: [3, 7], v_max: 1.0, neighbors: [p27, p47, p36, p38]}
-  - {name: p38, x0: [3, 8], v_max: 1.0, neighbors: [p28, p48, p37, p39]}
-  - {name: p39, x0: [3, 9], v_max: 1.0, neighbors: [p29, p49, p38]}
-  - {name: p40, x0: [4, 0], v_max: 1.0, neighbors: [p30, p50, p41]}
-  - {name: p41, x0: [4, 1], v_max: 1.0, neighbors: [p31, p51, p40, p42]}
-  - {name: p42, x0: [4, 2], v_max: 1.0, neighbors: [p32, p52, p41, p43]}
-  - {name: p43, x0: [4, 3], v_max: 1.0, neighbors: [p33, p53, p42, p44]}
-  - {name: p44, x0: [4, 4], v_max: 1.0, neighbors: [p34, p54, p43, p45]}
-  - {name: p45, x0: [4, 5], v_max: 1.0, neighbors: [p35, p55, p44, p46]}
-  - {name: p46, x0: [4, 6], v_max: 1.0, neighbors: [p36, p56, p45, p47]}
-  - {name: p47, x0: [4, 7], v_max: 1.0, neighbors: [p37, p57, p46, p48]}
-  - {name: p48, x0: [4, 8], v_max: 1.0, neighbors: [p38, p58, p47, p49]}
-  - {name: p49, x0: [4, 9], v_max: 1.0, neighbors: [p39, p59, p48]}
-  - {name: p50, x0: [5, 0], v_max: 1.0, neighbors: [p40, p60, p51]}
-  - {name: p51, x0: [5, 1], v_max: 1.0, neighbors: [p41, p61, p50, p52]}
-  - {name: p52, x0: [5, 2], v_max: 1.0, neighbors: [p42, p62, p51, p53]}
-  - {name: p53, x0: [5, 3], v_max: 1.0, neighbors: [p43, p63, p52, p54]}
-  - {name: p54, x0: [5, 4], v_max: 1.0, neighbors: [p44, p64, p53, p55]}
-  - {name: p55, x0: [5, 5], v_max: 1.0, neighbors: [p45, p65, p54, p56]}
-  - {name: p56, x0: [5, 6], v_max: 1.0, neighbors: [p46, p66, p55, p57]}
-  - {name: p57, x0: [5, 7], v_max: 1.0, neighbors: [p47, p67, p56, p58]}
-  - {name: p58, x0: [5, 8], v_max: 1.0, neighbors: [p48, p68, p57, p59]}
-  - {name: p59, x0: [5, 9], v_max: 1.0, neighbors: [p49, p69, p58]}
-  - {name: p60, x0: [6, 0], v_max: 1.0, neighbors: [p50, p70, p61]}
-  - {name: p61, x0: [6, 1], v_max: 1.0, neighbors: [p51, p71, p60, p62]}
-  - {name: p62, x0: [6, 2], v_max: 1.0, neighbors: [p52, p72, p61, p63]}
-  - {name: p63, x0: [6, 3], v_max: 1.0, neighbors: [p53, p73, p62, p64]}
-  - {name: p64, x0: [6, 4], v_max: 1.0, neighbors: [p54, p74, p63, p65]}
-  - {name: p65, x0: [6, 5], v_max: 1.0, neighbors: [p55, p75, p64, p66]}
-  - {name: p66, x0: [6, 6], v_max: 1.0, neighbors: [p56, p76, p65, p67]}
-  - {name: p67, x0: [6, 7], v_max: 1.0, neighbors: [p57, p77, p66, p68]}
-  - {name: p68, x0: [6, 8], v_max: 1.0, neighbors: [p58, p78, p67, p69]}
-  - {name: p69, x0: [6, 9], v_max: 1.0, neighbors: [p59, p79, p68]}
-  - {name: p70, x0: [7, 0], v_max: 1.0, neighbors: [p60, p80, p71]}
-  - {name: p71, x0: [7, 1], v_max: 1.0, neighbors: [p61, p81, p70, p72]}
-  - {name: p72, x0: [7, 2], v_max: 1.0, neighbors: [p62, p82, p71, p73]}
-  - {name: p73, x0: [7, 3], v_max: 1.0, neighbors: [p63, p83, p72, p74]}
-  - {name: p74, x0: [7, 4], v_max: 1.0, neighbors: [p64, p84, p73, p75]}
-  - {name: p75, x0: [7, 5], v_max: 1.0, neighbors: [p65, p85, p74, p76]}
-  - {name: p76, x0: [7, 6], v_max: 1.0, neighbors: [p66, p86, p75, p77]}
-  - {name: p77, x0: [7, 7], v_max: 1.0, neighbors: [p67, p87, p76, p78]}
-  - {name: p78, x0: [7, 8], v_max: 1.0, neighbors: [p68, p88, p77, p79]}
-  - {name: p79, x0: [7, 9], v_max: 1.0, neighbors: [p69, p89, p78]}
-  - {name: p80, x0: [8, 0], v_max: 1.0, neighbors: [p70, p90, p81]}
-  - {name: p81, x0: [8, 1], v_max: 1.0, neighbors: [p71, p91, p80, p82]}
-  - {name: p82, x0: [8, 2], v_max: 1.0, neighbors: [p72, p92, p81, p83]}
-  - {name: p83, x0: [8, 3], v_max: 1.0, neighbors: [p73, p93, p82, p84]}
-  - {name: p84, x0: [8, 4], v_max: 1.0, neighbors: [p74, p94, p83, p85]}
-  - {name: p85, x0: [8, 5], v_max: 1.0, neighbors: [p75, p95, p84, p86]}
-  - {name: p86, x0: [8, 6], v_max: 1.0, neighbors: [p76, p96, p85, p87]}
-  - {name: p87, x0: [8, 7], v_max: 1.0, neighbors: [p77, p97, p86, p88]}
-  - {name: p88, x0: [8, 8], v_max: 1.0, neighbors: [p78, p98, p87, p89]}
-  - {name: p89, x0: [8, 9], v_max: 1.0, neighbors: [p79, p99, p88]}
-  - {name: p90, x0: [9, 0], v_max: 1.0, neighbors: [p80, p91]}
-  - {name: p91, x0: [9, 1], v_max: 1.0, neighbors: [p81, p90, p92]}
-  - {name: p92, x0: [9, 2], v_max: 1.0, neighbors: [p82, p91, p93]}
-  - {name: p93, x0: [9, 3], v_max: 1.0, neighbors: [p83, p92, p94]}
-  - {name: p94, x0: [9, 4], v_max: 1.0, neighbors: [p84, p93, p95]}
-  - {name: p95, x0: [9, 5], v_max: 1.0, neighbors: [p85, p94, p96]}
-  - {name: p96, x0: [9, 6], v_max: 1.0, neighbors: [p86, p95, p97]}
-  - {name: p97, x0: [9, 7], v_max: 1.0, neighbors: [p87, p96, p98]}
-  - {name: p98, x0: [9, 8], v_max: 1.0, neighbors: [p88, p97, p99]}
-  - {name: p99, x0: [9, 9], v_max: 1.0, neighbors: [p89, p98]}
+  - {name: p00, x0: [0, 0], v_max: 1.0, neighbors: [p10]}
+  - {name: p01, x0: [0, 1], v_max: 1.0, neighbors: [p02]}
+  - {name: p02, x0: [0, 2], v_max: 1.0, neighbors: [p12]}
+  - {name: p03, x0: [0, 3], v_max: 1.0, neighbors: [p04]}
+  - {name: p04, x0: [0, 4], v_max: 1.0, neighbors: [p14]}
+  - {name: p05, x0: [0, 5], v_max: 1.0, neighbors: [p06]}
+  - {name: p06, x0: [0, 6], v_max: 1.0, neighbors: [p16]}
+  - {name: p07, x0: [0, 7], v_max: 1.0, neighbors: [p08]}
+  - {name: p08, x0: [0, 8], v_max: 1.0, neighbors: [p18]}
+  - {name: p09, x0: [0, 9], v_max: 1.0, neighbors: [p19]}
+  - {name: p10, x0: [1, 0], v_max: 1.0, neighbors: [p20]}
+  - {name: p11, x0: [1, 1], v_max: 1.0, neighbors: [p01]}
+  - {name: p12, x0: [1, 2], v_max: 1.0, neighbors: [p22]}
+  - {name: p13, x0: [1, 3], v_max: 1.0, neighbors: [p03]}
+  - {name: p14, x0: [1, 4], v_max: 1.0, neighbors: [p24]}
+  - {name: p15, x0: [1, 5], v_max: 1.0, neighbors: [p05]}
+  - {name: p16, x0: [1, 6], v_max: 1.0, neighbors: [p26]}
+  - {name: p17, x0: [1, 7], v_max: 1.0, neighbors: [p07]}
+  - {name: p18, x0: [1, 8], v_max: 1.0, neighbors: [p28]}
+  - {name: p19, x0: [1, 9], v_max: 1.0, neighbors: [p09]}
+  - {name: p20, x0: [2, 0], v_max: 1.0, neighbors: [p30]}
+  - {name: p21, x0: [2, 1], v_max: 1.0, neighbors: [p11]}
+  - {name: p22, x0: [2, 2], v_max: 1.0, neighbors: [p32]}
+  - {name: p23, x0: [2, 3], v_max: 1.0, neighbors: [p13]}
+  - {name: p24, x0: [2, 4], v_max: 1.0, neighbors: [p34]}
+  - {name: p25, x0: [2, 5], v_max: 1.0, neighbors: [p15]}
+  - {name: p26, x0: [2, 6], v_max: 1.0, neighbors: [p36]}
+  - {name: p27, x0: [2, 7], v_max: 1.0, neighbors: [p17]}
+  - {name: p28, x0: [2, 8], v_max: 1.0, neighbors: [p38]}
+  - {name: p29, x0: [2, 9], v_max: 1.0, neighbors: [p19]}
+  - {name: p30, x0: [3, 0], v_max: 1.0, neighbors: [p40]}
+  - {name: p31, x0: [3, 1], v_max: 1.0, neighbors: [p21]}
+  - {name: p32, x0: [3, 2], v_max: 1.0, neighbors: [p42]}
+  - {name: p33, x0: [3, 3], v_max: 1.0, neighbors: [p23]}
+  - {name: p34, x0: [3, 4], v_max: 1.0, neighbors: [p44]}
+  - {name: p35, x0: [3, 5], v_max: 1.0, neighbors: [p25]}
+  - {name: p36, x0: [3, 6], v_max: 1.0, neighbors: [p46]}
+  - {name: p37, x0: [3, 7], v_max: 1.0, neighbors: [p27]}
+  - {name: p38, x0: [3, 8], v_max: 1.0, neighbors: [p48]}
+  - {name: p39, x0: [3, 9], v_max: 1.0, neighbors: [p29]}
+  - {name: p40, x0: [4, 0], v_max: 1.0, neighbors: [p50]}
+  - {name: p41, x0: [4, 1], v_max: 1.0, neighbors: [p31]}
+  - {name: p42, x0: [4, 2], v_max: 1.0, neighbors: [p52]}
+  - {name: p43, x0: [4, 3], v_max: 1.0, neighbors: [p33]}
+  - {name: p44, x0: [4, 4], v_max: 1.0, neighbors: [p54]}
+  - {name: p45, x0: [4, 5], v_max: 1.0, neighbors: [p35]}
+  - {name: p46, x0: [4, 6], v_max: 1.0, neighbors: [p56]}
+  - {name: p47, x0: [4, 7], v_max: 1.0, neighbors: [p37]}
+  - {name: p48, x0: [4, 8], v_max: 1.0, neighbors: [p58]}
+  - {name: p49, x0: [4, 9], v_max: 1.0, neighbors: [p39]}
+  - {name: p50, x0: [5, 0], v_max: 1.0, neighbors: [p60]}
+  - {name: p51, x0: [5, 1], v_max: 1.0, neighbors: [p41]}
+  - {name: p52, x0: [5, 2], v_max: 1.0, neighbors: [p62]}
+  - {name: p53, x0: [5, 3], v_max: 1.0, neighbors: [p43]}
+  - {name: p54, x0: [5, 4], v_max: 1.0, neighbors: [p64]}
+  - {name: p55, x0: [5, 5], v_max: 1.0, neighbors: [p45]}
+  - {name: p56, x0: [5, 6], v_max: 1.0, neighbors: [p66]}
+  - {name: p57, x0: [5, 7], v_max: 1.0, neighbors: [p47]}
+  - {name: p58, x0: [5, 8], v_max: 1.0, neighbors: [p68]}
+  - {name: p59, x0: [5, 9], v_max: 1.0, neighbors: [p49]}
+  - {name: p60, x0: [6, 0], v_max: 1.0, neighbors: [p70]}
+  - {name: p61, x0: [6, 1], v_max: 1.0, neighbors: [p51]}
+  - {name: p62, x0: [6, 2], v_max: 1.0, neighbors: [p72]}
+  - {name: p63, x0: [6, 3], v_max: 1.0, neighbors: [p53]}
+  - {name: p64, x0: [6, 4], v_max: 1.0, neighbors: [p74]}
+  - {name: p65, x0: [6, 5], v_max: 1.0, neighbors: [p55]}
+  - {name: p66, x0: [6, 6], v_max: 1.0, neighbors: [p76]}
+  - {name: p67, x0: [6, 7], v_max: 1.0, neighbors: [p57]}
+  - {name: p68, x0: [6, 8], v_max: 1.0, neighbors: [p78]}
+  - {name: p69, x0: [6, 9], v_max: 1.0, neighbors: [p59]}
+  - {name: p70, x0: [7, 0], v_max: 1.0, neighbors: [p80]}
+  - {name: p71, x0: [7, 1], v_max: 1.0, neighbors: [p61]}
+  - {name: p72, x0: [7, 2], v_max: 1.0, neighbors: [p82]}
+  - {name: p73, x0: [7, 3], v_max: 1.0, neighbors: [p63]}
+  - {name: p74, x0: [7, 4], v_max: 1.0, neighbors: [p84]}
+  - {name: p75, x0: [7, 5], v_max: 1.0, neighbors: [p65]}
+  - {name: p76, x0: [7, 6], v_max: 1.0, neighbors: [p86]}
+  - {name: p77, x0: [7, 7], v_max: 1.0, neighbors: [p67]}
+  - {name: p78, x0: [7, 8], v_max: 1.0, neighbors: [p88]}
+  - {name: p79, x0: [7, 9], v_max: 1.0, neighbors: [p69]}
+  - {name: p80, x0: [8, 0], v_max: 1.0, neighbors: [p90]}
+  - {name: p81, x0: [8, 1], v_max: 1.0, neighbors: [p71]}
+  - {name: p82, x0: [8, 2], v_max: 1.0, neighbors: [p92]}
+  - {name: p83, x0: [8, 3], v_max: 1.0, neighbors: [p73]}
+  - {name: p84, x0: [8, 4], v_max: 1.0, neighbors: [p94]}
+  - {name: p85, x0: [8, 5], v_max: 1.0, neighbors: [p75]}
+  - {name: p86, x0: [8, 6], v_max: 1.0, neighbors: [p96]}
+  - {name: p87, x0: [8, 7], v_max: 1.0, neighbors: [p77]}
+  - {name: p88, x0: [8, 8], v_max: 1.0, neighbors: [p98]}
+  - {name: p89, x0: [8, 9], v_max: 1.0, neighbors: [p79]}
+  - {name: p90, x0: [9, 0], v_max: 1.0, neighbors: [p91]}
+  - {name: p91, x0: [9, 1], v_max: 1.0, neighbors: [p81]}
+  - {name: p92, x0: [9, 2], v_max: 1.0, neighbors: [p93]}
+  - {name: p93, x0: [9, 3], v_max: 1.0, neighbors: [p83]}
+  - {name: p94, x0: [9, 4], v_max: 1.0, neighbors: [p95]}
+  - {name: p95, x0: [9, 5], v_max: 1.0, neighbors: [p85]}
+  - {name: p96, x0: [9, 6], v_max: 1.0, neighbors: [p97]}
+  - {name: p97, x0: [9, 7], v_max: 1.0, neighbors: [p87]}
+  - {name: p98, x0: [9, 8], v_max: 1.0, neighbors: [p99]}
+  - {name: p99, x0: [9, 9], v_max: 1.0, neighbors: [p89]}
