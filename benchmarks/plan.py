@@ -36,7 +36,9 @@ def _cases() -> list[tuple[str, str, str]]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", nargs="*", default=None, help="only these tasks")
-    parser.add_argument("--steps", type=int, default=1, help="reach steps per horizon")
+    parser.add_argument(
+        "--steps", type=int, default=None, help="reach steps per horizon (default: chosen)"
+    )
     args = parser.parse_args()
     failed = []
     print(

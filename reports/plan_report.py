@@ -59,13 +59,12 @@ def _workspace(ax: Axes, result: PlanResult, axes: tuple[int, int], upto: int | 
     net = result.network
     names = list(net.names)
     state = net.state
-    colours = plt.get_cmap("tab10" if len(names) <= 10 else "turbo")
     for o in result.task.obstacles:
         _draw_region(ax, o, axes, facecolor="0.55", edgecolor="0.3", lw=0.8)
     a, b = axes
     many = len(names) > 20
     for i, name in enumerate(names):
-        colour = colours(i % 10) if len(names) <= 10 else colours(i / max(1, len(names) - 1))
+        colour = line_colour(result, i)
         goal = result.task.goals.get(name)
         if goal is not None:
             _draw_region(ax, goal, axes, facecolor="none", edgecolor=colour, lw=1.0, ls="--")
@@ -110,21 +109,54 @@ def plan_figure(result: PlanResult, path: Path) -> Path:
 
 
 def plan_animation(result: PlanResult, path: Path) -> Path:
-    """plan.gif: the workspace step by step (matplotlib's Pillow writer)."""
-    axes = _axes_pairs(result.network.n)[0]
+    """plan.gif: the workspace step by step (matplotlib's Pillow writer).
+
+    The obstacles, goals and axes are drawn once; each frame only moves every agent's line
+    and marker and adds the cells of the steps since the last frame.
+    """
+    a, b = _axes_pairs(result.network.n)[0]
+    names = list(result.network.names)
     total = max((len(c) for c in result.cells), default=0)
     fig, ax = plt.subplots(figsize=(5.5, 5))
-    frames = list(range(1, total + 1, max(1, total // 120)))
+    _workspace(ax, result, (a, b), None)  # sets the limits; the moving parts are redrawn
+    for artist in [*ax.lines, *ax.texts]:
+        artist.remove()
+    for patch in list(ax.patches)[len(result.task.obstacles) + len(result.task.goals) :]:
+        patch.remove()
+    colours = [line_colour(result, i) for i in range(len(names))]
+    lines = [ax.plot([], [], color=colours[i], lw=1.2)[0] for i in range(len(names))]
+    dots = [ax.plot([], [], "o", color=colours[i], ms=4)[0] for i in range(len(names))]
+    title = ax.set_title("", fontsize=9)
+    frames = list(range(1, total + 1, max(1, total // 60)))
+    shown = [0]
 
-    def draw(k: int) -> None:
-        ax.clear()
-        _workspace(ax, result, axes, k)
-        ax.set_title(f"step {k} of {total}", fontsize=9)
+    def draw(k: int) -> list[object]:
+        for i in range(len(names)):
+            p = result.trajectories[i][: 1 + k * 10]
+            lines[i].set_data(p[:, a], p[:, b])
+            dots[i].set_data([p[-1, a]], [p[-1, b]])
+            if len(names) <= 20:
+                for lo, hi in result.cells[i][shown[0] : k]:
+                    ax.add_patch(
+                        Rectangle((lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b],
+                                  facecolor=colours[i], alpha=0.45, lw=0)
+                    )  # fmt: skip
+        shown[0] = k
+        title.set_text(f"{result.network.name}: step {k} of {total}")
+        return [*lines, *dots, title]
 
-    anim = FuncAnimation(fig, draw, frames=frames or [0])
-    anim.save(str(path), writer=PillowWriter(fps=8))
+    anim = FuncAnimation(fig, draw, frames=frames or [0])  # type: ignore[arg-type]
+    anim.save(str(path), writer=PillowWriter(fps=6), dpi=80)
     plt.close(fig)
     return path
+
+
+def line_colour(result: PlanResult, i: int) -> object:
+    """Agent i's colour in every figure of the plan."""
+    count = len(result.network)
+    if count <= 10:
+        return plt.get_cmap("tab10")(i % 10)
+    return plt.get_cmap("turbo")(i / max(1, count - 1))
 
 
 def plan_document(result: PlanResult, figure: str | None) -> Document:
