@@ -187,9 +187,16 @@ def plan_document(result: PlanResult, figure: str | None) -> Document:
         f"At most {task.horizons} horizons."
     )
     if figure:
+        projected = (
+            " In three dimensions each panel is a projection onto two axes: an obstacle "
+            "with a hole looks solid along the hole's axis, and agents above one another "
+            "share a point."
+            if net.n == 3
+            else ""
+        )
         doc.add(Figure(figure, "The workspace: each agent's executed trajectory (o start, "
                        "square end) and the cells of its plan; dashed circles and boxes are "
-                       "the goals, grey regions the obstacles."))  # fmt: skip
+                       "the goals, grey regions the obstacles." + projected))  # fmt: skip
     doc.heading(1, "Horizons")
     rows = []
     for h in result.horizons:

@@ -43,6 +43,9 @@ __all__ = ["HorizonRecord", "PlanResult", "StepRecord", "Violation", "plan"]
 #: Nodes per step at which the executed trajectories are checked.
 NODES = 100
 
+#: Horizons in a row without any agent coming closer to its goal before the plan stops.
+STALLED_HORIZONS = 3
+
 #: Validated integration steps of each reference trajectory's enclosure.
 ENCLOSURE_STEPS = 16
 
@@ -297,6 +300,9 @@ def plan(
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
     fields: dict[str, DistanceField] | None = None
+    detours: dict[str, DistanceField] = {}
+    idle = 0
+    inflate = 0.0
     current = network
     states = starts.copy()
     clock = 0.0
@@ -353,7 +359,8 @@ def plan(
                         f"{inflate:.3g} (its clearance)."
                     )
             horizon.seconds["plan"] += time.perf_counter() - t0
-        planner = StepPlanner(ab, task, fields, rho, pairs)
+        steering = {**fields, **detours}
+        planner = StepPlanner(ab, task, steering, rho, pairs)
         points = [tuple(Fraction(float(x)) for x in s) for s in states]
         why = planner.start_problem(points)
         if why:
@@ -363,24 +370,69 @@ def plan(
         states = done
         clock += len(horizon.steps) * float(ab.dt)
         progress = False
+        stalled = []
         for name, f in fields.items():
             i = network.index(name)
             value = float(f(states[i][None])[0])
-            if value < best[name] - 1e-9:
+            if value < best[name] - 1e-6:
                 progress = True
+                detours.pop(name, None)
+            elif value > 0:
+                stalled.append(i)
             best[name] = min(best[name], value)
         if report is not None:
             report(horizon, result)
         if result.violations or result.reached:
             break
-        if not progress:
+        idle = 0 if progress else idle + 1
+        if idle >= STALLED_HORIZONS:
             result.stuck = _stuck(planner, task, network, states, fields)
             break
+        t0 = time.perf_counter()
+        for i in stalled:
+            name = network.names[i]
+            detours[name] = _detour(task, name, i, planner, states, rho, ab, inflate, starts)
+        horizon.seconds["plan"] += time.perf_counter() - t0
         current = _moved(current, states)
     if not result.reached and not result.violations and not result.stuck:
         result.stuck = _stuck(planner, task, network, states, fields or {})
     result.seconds = time.perf_counter() - start
     return result
+
+
+def _detour(
+    task: Task,
+    name: str,
+    i: int,
+    planner: StepPlanner,
+    states: np.ndarray,
+    rho: list[Fraction],
+    ab: Abstraction,
+    inflate: float,
+    starts: np.ndarray,
+) -> DistanceField:
+    """The field of a stalled agent's goal around its neighbours too (steering only).
+
+    Each neighbour j is a ball around its current state of radius sep + rho_j + d_max(j)
+    (halved, then quartered, while the agent's own state is then blocked; the plain field
+    if it stays blocked), on top of the obstacles, all inflated as for the first field, so
+    the agent's next horizon steers around the neighbours that held it.
+    """
+    base = planner.fields[name]
+    for shrink in (1, 2, 4):
+        around = [
+            Region.ball(
+                tuple(Fraction(float(x)) for x in states[j]),
+                (task.separation + rho[j] + ab.d_max[j]) / shrink,
+            )
+            for j in planner.neighbours[i]
+        ]
+        obstacles = [*task.obstacles, *around]
+        field = distance_fields({name: task.goals[name]}, starts, obstacles, inflate)[name]
+        # The agent itself must not sit in a blocked part of the grid.
+        if np.isfinite(field(states[i][None])[0]):
+            return field
+    return base
 
 
 def _stuck(
