@@ -335,9 +335,9 @@ class StepPlanner:
                     assert cand.cell is not None  # noqa: S101 - located
                     tried.add(cand.cell)
                     reason = self._safe(i, cand, chosen)
-                    if first:
+                    if first and reason:
                         self.refused[i] = reason
-                        first = False
+                    first = False
                     if not reason:
                         pick = self._choice(i, cand, *balls[i])
                         if pick is not None:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
@@ -303,6 +303,7 @@ def plan(
     detours: dict[str, DistanceField] = {}
     idle = 0
     inflate = 0.0
+    refused: list[str] | None = None
     current = network
     states = starts.copy()
     clock = 0.0
@@ -361,6 +362,8 @@ def plan(
             horizon.seconds["plan"] += time.perf_counter() - t0
         steering = {**fields, **detours}
         planner = StepPlanner(ab, task, steering, rho, pairs)
+        if refused is not None:
+            planner.refused = refused  # why each agent was last held, across horizons
         points = [tuple(Fraction(float(x)) for x in s) for s in states]
         why = planner.start_problem(points)
         if why:
@@ -368,6 +371,7 @@ def plan(
         cells = [ab.cells[i].locate(points[i]) for i in range(N)]
         done = _execute_horizon(ab, task, planner, cells, states, horizon, result, pairs)
         states = done
+        refused = planner.refused
         clock += len(horizon.steps) * float(ab.dt)
         progress = False
         stalled = []
@@ -386,7 +390,7 @@ def plan(
             break
         idle = 0 if progress else idle + 1
         if idle >= STALLED_HORIZONS:
-            result.stuck = _stuck(planner, task, network, states, fields)
+            result.stuck = _stuck(planner, task, network, states, fields, horizon.arrived)
             break
         t0 = time.perf_counter()
         for i in stalled:
@@ -395,7 +399,14 @@ def plan(
         horizon.seconds["plan"] += time.perf_counter() - t0
         current = _moved(current, states)
     if not result.reached and not result.violations and not result.stuck:
-        result.stuck = _stuck(planner, task, network, states, fields or {})
+        result.stuck = _stuck(
+            planner,
+            task,
+            network,
+            states,
+            fields or {},
+            result.horizons[-1].arrived if result.horizons else [],
+        )
     result.seconds = time.perf_counter() - start
     return result
 
@@ -437,18 +448,24 @@ def _detour(
 
 def _stuck(
     planner: StepPlanner, task: Task, network: Network, states: np.ndarray,
-    fields: dict[str, DistanceField],
+    fields: dict[str, DistanceField], arrived: Sequence[str],
 ) -> list[str]:  # fmt: skip
     """One line per agent that has not reached its goal: where it is and what held it."""
     out = []
     for name, f in fields.items():
+        if name in arrived:
+            continue
         i = network.index(name)
         value = float(f(states[i][None])[0])
-        if value <= 0:
-            continue
+        goal = task.goals[name].describe()
+        where = (
+            f"is {value:.3g} from its goal ({goal})"
+            if value > 0
+            else f"is at its goal ({goal}) but its cell is not yet inside it"
+        )
         why = planner.refused[i]
         held = f"; its best successor came too close to {why}" if why else ""
-        out.append(f"{name} is {value:.3g} from its goal ({task.goals[name].describe()}){held}")
+        out.append(f"{name} {where}{held}")
     return out
 
 

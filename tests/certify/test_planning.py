@@ -196,3 +196,32 @@ def test_a_tampered_certificate_is_refused(swap4: dynamics.Network) -> None:
     task = task_from_mapping(_task(), swap4)
     with pytest.raises(PlanError, match="does not pass its check"):
         plan(swap4, task, None, SETTINGS, certificate=forged)
+
+
+def test_a_stalled_plan_names_the_agent_and_what_holds_it(tmp_path: Path) -> None:
+    # b2 has no goal, chooses first (it comes first in the spec) and so keeps its place;
+    # b1's goal is a small ball around b2, which b1 can never enter while keeping the
+    # separation: the plan stalls and says who holds b1.
+    spec = tmp_path / "pair.yaml"
+    spec.write_text(
+        "name: pair\nstate: [x, y]\nhorizon: {T: 1.0, tau: 0.2}\n"
+        "coupling:\n  pair: ['0.001*(x_j - x)', '0.001*(y_j - y)']\n"
+        "agents:\n"
+        "  - {name: b2, x0: [0, 0], v_max: 1.0, neighbors: [b1]}\n"
+        "  - {name: b1, x0: [-2, 0], v_max: 1.0, neighbors: [b2]}\n",
+        "utf-8",
+    )
+    network = dynamics.load_network(spec)
+    data = {
+        "network": "pair",
+        "goals": {"b1": {"center": [0, 0], "radius": 0.2}},
+        "separation": 0.5,
+        "horizons": 8,
+    }
+    result = plan(network, task_from_mapping(data, network), None, SETTINGS)
+    assert not result.ok
+    assert not result.violations
+    assert len(result.horizons) < 8  # stopped for want of progress, not by the horizon count
+    assert len(result.stuck) == 1
+    assert result.stuck[0].startswith("b1 is ")
+    assert "neighbour b2" in result.stuck[0]
