@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from certify.planning.task import Region
@@ -90,7 +90,7 @@ class Workspace:
         """Coordinates of every node (row-major over ``shape``)."""
         return self._nodes(self.lo, self.h, self.shape)
 
-    def graph(self) -> coo_matrix:
+    def graph(self) -> csr_matrix:
         """The grid graph between free nodes (each neighbour offset in {-1, 0, 1}^n)."""
         idx = np.arange(int(np.prod(self.shape))).reshape(self.shape)
         rows, cols, weights = [], [], []
@@ -116,16 +116,18 @@ class Workspace:
                 np.full(int(keep.sum()), self.h * float(np.sqrt(sum(o * o for o in off))))
             )
         size = int(np.prod(self.shape))
-        return coo_matrix(
-            (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
-            shape=(size, size),
+        return csr_matrix(
+            coo_matrix(
+                (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+                shape=(size, size),
+            )
         )
 
 
 class DistanceField:
     """Shortest-path distance to ``goal`` on ``workspace`` (Euclidean beyond 3 dimensions)."""
 
-    def __init__(self, goal: Region, workspace: Workspace | None, graph: coo_matrix | None) -> None:
+    def __init__(self, goal: Region, workspace: Workspace | None, graph: csr_matrix | None) -> None:
         self.goal = goal
         self.workspace = workspace
         self.values: np.ndarray | None = None
@@ -137,7 +139,7 @@ class DistanceField:
             # A goal smaller than the grid: start from the free node nearest to it.
             d = np.where(workspace.free, _region_distance(nodes, goal), np.inf)
             inside = np.array([int(np.argmin(d))])
-        values = dijkstra(graph.tocsr(), directed=False, indices=inside, min_only=True)
+        values = dijkstra(graph, directed=False, indices=inside, min_only=True)
         self.values = np.asarray(values, dtype=float)
         self._offsets = np.array(list(itertools.product((0, 1), repeat=len(workspace.shape))))
 

@@ -29,6 +29,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import overload
 
 import numpy as np
 
@@ -88,6 +89,31 @@ class Candidate:
     cell: Cell | None = None
     lo_f: np.ndarray | None = None
     hi_f: np.ndarray | None = None
+
+
+class Candidates(Sequence[Candidate]):
+    """An agent's ranked sample points, made :class:`Candidate` objects only when read (a
+    step mostly reads the first one or two of about fifty)."""
+
+    def __init__(self, keys: list[tuple[float, ...]], points: np.ndarray) -> None:
+        self._keys, self._points = keys, points
+        self._made: dict[int, Candidate] = {}
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+    @overload
+    def __getitem__(self, k: int) -> Candidate: ...
+    @overload
+    def __getitem__(self, k: slice) -> list[Candidate]: ...
+    def __getitem__(self, k: int | slice) -> Candidate | list[Candidate]:
+        if isinstance(k, slice):
+            return [self[j] for j in range(*k.indices(len(self)))]
+        k = range(len(self))[k]
+        made = self._made.get(k)
+        if made is None:
+            made = self._made[k] = Candidate(self._keys[k], self._points[k])
+        return made
 
 
 def _located(cand: Candidate) -> tuple[Cell, np.ndarray, np.ndarray]:
@@ -223,7 +249,7 @@ class StepPlanner:
         )
         return quick if quick is not None else goal.contains_box(lo, hi)
 
-    def candidates(self, i: int, center: Point, radius: Fraction) -> list[Candidate]:
+    def candidates(self, i: int, center: Point, radius: Fraction) -> Candidates:
         """Agent i's sample points in B(center; radius), best first (a binary64 ranking).
 
         An agent with a goal ranks by (sample deep enough inside the goal that its cell is,
@@ -242,15 +268,13 @@ class StepPlanner:
         goal = self.goal[i]
         if field is None or goal is None:
             order = np.argsort(effort, kind="stable")
-            return [Candidate((float(effort[k]),), points[k]) for k in order]
+            return Candidates([(e,) for e in effort[order].tolist()], points[order])
         values = field(points)
         deep = _deep_inside(points, goal, float(self.ab.d_max[i]))
         arrived = np.where(deep, 0.0, 1.0)
         order = np.lexsort((effort, values, arrived))
-        return [
-            Candidate((float(arrived[k]), float(values[k]), float(effort[k])), points[k])
-            for k in order
-        ]
+        keys = [arrived[order].tolist(), values[order].tolist(), effort[order].tolist()]
+        return Candidates(list(zip(*keys, strict=True)), points[order])
 
     def locate(self, i: int, cand: Candidate) -> bool:
         """Find the candidate's cell and binary64 box; False outside the reach set."""
