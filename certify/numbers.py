@@ -24,6 +24,7 @@ __all__ = [
     "fraction_above",
     "next_down",
     "next_up",
+    "sqrt_above",
     "to_arb",
 ]
 
@@ -76,3 +77,13 @@ def next_up(x: np.ndarray) -> np.ndarray:
     """Each element's binary64 successor (outward rounding of an upper end)."""
     out: np.ndarray = np.nextafter(x, np.inf)
     return out
+
+
+def sqrt_above(q: Fraction, bits: int = 40) -> Fraction:
+    """A rational >= sqrt(q) within 2^-bits of it (q >= 0), exactly: with m = floor(q 4^bits),
+    (isqrt(m) + 1)^2 >= m + 1 > q 4^bits."""
+    if q <= 0:
+        return Fraction(0)
+    scale = 1 << bits
+    m = (q.numerator * scale * scale) // q.denominator
+    return Fraction(math.isqrt(m) + 1, scale)

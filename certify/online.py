@@ -5,7 +5,10 @@ from the agents' states at (k+1)T. ``run_online`` simulates that loop: it certif
 network, integrates the open-loop dynamics dx_i/dt = f_i + v_i under random admissible
 inputs (piecewise constant over each dt, |v_i| <= v_max(i), random directions), checks that
 every agent stayed inside its certified reach set, and starts the next horizon from the
-states reached (rounded to exact multiples of 10^-6, which become the next spec's x0).
+states reached: each is rounded to a multiple of 10^-6 (the next spec's x0), and the
+rounding's length, bounded above exactly, is the next horizon's ``x0_radius``, so the next
+certificate covers the state reached and not only its rounding. A first horizon started
+from measured states (:func:`dynamics.load_states`) carries their error radius the same way.
 
 Compiled work is shared between horizons: the interval programs of every canonical f_i
 (:mod:`certify.kernel.local_problem`) and the numeric f_i used for the plan are compiled once.
@@ -31,10 +34,13 @@ from certify.cluster import Executor
 from certify.design.conditions import exact_margin
 from certify.files import write_text_atomic
 from certify.format import certificate_json
+from certify.numbers import sqrt_above
 from certify.pipeline import certify_network
 from dynamics import Network
 
-__all__ = ["Horizon", "run_online"]
+__all__ = ["Horizon", "handed_over", "run_online"]
+
+F0 = Fraction(0)
 
 
 @dataclass(frozen=True)
@@ -65,13 +71,18 @@ class Horizon:
 
 
 def _plan(
-    network: Network, flows: AgentFlows, ell: int, rng: np.random.Generator, steps: int = 20
+    start: np.ndarray,
+    v_max: np.ndarray,
+    flows: AgentFlows,
+    T: float,
+    ell: int,
+    rng: np.random.Generator,
+    steps: int = 20,
 ) -> np.ndarray:
-    """States at T under a random admissible plan (RK4 with ``steps`` steps per dt)."""
-    N, n = len(network.agents), network.n
-    x = np.array([[float(v) for v in a.x0] for a in network.agents])[None]
-    v_max = np.array([float(a.v_max) for a in network.agents])
-    h = float(network.T) / ell / steps
+    """States at T from ``start`` under a random admissible plan (RK4, ``steps`` per dt)."""
+    N, n = start.shape
+    x = start[None]
+    h = T / ell / steps
     for _ in range(ell):
         u = rng.normal(size=(N, n))
         u /= np.linalg.norm(u, axis=1, keepdims=True)
@@ -86,12 +97,19 @@ def _plan(
     return out
 
 
-def _moved(network: Network, states: np.ndarray) -> Network:
-    agents = tuple(
-        dataclasses.replace(a, x0=tuple(Fraction(round(float(v) * 10**6), 10**6) for v in s))
-        for a, s in zip(network.agents, states, strict=True)
-    )
-    return dataclasses.replace(network, agents=agents)
+def handed_over(network: Network, states: np.ndarray) -> Network:
+    """The network started from ``states`` (binary64), rounded to multiples of 10^-6.
+
+    Each agent's x0 is its state rounded, and its ``x0_radius`` an exact upper bound of the
+    rounding's length, so the closed ball B(x0; x0_radius) contains the state itself.
+    """
+    agents = []
+    for a, s in zip(network.agents, states, strict=True):
+        exact = [Fraction(float(v)) for v in s]
+        x0 = tuple(Fraction(round(v * 10**6), 10**6) for v in exact)
+        radius = sqrt_above(sum(((v - c) ** 2 for v, c in zip(exact, x0, strict=True)), F0))
+        agents.append(dataclasses.replace(a, x0=x0, x0_radius=radius))
+    return dataclasses.replace(network, agents=tuple(agents))
 
 
 def run_online(
@@ -135,6 +153,8 @@ def run_online(
     flows = AgentFlows(plant)
     done: list[Horizon] = []
     current = network
+    states = np.array([[float(v) for v in a.x0] for a in network.agents])
+    v_max = np.array([float(a.v_max) for a in network.agents])
     for k in range(1, horizons + 1):
         start = time.perf_counter()
         run = certify_network(
@@ -149,7 +169,7 @@ def run_online(
         folder.mkdir(exist_ok=True)
         path = write_text_atomic(folder / "certificate.json", certificate_json(run.certificate))
         record = read_certificate(run.certificate)
-        states = _plan(current, flows, run.point.ell, rng)
+        states = _plan(states, v_max, flows, float(current.T), run.point.ell, rng)
         centers = np.array([[float(v) for v in a.x0] for a in current.agents])
         radii = np.array([float(a.reach.radius) for a in run.bounds.agents])
         ratio = float(np.max(np.linalg.norm(states - centers, axis=1) / radii))
@@ -174,5 +194,5 @@ def run_online(
         (out_dir / "summary.json").write_text(json.dumps(summary, indent=1) + "\n", "utf-8")
         if horizon.verdict != "certified" or ratio >= 1:
             break
-        current = _moved(current, states)
+        current = handed_over(current, states)
     return done

@@ -26,6 +26,7 @@ from dynamics.spec import (
     parse_spec_text,
     read_mapping,
 )
+from dynamics.states import load_states, measured_network
 from dynamics.symbols import neighbor_symbols, own_symbols
 
 __all__ = [
@@ -46,6 +47,8 @@ __all__ = [
     "expression_text",
     "format_exact",
     "load_network",
+    "load_states",
+    "measured_network",
     "neighbor_symbols",
     "network_from_mapping",
     "network_to_mapping",

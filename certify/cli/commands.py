@@ -44,8 +44,14 @@ if TYPE_CHECKING:  # the producer is imported only by the commands that run it
 __all__ = ["HANDLERS", "main", "main_exit"]
 
 
-def _load(spec: str) -> Network:
-    return load_network(spec)
+def _load(spec: str, states: str | None = None) -> Network:
+    """The spec's network; started from the measured states of ``states`` if given."""
+    network = load_network(spec)
+    if states is None:
+        return network
+    from dynamics import load_states
+
+    return load_states(states, network)
 
 
 @contextmanager
@@ -518,7 +524,7 @@ def _cmd_online(args: argparse.Namespace) -> int:
     from certify.online import Horizon, run_online
 
     _check_objective(args.objective)
-    network = _load(args.spec)
+    network = _load(args.spec, args.states)
     out = _output_folder(args.output)
     console = terminal()
     settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes, steps=args.steps)
@@ -543,11 +549,14 @@ def _cmd_online(args: argparse.Namespace) -> int:
             args.margin,
         )
     times = [h.seconds for h in done]
+    split = (
+        f", first {times[0]:.2f} s, later {sum(times[1:]) / (len(times) - 1):.2f} s on average"
+        if len(times) > 1
+        else ""
+    )
     console.print(
         f"{len(done)} horizon(s) of {network.name} ({len(network)} agents): "
-        f"{sum(times):.2f} s in total, first {times[0]:.2f} s, "
-        f"later {sum(times[1:]) / max(1, len(times) - 1):.2f} s on average; "
-        f"summary in {out / 'summary.json'}"
+        f"{sum(times):.2f} s in total{split}; summary in {out / 'summary.json'}"
     )
     ok = len(done) == args.horizons and all(h.verdict == "certified" for h in done)
     return ExitCode.OK if ok else ExitCode.NOT_CERTIFIED
@@ -561,7 +570,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from reports.plan_report import write_plan_report
 
     _check_objective(args.objective)
-    network = _load(args.spec)
+    network = _load(args.spec, args.states)
     task = load_task(args.task, network)
     out = _output_folder(args.output)
     certificate = _read_json(Path(args.certificate)) if args.certificate else None
@@ -586,13 +595,14 @@ def _cmd_plan(args: argparse.Namespace) -> int:
                 f"horizon {h.index}: t = {h.start:g}, T/{h.ell}, {len(h.steps)} steps, "
                 f"10^{h.log10_states:.1f} states, {len(h.arrived)}/{len(task.goals)} arrived | "
                 f"certify {s['certify']:.1f} s, check {s['check']:.1f} s, "
-                f"plan {s['plan']:.1f} s, execute {s['execute']:.1f} s"
+                f"plan {s['plan']:.1f} s, execute {s['execute']:.1f} s{_readiness(h)}"
             )
             bar.update(job, completed=h.index, description=f"horizon {h.index + 1}: certifying")
 
         result = plan(
             network, task, out, settings, args.objective, executor, args.margin, args.seed,
-            certificate, show, lambda run: _run_prover(run, executor),
+            certificate, show, lambda run: _run_prover(run, executor), args.pipeline,
+            args.realtime,
         )  # fmt: skip
     write_text_atomic(out / "plan.json", json.dumps(result.to_json(), indent=1) + "\n")
     written = write_plan_report(result, out, animate=args.animate)
@@ -601,12 +611,30 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             console.print(f"[red]violation[/red]: {v.text()}")
     for line in result.stuck:
         console.print(f"stuck: {line}")
+    later = [h.ready_early for h in result.horizons if h.ready_early is not None]
+    if later and (args.pipeline or args.realtime):
+        on_time = sum(1 for x in later if x >= 0)
+        console.print(
+            f"certificates ready before their horizon began: {on_time}/{len(later)} "
+            f"(earliest {max(later):+.2f} s, latest {min(later):+.2f} s"
+            f"{', wall-clock horizons' if args.realtime else ''})"
+        )
     shown = ", ".join(str(p) for p in [out / "plan.json", *written] if p.suffix)
     console.print(
         f"[bold]{result.verdict}[/bold]: {len(result.horizons)} horizon(s), "
         f"{result.seconds:.1f} s; wrote {shown}"
     )
     return ExitCode.OK if result.ok else ExitCode.NOT_CERTIFIED
+
+
+def _readiness(h: Any) -> str:
+    """', ready 1.2 s early (pipelined)' for a horizon's certificate; '' for the first."""
+    if h.ready_early is None:
+        return ""
+    how = " (pipelined)" if h.pipelined else ""
+    if h.ready_early >= 0:
+        return f", ready {h.ready_early:.2f} s early{how}"
+    return f", ready {-h.ready_early:.2f} s late{how}"
 
 
 def console_err() -> Any:

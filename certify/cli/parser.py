@@ -303,6 +303,27 @@ def _add_simulate(sub: Any, handlers: Mapping[str, Handler]) -> None:
     sim.set_defaults(run=handlers["simulate"])
 
 
+def _add_states(parser: Any) -> None:
+    """``--states FILE``: the first horizon starts from measured states."""
+    parser.add_argument(
+        "--states", default=None, metavar="FILE",
+        help="start from measured states with their error radius (YAML, JSON, TOML)",
+    )  # fmt: skip
+
+
+def _add_pipeline(parser: Any) -> None:
+    """``--pipeline``, ``--realtime`` of ``plan``."""
+    parser.add_argument(
+        "--pipeline", action="store_true",
+        help="certify the next horizon while the current one runs, from the cells the "
+        "current horizon's plan ends in",
+    )  # fmt: skip
+    parser.add_argument(
+        "--realtime", action="store_true",
+        help="let each horizon last its duration in wall-clock seconds",
+    )  # fmt: skip
+
+
 def _add_online(sub: Any, handlers: Mapping[str, Handler]) -> None:
     online = sub.add_parser(
         "online", help="re-certify over consecutive horizons along a simulated trajectory"
@@ -327,6 +348,7 @@ def _add_online(sub: Any, handlers: Mapping[str, Handler]) -> None:
         default=None,
         help="reach-set steps of every horizon (default: chosen per horizon)",
     )
+    _add_states(online)
     _add_margin(online)
     _add_cluster(online)
     online.set_defaults(run=handlers["online"])
@@ -361,6 +383,8 @@ def _add_plan(sub: Any, handlers: Mapping[str, Handler]) -> None:
         default=None,
         help="reach-set steps of every horizon (default: chosen per horizon)",
     )
+    _add_states(plan)
+    _add_pipeline(plan)
     _add_margin(plan)
     _add_cluster(plan)
     plan.set_defaults(run=handlers["plan"])

@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
@@ -23,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from certify.abstraction.cells import Cell
 from certify.abstraction.simulate import closed_loop
 from certify.abstraction.transition_system import Abstraction
 from certify.bounds.compute import BoundSettings
@@ -32,6 +34,7 @@ from certify.cluster import Executor
 from certify.errors import PlanError
 from certify.files import write_text_atomic
 from certify.format import certificate_json
+from certify.numbers import sqrt_above
 from certify.pipeline import certify_network
 from certify.planning.field import DistanceField, distance_fields
 from certify.planning.planner import Choice, StepPlanner
@@ -39,6 +42,8 @@ from certify.planning.task import Region, Task, neighbour_pairs
 from dynamics import Network
 
 __all__ = ["HorizonRecord", "PlanResult", "StepRecord", "Violation", "plan"]
+
+F0 = Fraction(0)
 
 #: Nodes per step at which the executed trajectories are checked.
 NODES = 100
@@ -101,6 +106,11 @@ class HorizonRecord:
     start: float = 0.0
     #: Whether the executed steps kept every promise (no violation).
     continuous_ok: bool = True
+    #: Whether the certificate was computed during the previous horizon (from its end cells).
+    pipelined: bool = False
+    #: Wall seconds by which the certificate was ready before the horizon began (negative:
+    #: late); None for the first horizon, certified before anything moves.
+    ready_early: float | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The horizon's entry of ``plan.json``."""
@@ -125,6 +135,8 @@ class HorizonRecord:
             },
             "arrived": self.arrived,
             "seconds": {k: round(v, 3) for k, v in self.seconds.items()},
+            "pipelined": self.pipelined,
+            "ready_early_s": None if self.ready_early is None else round(self.ready_early, 3),
         }
 
 
@@ -191,6 +203,29 @@ def _moved(network: Network, states: np.ndarray) -> Network:
     return dataclasses.replace(network, agents=agents)
 
 
+def _from_cells(network: Network, ab: Abstraction, cells: Sequence[Cell]) -> Network:
+    """The network started from the cells the plan ends in: x0 the cell's reference point,
+    ``x0_radius`` an exact upper bound of its distance to the farthest corner of the cell's
+    box, so B(x0; x0_radius) holds every state in the cell."""
+    agents = []
+    for i, (a, cell) in enumerate(zip(network.agents, cells, strict=True)):
+        ref = ab.reference(i, cell)
+        lo, hi = ab.cells[i].box(cell)
+        far2 = sum((max(r - a_, b_ - r) ** 2 for r, a_, b_ in zip(ref, lo, hi, strict=True)), F0)
+        agents.append(dataclasses.replace(a, x0=ref, x0_radius=sqrt_above(far2)))
+    return dataclasses.replace(network, agents=tuple(agents))
+
+
+def _in_start_ball(network: Network, states: np.ndarray) -> list[int]:
+    """The agents whose binary64 state is outside B(x0; x0_radius), decided exactly."""
+    out = []
+    for i, (a, s) in enumerate(zip(network.agents, states, strict=True)):
+        d2 = sum(((Fraction(float(v)) - c) ** 2 for v, c in zip(s, a.x0, strict=True)), F0)
+        if d2 > a.x0_radius**2:
+            out.append(i)
+    return out
+
+
 def _region_distance(p: np.ndarray, region: Region) -> np.ndarray:
     """Binary64 distance of points (..., n) to a region: only for the continuous check."""
     a = np.array([float(x) for x in region.a])
@@ -250,6 +285,8 @@ def plan(
     certificate: dict[str, Any] | None = None,
     report: Callable[[HorizonRecord, PlanResult], None] | None = None,
     prover: Callable[[Any], CoverProver | None] | None = None,
+    pipeline: bool = False,
+    realtime: bool = False,
 ) -> PlanResult:
     """Plan and execute ``task`` on ``network``, horizon after horizon; see the module doc.
 
@@ -271,6 +308,12 @@ def plan(
     prover
         ``prover(run)`` gives the cover prover of a run's own check (default: the covers its
         confirmation proved are not proved twice, the rest in this process).
+    pipeline
+        Certify (and check) horizon k + 1 while horizon k runs, from the cells its plan ends
+        in (each cell's reference point, with the cell inside ``x0_radius``).
+    realtime
+        Let each horizon last its duration in wall-clock seconds (the plant's time), so the
+        readiness of the next certificate is measured as a deployment would see it.
 
     Raises
     ------
@@ -280,6 +323,37 @@ def plan(
     NotCertifiableError
         When a horizon cannot be certified.
     """
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="next-horizon") as pool:
+        return _plan(
+            network, task, out_dir, settings, objective, executor, margin, seed,
+            certificate, report, prover, pool if pipeline else None, realtime,
+        )  # fmt: skip
+
+
+_Certified = tuple[dict[str, Any], Any, float, float, float]
+
+
+def _certify_at(*args: Any) -> _Certified:
+    """:func:`_certify`, and the wall-clock time at which its certificate was ready."""
+    out = _certify(*args)
+    return (*out, time.perf_counter())
+
+
+def _plan(
+    network: Network,
+    task: Task,
+    out_dir: Path | None,
+    settings: BoundSettings | None,
+    objective: str,
+    executor: Executor | None,
+    margin: Fraction | float,
+    seed: int,
+    certificate: dict[str, Any] | None,
+    report: Callable[[HorizonRecord, PlanResult], None] | None,
+    prover: Callable[[Any], CoverProver | None] | None,
+    pool: ThreadPoolExecutor | None,
+    realtime: bool,
+) -> PlanResult:
     start = time.perf_counter()
     pairs = neighbour_pairs(network)
     N = len(network)
@@ -308,11 +382,17 @@ def plan(
     states = starts.copy()
     clock = 0.0
     best = {name: float("inf") for name in task.goals}
+    pending: Future[_Certified] | None = None
+    began = time.perf_counter()  # wall clock at which the current horizon begins
     for k in range(1, task.horizons + 1):
-        cert, check, t_cert, t_check = _certify(
-            current, k, settings, objective, executor, margin,
-            certificate if k == 1 else None, prover,
-        )  # fmt: skip
+        if pending is None:
+            cert, check, t_cert, t_check, ready = _certify_at(
+                current, k, settings, objective, executor, margin,
+                certificate if k == 1 else None, prover,
+            )  # fmt: skip
+        else:
+            cert, check, t_cert, t_check, ready = pending.result()
+            pending = None
         if not check.ok:
             first = check.failures[0]
             raise PlanError(
@@ -339,6 +419,8 @@ def plan(
             start=clock,
         )
         horizon.seconds = {"certify": t_cert, "check": t_check, "plan": 0.0, "execute": 0.0}
+        horizon.pipelined = pool is not None and k > 1
+        horizon.ready_early = None if k == 1 else began - ready
         result.horizons.append(horizon)
         if not record.certified:
             raise PlanError(f"Horizon {k} is not certified (verdict {record.verdict}).")
@@ -369,8 +451,27 @@ def plan(
         if why:
             raise PlanError(f"Horizon {k}: {why}; no step from here is provably safe.")
         cells = [ab.cells[i].locate(points[i]) for i in range(N)]
-        done = _execute_horizon(ab, task, planner, cells, states, horizon, result, pairs)
-        states = done
+        steps = _plan_horizon(ab, planner, cells, horizon)
+        nxt = None
+        if pool is not None and not steps[-1].reached and k < task.horizons:
+            nxt = _from_cells(current, ab, [c.cell for c in steps[-1].choices])
+            pending = pool.submit(
+                _certify_at, nxt, k + 1, settings, objective, executor, margin, None, prover
+            )
+        t_run = time.perf_counter()
+        states = _execute_horizon(ab, task, steps, states, horizon, result, pairs)
+        if realtime:
+            # The plant's horizon lasts its duration of wall-clock time.
+            time.sleep(max(0.0, t_run + len(steps) * float(ab.dt) - time.perf_counter()))
+        began = time.perf_counter()
+        if nxt is not None and not result.violations:
+            for i in _in_start_ball(nxt, states):
+                result.violations.append(
+                    Violation(
+                        k, len(steps), network.names[i],
+                        "ended outside the next horizon's initial ball", 0.0, seed,
+                    )
+                )  # fmt: skip
         refused = planner.refused
         clock += len(horizon.steps) * float(ab.dt)
         progress = False
@@ -387,17 +488,19 @@ def plan(
         if report is not None:
             report(horizon, result)
         if result.violations or result.reached:
+            _drop(pending)
             break
         idle = 0 if progress else idle + 1
         if idle >= STALLED_HORIZONS:
             result.stuck = _stuck(planner, task, network, states, fields, horizon.arrived)
+            _drop(pending)
             break
         t0 = time.perf_counter()
         for i in stalled:
             name = network.names[i]
             detours[name] = _detour(task, name, i, planner, states, rho, ab, inflate, starts)
         horizon.seconds["plan"] += time.perf_counter() - t0
-        current = _moved(current, states)
+        current = nxt if nxt is not None else _moved(current, states)
     if not result.reached and not result.violations and not result.stuck:
         result.stuck = _stuck(
             planner,
@@ -469,23 +572,35 @@ def _stuck(
     return out
 
 
-def _execute_horizon(
-    ab: Abstraction,
-    task: Task,
-    planner: StepPlanner,
-    cells: list[Any],
-    states: np.ndarray,
-    horizon: HorizonRecord,
-    result: PlanResult,
-    pairs: list[tuple[int, int]],
-) -> np.ndarray:
-    """Plan and execute the horizon's steps (until every goal is reached); the end states."""
+def _drop(pending: Future[_Certified] | None) -> None:
+    """A next horizon that will not run: cancelled if it has not started (else it ends)."""
+    if pending is not None:
+        pending.cancel()
+
+
+@dataclass
+class _PlannedStep:
+    """One step of a horizon's discrete plan, before it is executed."""
+
+    choices: list[Choice]
+    references: list[tuple[Fraction, ...]]
+    lo: np.ndarray
+    hi: np.ndarray
+    arrived: list[str]
+    reached: bool
+
+
+def _plan_horizon(
+    ab: Abstraction, planner: StepPlanner, cells: list[Any], horizon: HorizonRecord
+) -> list[_PlannedStep]:
+    """The horizon's discrete plan (until every goal is reached): it depends on the cells
+    only, so it is fixed before anything moves and its end cells are known in advance."""
     N = len(cells)
     names = planner.names
     goals = [i for i in range(N) if planner.goal[i] is not None]
-    x = states.copy()
+    out: list[_PlannedStep] = []
+    t0 = time.perf_counter()
     for m in range(horizon.ell):
-        t0 = time.perf_counter()
         ref = [ab.reference(i, c) for i, c in enumerate(cells)]
         boxes = [ab.reference_box(i, c) for i, c in enumerate(cells)]
         ref_lo = np.array([b[0] for b in boxes])[None]
@@ -493,14 +608,38 @@ def _execute_horizon(
         lo, hi = ab.enclose_all(ref_lo, ref_hi)
         balls = [ab.target_ball(i, lo[0, i], hi[0, i]) for i in range(N)]
         choices, why = planner.step(balls)
-        horizon.seconds["plan"] += time.perf_counter() - t0
         if choices is None:
+            horizon.seconds["plan"] += time.perf_counter() - t0
             raise PlanError(f"Horizon {horizon.index}, step {m + 1}: {why}.")
-        t1 = time.perf_counter()
-        _execute_step(ab, task, x, ref, choices, lo[0], hi[0], horizon, m + 1, result, pairs)
-        horizon.seconds["execute"] += time.perf_counter() - t1
+        cells = [c.cell for c in choices]
+        arrived = [names[i] for i in goals if planner.in_goal(i, cells[i])]
+        out.append(_PlannedStep(choices, ref, lo[0], hi[0], arrived, len(arrived) == len(goals)))
+        if len(arrived) == len(goals):
+            break
+    horizon.seconds["plan"] += time.perf_counter() - t0
+    return out
+
+
+def _execute_horizon(
+    ab: Abstraction,
+    task: Task,
+    steps: list[_PlannedStep],
+    states: np.ndarray,
+    horizon: HorizonRecord,
+    result: PlanResult,
+    pairs: list[tuple[int, int]],
+) -> np.ndarray:
+    """Execute the planned steps, checking each in continuous time; the end states."""
+    x = states.copy()
+    t1 = time.perf_counter()
+    for m, step in enumerate(steps):
+        choices = step.choices
+        _execute_step(
+            ab, task, x, step.references, choices, step.lo, step.hi, horizon, m + 1, result,
+            pairs,
+        )  # fmt: skip
         if result.violations:
-            return x
+            break
         cells = [c.cell for c in choices]
         horizon.steps.append(
             StepRecord(
@@ -511,11 +650,11 @@ def _execute_horizon(
         )
         for i, c in enumerate(choices):
             result.cells[i].append(([float(v) for v in c.lo], [float(v) for v in c.hi]))
-        arrived = [i for i in goals if planner.in_goal(i, cells[i])]
-        horizon.arrived = [names[i] for i in arrived]
-        if len(arrived) == len(goals):
+        horizon.arrived = step.arrived
+        if step.reached:
             result.reached = True
-            return x
+            break
+    horizon.seconds["execute"] += time.perf_counter() - t1
     return x
 
 

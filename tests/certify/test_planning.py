@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import itertools
 import json
 from fractions import Fraction
 from importlib import resources
@@ -15,6 +16,7 @@ import dynamics
 from certify.abstraction.cells import Cell
 from certify.abstraction.transition_system import Abstraction
 from certify.bounds.compute import BoundSettings
+from certify.check import check_certificate
 from certify.cli import main
 from certify.errors import PlanError, TaskError
 from certify.pipeline import certify_network
@@ -225,3 +227,36 @@ def test_a_stalled_plan_names_the_agent_and_what_holds_it(tmp_path: Path) -> Non
     assert len(result.stuck) == 1
     assert result.stuck[0].startswith("b1 is ")
     assert "neighbour b2" in result.stuck[0]
+
+
+def test_a_pipelined_certificate_covers_the_plan_end_states(
+    swap4: dynamics.Network, tmp_path: Path
+) -> None:
+    # Horizon k + 1 is certified from the cells horizon k's plan ends in, before it runs:
+    # every end state lies in the next certificate's initial ball, and the certificate checks.
+    task = task_from_mapping(
+        _task(horizons=3, goals={"a1": {"center": [3, 3], "radius": 0.4}}), swap4
+    )
+    result = plan(swap4, task, tmp_path, SETTINGS, pipeline=True)
+    assert not result.violations
+    assert len(result.horizons) >= 2
+    assert all(h.pipelined for h in result.horizons[1:])
+    assert all(h.ready_early is not None for h in result.horizons[1:])
+    for before, after in itertools.pairwise(result.horizons):
+        assert after.certificate is not None
+        assert after.checked
+        cert = json.loads(after.certificate.read_text("utf-8"))
+        assert check_certificate(cert).ok
+        ends = [before.steps[-1].cells[i] for i in range(len(swap4))]
+        assert before.certificate is not None
+        ab = Abstraction.from_certificate(json.loads(before.certificate.read_text("utf-8")))
+        for i, agent in enumerate(cert["agents"]):
+            x0 = [F(v) for v in agent["x0"]]
+            r = F(agent["x0_radius"])
+            lo, hi = ab.cells[i].box(_cell(ends[i]))
+            # every corner of the end cell (so all of it) lies in B(x0; x0_radius)
+            for corner in itertools.product(*zip(lo, hi, strict=True)):
+                assert sum((c - x) ** 2 for c, x in zip(corner, x0, strict=True)) <= r * r
+    document = result.to_json()
+    with resources.as_file(resources.files("certify.planning") / "plan.schema.json") as schema_path:
+        jsonschema.validate(document, json.loads(schema_path.read_text("utf-8")))
