@@ -55,11 +55,16 @@ class BoundSettings:
     steps
         Steps of [0, T] for the reach sets; ``None`` chooses them: the steps double while
         the reach sets still shrink (:func:`certify.bounds.reach.choose_steps`).
+    deadline
+        Seconds the searches may take from the start of the run: when they are up, no box
+        is split any more (each bound keeps the rigorous upper end it has, and says it
+        stopped at the deadline) and the choice of steps tries no finer count.
     """
 
     tol: float = 0.01
     max_boxes: int = 20_000
     steps: int | None = None
+    deadline: float | None = None
 
 
 @dataclass(frozen=True)
@@ -120,6 +125,8 @@ class BoundsResult:
     #: The checker's confirmation the covers went through, with what it proved (in this
     #: process; covers confirmed on other workers are not recorded in it).
     confirmation: CheckerConfirmation | None = None
+    #: Whether the searches ran into ``settings.deadline`` (some bound is then looser).
+    deadline_hit: bool = False
 
 
 def _sqrt_up(x: np.ndarray) -> np.ndarray:
@@ -317,12 +324,14 @@ def _every(bounds: list[Bound | None]) -> list[Bound]:
     return [b for b in bounds if b is not None]
 
 
-def _with_status(b: Bound, tol: float, max_boxes: int) -> Bound:
+def _with_status(b: Bound, tol: float, max_boxes: int, until: float | None = None) -> Bound:
     """``b`` with the reason its search stopped (see :attr:`Bound.stopped`)."""
     if Fraction(b.upper) <= Fraction(b.lower) * (1 + Fraction(tol)):  # exactly, as checked
         stopped = "tol"
     elif b.boxes >= max_boxes:
         stopped = "budget"
+    elif until is not None and time.time() >= until:
+        stopped = "deadline"
     else:
         stopped = "widened"
     return replace(b, stopped=stopped)
@@ -371,16 +380,17 @@ def compute_bounds(
     executor = executor or InProcess()
     start, start_cpu = time.perf_counter(), time.process_time()
     groups = group_agents(network)
-    coarse = SearchSettings(tol=0.05, max_boxes=min(settings.max_boxes, 1000))
+    until = None if settings.deadline is None else time.time() + settings.deadline
+    coarse = SearchSettings(tol=0.05, max_boxes=min(settings.max_boxes, 1000), deadline=until)
     # Each step's rate is searched to 2 tol over the balls of the coarse post-fixed point:
     # a rate 1% looser moves a radius by 1% of M h, which changes the sets (and the states)
     # far less than the cover's size changes the cost of confirming it.
-    step = SearchSettings(tol=2 * settings.tol, max_boxes=settings.max_boxes)
-    fine = SearchSettings(tol=settings.tol, max_boxes=settings.max_boxes)
+    step = SearchSettings(tol=2 * settings.tol, max_boxes=settings.max_boxes, deadline=until)
+    fine = SearchSettings(tol=settings.tol, max_boxes=settings.max_boxes, deadline=until)
     # M(i) is the largest step rate, proven over balls containing the final sets, and its
     # lower end is attained inside them: the last step is searched a little tighter, over
     # balls brought onto the final sets, so that M's stated gap stays within tol.
-    final = SearchSettings(tol=0.8 * settings.tol, max_boxes=settings.max_boxes)
+    final = SearchSettings(tol=0.8 * settings.tol, max_boxes=settings.max_boxes, deadline=until)
     centers = [a.x0 for a in network.agents]
     total = len(network)
     confirm = CheckerConfirmation(network)
@@ -440,6 +450,7 @@ def compute_bounds(
             announce=lambda s: (
                 progress(f"reach sets: trying {s} step(s)", 0, 0) if progress else None
             ),
+            until=until,
         )
     except NotCertifiableError as exc:
         if "no reach-set enclosure" in str(exc) and settings.max_boxes < 1000:
@@ -455,14 +466,14 @@ def compute_bounds(
 
     m_bounds = _m_bounds(network, groups, reach, balls, confirm)
     _check_finite(network, "M", m_bounds)
-    m_bounds = [_with_status(b, settings.tol, settings.max_boxes) for b in m_bounds]
+    m_bounds = [_with_status(b, settings.tol, settings.max_boxes, until) for b in m_bounds]
     inflated = [reach.inflated(i, network.tau, Fraction(m_bounds[i].upper)) for i in range(total)]
     l1 = _every(_bound_all(context, executor, Quantity.L1, balls, inflated, fine, tick("L1"), True))
     _check_finite(network, "L_1", l1)
     l2 = _every(_bound_all(context, executor, Quantity.L2, balls, inflated, fine, tick("L2"), True))
     _check_finite(network, "L_2", l2)
-    l1 = [_with_status(b, settings.tol, settings.max_boxes) for b in l1]
-    l2 = [_with_status(b, settings.tol, settings.max_boxes) for b in l2]
+    l1 = [_with_status(b, settings.tol, settings.max_boxes, until) for b in l1]
+    l2 = [_with_status(b, settings.tol, settings.max_boxes, until) for b in l2]
     agents = tuple(
         AgentBounds(a.name, m_bounds[i], l1[i], l2[i], balls[i], inflated[i])
         for i, a in enumerate(network.agents)
@@ -474,7 +485,8 @@ def compute_bounds(
         "boxes": float(sum(b.boxes for ag in agents for b in (ag.M, ag.L1, ag.L2))),
         "steps": float(reach.steps),
     }
-    return BoundsResult(network, agents, reach, settings, seconds, stats, confirm)
+    hit = until is not None and time.time() >= until
+    return BoundsResult(network, agents, reach, settings, seconds, stats, confirm, hit)
 
 
 def _m_bounds(
@@ -560,6 +572,11 @@ def bounds_to_json(result: BoundsResult) -> dict[str, object]:
         "network": result.network.name,
         "tol": result.settings.tol,
         "max_boxes": result.settings.max_boxes,
+        **(
+            {"deadline_s": result.settings.deadline, "deadline_hit": result.deadline_hit}
+            if result.settings.deadline is not None
+            else {}
+        ),
         "reach": {
             "construction": "growth-balls",
             "steps": reach.steps,

@@ -587,7 +587,9 @@ def choose_steps(
             # for one (which, as before the choice existed, tries up to ``most`` steps).
             if best is None:
                 break
-            limit = "the most tried" if 2 * s > most else f"the {budget:g} s budget for the choice"
+            limit = (
+                "the most tried" if 2 * s > most else f"the {budget:.3g} s budget for the choice"
+            )
             reason = f"{_plural(best[0])} ({limit})"
             if gain_before is not None:
                 reason += f"; {_plural(best[0] // 2)} gave radii {gain_before:.3g}x larger"
@@ -618,6 +620,7 @@ def construct_reach_sets(
     announce: Callable[[int], None] | None = None,
     polish: RadiusBound | None = None,
     settle: float = 0.0,
+    until: float | None = None,
 ) -> ReachSets:
     """Growth-ball reach sets with verified post-fixed points over ``steps`` steps of [0, T].
 
@@ -645,6 +648,8 @@ def construct_reach_sets(
     polish, settle
         A tight bound whose rounds bring the last step's proof balls onto the final sets
         (see :func:`_step`), and the relative fall of the rates below which they stop.
+    until
+        A deadline (``time.time()``): the choice of steps tries no finer count after it.
 
     Raises
     ------
@@ -654,7 +659,8 @@ def construct_reach_sets(
     v = [a.v_max for a in network.agents]
     guesses: tuple[tuple[Fraction, ...], ...] = ()
     if steps is None:
-        choice = choose_steps(network, bound, announce)
+        budget = STEP_BUDGET if until is None else min(STEP_BUDGET, until - time.time())
+        choice = choose_steps(network, bound, announce, budget)
         s, reason, guesses = choice.steps, choice.reason, choice.guesses
     else:
         s, reason = steps, f"{_plural(steps)} (given)"

@@ -14,6 +14,7 @@ round, whatever the number of agents.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -38,11 +39,15 @@ class SearchSettings:
         Budget: boxes evaluated per agent.
     chunk
         Most boxes split per round (bounds the memory of one vectorised evaluation).
+    deadline
+        Wall-clock time (``time.time()``) after which no box is split: every open box
+        becomes a leaf with its own upper bound, so the bound stated is looser, never wrong.
     """
 
     tol: float = 0.01
     max_boxes: int = 20_000
     chunk: int = 32_768
+    deadline: float | None = None
 
 
 @dataclass(frozen=True)
@@ -612,6 +617,8 @@ def maximise(
         rounds += 1
         target = np.where(phi_lower > 0, phi_lower * ratio, phi_lower)[owner]
         done = (upper <= target) | (upper <= 0) | (boxes[owner] >= settings.max_boxes)
+        if settings.deadline is not None and time.time() >= settings.deadline:
+            done[:] = True  # time is up: the open boxes are leaves, their bounds stand
         if done.any():
             tree.mark(node[done], _LEAF)
             np.maximum.at(leaf_upper, owner[done], upper[done])

@@ -178,7 +178,7 @@ class CertificateRecord:
             (a.name, label, b)
             for a in self.agents
             for label, b in (("M", a.M), ("L_1", a.L1), ("L_2", a.L2))
-            if b.stopped in ("budget", "widened")
+            if b.stopped in ("budget", "widened", "deadline")
         ]
 
     @property

@@ -241,6 +241,11 @@ def build_certificate(
             "tol": bounds.settings.tol,
             "max_boxes": bounds.settings.max_boxes,
             "steps_choice": reach.choice,
+            **(
+                {"deadline_s": bounds.settings.deadline, "deadline_hit": bounds.deadline_hit}
+                if bounds.settings.deadline is not None
+                else {}
+            ),
         },
         "cycle_certificate": "potentials p_i = d_max(i): p_j <= mu(j,i) p_i on every edge",
         "product_log10_states": states,

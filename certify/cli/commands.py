@@ -179,7 +179,10 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
         target = Path(args.json)
         if target.parent and not target.parent.exists():
             raise UsageError(f"--json {target}: the folder {target.parent} does not exist.")
-    settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes, steps=args.steps)
+    settings = BoundSettings(
+        tol=args.tol, max_boxes=args.max_boxes, steps=args.steps,
+        deadline=getattr(args, "deadline", None),
+    )  # fmt: skip
     console = terminal()
     with _executor(args) as executor, progress_bar() as progress:
         result = compute_bounds(network, settings, progress, executor)
@@ -228,7 +231,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     _check_objective(args.objective)
     network = _load(args.spec)
     out = _output_folder(args.output)
-    settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes, steps=args.steps)
+    settings = BoundSettings(
+        tol=args.tol, max_boxes=args.max_boxes, steps=args.steps,
+        deadline=getattr(args, "deadline", None),
+    )  # fmt: skip
     command = _recorded_command(getattr(args, "argv", sys.argv[1:]))
     return _certify_and_report(network, settings, args, out, command)
 
@@ -527,7 +533,10 @@ def _cmd_online(args: argparse.Namespace) -> int:
     network = _load(args.spec, args.states)
     out = _output_folder(args.output)
     console = terminal()
-    settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes, steps=args.steps)
+    settings = BoundSettings(
+        tol=args.tol, max_boxes=args.max_boxes, steps=args.steps,
+        deadline=getattr(args, "deadline", None),
+    )  # fmt: skip
 
     def show(h: Horizon) -> None:
         console.print(
@@ -575,7 +584,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     out = _output_folder(args.output)
     certificate = _read_json(Path(args.certificate)) if args.certificate else None
     console = terminal()
-    settings = BoundSettings(tol=args.tol, max_boxes=args.max_boxes, steps=args.steps)
+    settings = BoundSettings(
+        tol=args.tol, max_boxes=args.max_boxes, steps=args.steps,
+        deadline=getattr(args, "deadline", None),
+    )  # fmt: skip
     console.print(
         f"[bold]certify plan[/bold] {network.name} ({len(network)} agents, "
         f"{len(task.goals)} with a goal, {len(task.obstacles)} obstacles, separation "

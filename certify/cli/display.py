@@ -161,6 +161,11 @@ def bounds_notes(bounds: BoundsResult, limit: int = 8) -> list[str]:
                     f"{a.name} {label}: budget of {settings.max_boxes:,} boxes reached at gap "
                     f"{gap_text(b.gap)}"
                 )
+            elif b.stopped == "deadline":
+                short.append(
+                    f"{a.name} {label}: the --deadline of {settings.deadline:g} s stopped the "
+                    f"search at gap {gap_text(b.gap)}"
+                )
             elif b.stopped == "widened":
                 short.append(
                     f"{a.name} {label}: gap {gap_text(b.gap)}, widened by proving it over "
@@ -172,8 +177,15 @@ def bounds_notes(bounds: BoundsResult, limit: int = 8) -> list[str]:
     lines += short[:limit]
     if len(short) > limit:
         lines.append(f"... {len(short) - limit} more bounds stopped above tol")
+    if bounds.deadline_hit:
+        lines.append(
+            f"the searches ran into the --deadline of {settings.deadline:g} s: the bounds "
+            "stated are rigorous but looser"
+        )
     if short:
-        lines.append("  (a larger --max-boxes lets those searches reach tol)")
+        lines.append(
+            "  (a larger --max-boxes, or a later --deadline, lets those searches reach tol)"
+        )
     return lines
 
 

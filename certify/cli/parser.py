@@ -242,6 +242,7 @@ def _add_run(sub: Any, handlers: Mapping[str, Handler]) -> None:
         default=None,
         help="reach-set steps (default: doubled while the sets still shrink)",
     )
+    _add_deadline(run)
     _add_margin(run)
     run.add_argument(
         "--no-check",
@@ -303,6 +304,15 @@ def _add_simulate(sub: Any, handlers: Mapping[str, Handler]) -> None:
     sim.set_defaults(run=handlers["simulate"])
 
 
+def _add_deadline(parser: Any) -> None:
+    """``--deadline SECONDS``: the bounds' searches stop when the time is up."""
+    parser.add_argument(
+        "--deadline", type=_positive_float, default=None, metavar="SECONDS",
+        help="stop the bounds' searches after this many seconds (per horizon) and state the "
+        "rigorous, looser bounds they have; the certificate records it",
+    )  # fmt: skip
+
+
 def _add_states(parser: Any) -> None:
     """``--states FILE``: the first horizon starts from measured states."""
     parser.add_argument(
@@ -349,6 +359,7 @@ def _add_online(sub: Any, handlers: Mapping[str, Handler]) -> None:
         help="reach-set steps of every horizon (default: chosen per horizon)",
     )
     _add_states(online)
+    _add_deadline(online)
     _add_margin(online)
     _add_cluster(online)
     online.set_defaults(run=handlers["online"])
@@ -384,6 +395,7 @@ def _add_plan(sub: Any, handlers: Mapping[str, Handler]) -> None:
         help="reach-set steps of every horizon (default: chosen per horizon)",
     )
     _add_states(plan)
+    _add_deadline(plan)
     _add_pipeline(plan)
     _add_margin(plan)
     _add_cluster(plan)

@@ -210,6 +210,8 @@ def _stops(doc: Document, view: CertificateRecord) -> None:
         + (
             f"budget of {view.max_boxes:,} boxes reached at gap {percent_up(b.gap)}"
             if b.stopped == "budget"
+            else f"the deadline stopped the search at gap {percent_up(b.gap)}"
+            if b.stopped == "deadline"
             else f"gap {percent_up(b.gap)}, widened over slightly larger sets or by the "
             "checker's confirmation"
         )
