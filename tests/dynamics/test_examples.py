@@ -16,7 +16,7 @@ def test_expected_examples_present() -> None:
 @pytest.mark.parametrize("name", example_names())
 def test_example_loads(name: str) -> None:
     net = load_network(f"example:{name}")
-    assert len(net) >= 4
+    assert len(net) >= 3  # a network, not a single agent (maze has three)
     for agent in net.agents[:50]:
         assert agent.f.shape == (net.n, 1)
 
