@@ -2,13 +2,15 @@
 
 Run:  python benchmarks/online.py [--only NAME ...] [--no-realtime]
 
-For each plan example it runs :func:`certify.planning.plan` twice, sequentially (each horizon
-certified once the previous one has ended) and with ``pipeline=True`` (horizon k+1 certified
-from the cells horizon k's plan ends in, while horizon k runs), both with each horizon lasting
-its duration in wall-clock seconds (``realtime``) unless ``--no-realtime``. Per run it prints
+For each plan example it runs :func:`certify.planning.plan` three times: cold (each horizon
+certified from scratch once the previous one has ended), warm (the same, each later horizon's
+choice of reach steps starting from the previous horizon's count) and pipelined (warm, and
+horizon k+1 certified from the cells horizon k's plan ends in while horizon k runs), each
+horizon lasting its duration in wall-clock seconds (``realtime``) unless ``--no-realtime``.
+Per run it prints
 the horizons, the certification time per horizon, how many certificates were ready before
 their horizon began, the latest readiness (seconds early; negative: late) and the mean
-log10 state count against the sequential run's. Then, for ``example:consensus``, the time of
+log10 state count against the cold run's. Then, for ``example:consensus``, the time of
 one ``certify_network`` against a horizon of :func:`certify.online.run_online` (the
 hand-over adds a rounding ball, nothing else). Target: with pipeline and realtime, every
 horizon of example:swap4 ready before it begins. Exit code 1 when that target is missed.
@@ -55,18 +57,18 @@ def main() -> int:
     settings = BoundSettings()
     print(
         f"{'task':<12} {'mode':<10} {'verdict':<12} {'hor':>3} {'cert s/h':>8} "
-        f"{'ready':>9} {'latest s':>8} {'log10 st':>9} {'vs seq':>7}"
+        f"{'ready':>9} {'latest s':>8} {'log10 st':>9} {'vs cold':>7}"
     )
     missed = False
     for name in args.only or CASES:
         network = dynamics.load_network(f"example:{name}")
         task = load_task(f"example:{name}", network)
         base = None
-        for mode in ("sequential", "pipelined"):
+        for mode in ("cold", "warm", "pipelined"):
             with tempfile.TemporaryDirectory() as tmp:
                 result = plan(
                     network, task, Path(tmp), settings, realtime=realtime,
-                    pipeline=mode == "pipelined",
+                    pipeline=mode == "pipelined", warm=mode != "cold",
                 )  # fmt: skip
             line, states = _row(name, mode, result, base)
             base = states if base is None else base
@@ -78,12 +80,13 @@ def main() -> int:
     t0 = time.perf_counter()
     certify_network(network, settings)
     run_s = time.perf_counter() - t0
-    with tempfile.TemporaryDirectory() as tmp:
-        done = run_online(network, 2, Path(tmp), settings=settings)
-    print(
-        f"consensus: certify_network {run_s:.2f} s; online horizons "
-        + ", ".join(f"{h.seconds:.2f} s" for h in done)
-    )
+    for warm in (False, True):
+        with tempfile.TemporaryDirectory() as tmp:
+            done = run_online(network, 3, Path(tmp), settings=settings, warm=warm)
+        print(
+            f"consensus: certify_network {run_s:.2f} s; online horizons "
+            f"({'warm' if warm else 'cold'}) " + ", ".join(f"{h.seconds:.2f} s" for h in done)
+        )
     if missed:
         print("TARGET MISSED: a pipelined horizon of example:swap4 was late")
     return 1 if missed else 0

@@ -122,13 +122,16 @@ def run_online(
     report: Callable[[Horizon], None] | None = None,
     executor: Executor | None = None,
     margin: Fraction | float = 0,
+    warm: bool = True,
 ) -> list[Horizon]:
     """Run ``horizons`` consecutive horizons; write one certificate per horizon and a summary.
 
     Stops early when a horizon cannot be certified (``NotCertifiableError`` propagates) or
     is rejected. Each horizon's bounds run on ``executor`` (default: this process). Every
     horizon's design keeps the safety ``margin`` (see
-    :func:`certify.pipeline.certify_network`).
+    :func:`certify.pipeline.certify_network`). With ``warm`` each later horizon's choice of
+    reach steps starts from the count the previous horizon chose (and runs again only if
+    that count fails).
 
     Raises
     ------
@@ -169,6 +172,10 @@ def run_online(
         folder.mkdir(exist_ok=True)
         path = write_text_atomic(folder / "certificate.json", certificate_json(run.certificate))
         record = read_certificate(run.certificate)
+        if warm and (settings is None or settings.steps is None):
+            settings = dataclasses.replace(
+                settings or BoundSettings(), steps_hint=run.bounds.reach.steps
+            )
         states = _plan(states, v_max, flows, float(current.T), run.point.ell, rng)
         centers = np.array([[float(v) for v in a.x0] for a in current.agents])
         radii = np.array([float(a.reach.radius) for a in run.bounds.agents])

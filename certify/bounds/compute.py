@@ -59,12 +59,16 @@ class BoundSettings:
         Seconds the searches may take from the start of the run: when they are up, no box
         is split any more (each bound keeps the rigorous upper end it has, and says it
         stopped at the deadline) and the choice of steps tries no finer count.
+    steps_hint
+        With ``steps`` None, the count to try first (a warm start: an earlier horizon's
+        choice); the choice runs only when it gives no enclosure.
     """
 
     tol: float = 0.01
     max_boxes: int = 20_000
     steps: int | None = None
     deadline: float | None = None
+    steps_hint: int | None = None
 
 
 @dataclass(frozen=True)
@@ -451,6 +455,7 @@ def compute_bounds(
                 progress(f"reach sets: trying {s} step(s)", 0, 0) if progress else None
             ),
             until=until,
+            hint=settings.steps_hint,
         )
     except NotCertifiableError as exc:
         if "no reach-set enclosure" in str(exc) and settings.max_boxes < 1000:

@@ -621,6 +621,7 @@ def construct_reach_sets(
     polish: RadiusBound | None = None,
     settle: float = 0.0,
     until: float | None = None,
+    hint: int | None = None,
 ) -> ReachSets:
     """Growth-ball reach sets with verified post-fixed points over ``steps`` steps of [0, T].
 
@@ -650,6 +651,9 @@ def construct_reach_sets(
         (see :func:`_step`), and the relative fall of the rates below which they stop.
     until
         A deadline (``time.time()``): the choice of steps tries no finer count after it.
+    hint
+        With ``steps`` None, a count to try first without the choice (a warm start from an
+        earlier horizon); the choice runs only if it gives no enclosure.
 
     Raises
     ------
@@ -657,31 +661,51 @@ def construct_reach_sets(
         When no enclosure exists, naming the agent and what to change.
     """
     v = [a.v_max for a in network.agents]
-    guesses: tuple[tuple[Fraction, ...], ...] = ()
-    if steps is None:
-        budget = STEP_BUDGET if until is None else min(STEP_BUDGET, until - time.time())
-        choice = choose_steps(network, bound, announce, budget)
-        s, reason, guesses = choice.steps, choice.reason, choice.guesses
-    else:
-        s, reason = steps, f"{_plural(steps)} (given)"
 
-    def tight(
-        r: list[Fraction], h: Fraction, k: int
-    ) -> tuple[list[Fraction], list[Fraction], list[Any]]:
-        guess = list(guesses[k]) if guesses else None
-        last = polish if k == s - 1 else None
-        return _step(r, v, h, bound, network, refine, close, confirm, estimate, guess, last, settle)
+    def build(
+        s: int, guesses: tuple[tuple[Fraction, ...], ...]
+    ) -> tuple[list[list[Fraction]], list[list[Fraction]], list[list[Fraction]], list[Any]]:
+        def tight(
+            r: list[Fraction], h: Fraction, k: int
+        ) -> tuple[list[Fraction], list[Fraction], list[Any]]:
+            guess = list(guesses[k]) if guesses else None
+            last = polish if k == s - 1 else None
+            return _step(
+                r, v, h, bound, network, refine, close, confirm, estimate, guess, last, settle
+            )
 
-    try:
         radii, rates, proof_radii, proofs = _grow(network, s, tight)
-    except NotCertifiableError as exc:
-        if steps is None or _incurable(exc):
-            raise
-        raise NotCertifiableError(
-            f"{str(exc).rstrip('.')} with {_plural(s)}: the coupling grows faster than the "
-            "reach sets can contain; try more --steps (or leave it out to let the tool "
-            "choose), shorten the horizon T, lower v_max or weaken the coupling."
-        ) from None
+        return radii, rates, proof_radii, proofs
+
+    built = None
+    if steps is None and hint is not None:
+        # A warm start: the count an earlier horizon chose, without the choice's attempts;
+        # if it no longer gives an enclosure, the choice runs as usual.
+        try:
+            s, reason = hint, f"{_plural(hint)} (the previous horizon's choice, kept)"
+            built = build(hint, ())
+        except NotCertifiableError as exc:
+            if _incurable(exc):
+                raise
+    if built is None:
+        guesses: tuple[tuple[Fraction, ...], ...] = ()
+        if steps is None:
+            budget = STEP_BUDGET if until is None else min(STEP_BUDGET, until - time.time())
+            choice = choose_steps(network, bound, announce, budget)
+            s, reason, guesses = choice.steps, choice.reason, choice.guesses
+        else:
+            s, reason = steps, f"{_plural(steps)} (given)"
+        try:
+            built = build(s, guesses)
+        except NotCertifiableError as exc:
+            if steps is None or _incurable(exc):
+                raise
+            raise NotCertifiableError(
+                f"{str(exc).rstrip('.')} with {_plural(s)}: the coupling grows faster than the "
+                "reach sets can contain; try more --steps (or leave it out to let the tool "
+                "choose), shorten the horizon T, lower v_max or weaken the coupling."
+            ) from None
+    radii, rates, proof_radii, proofs = built
     return ReachSets(
         centers=tuple(a.x0 for a in network.agents),
         radii=tuple(tuple(r) for r in radii),

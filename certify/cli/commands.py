@@ -556,6 +556,7 @@ def _cmd_online(args: argparse.Namespace) -> int:
             show,
             executor,
             args.margin,
+            not args.cold,
         )
     times = [h.seconds for h in done]
     split = (
@@ -614,7 +615,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         result = plan(
             network, task, out, settings, args.objective, executor, args.margin, args.seed,
             certificate, show, lambda run: _run_prover(run, executor), args.pipeline,
-            args.realtime,
+            args.realtime, not args.cold,
         )  # fmt: skip
     write_text_atomic(out / "plan.json", json.dumps(result.to_json(), indent=1) + "\n")
     written = write_plan_report(result, out, animate=args.animate)

@@ -313,6 +313,15 @@ def _add_deadline(parser: Any) -> None:
     )  # fmt: skip
 
 
+def _add_cold(parser: Any) -> None:
+    """``--cold``: every horizon from scratch (no warm start)."""
+    parser.add_argument(
+        "--cold", action="store_true",
+        help="certify every horizon from scratch (default: a later horizon starts its choice "
+        "of reach steps from the previous horizon's)",
+    )  # fmt: skip
+
+
 def _add_states(parser: Any) -> None:
     """``--states FILE``: the first horizon starts from measured states."""
     parser.add_argument(
@@ -359,6 +368,7 @@ def _add_online(sub: Any, handlers: Mapping[str, Handler]) -> None:
         help="reach-set steps of every horizon (default: chosen per horizon)",
     )
     _add_states(online)
+    _add_cold(online)
     _add_deadline(online)
     _add_margin(online)
     _add_cluster(online)
@@ -395,6 +405,7 @@ def _add_plan(sub: Any, handlers: Mapping[str, Handler]) -> None:
         help="reach-set steps of every horizon (default: chosen per horizon)",
     )
     _add_states(plan)
+    _add_cold(plan)
     _add_deadline(plan)
     _add_pipeline(plan)
     _add_margin(plan)

@@ -287,6 +287,7 @@ def plan(
     prover: Callable[[Any], CoverProver | None] | None = None,
     pipeline: bool = False,
     realtime: bool = False,
+    warm: bool = True,
 ) -> PlanResult:
     """Plan and execute ``task`` on ``network``, horizon after horizon; see the module doc.
 
@@ -314,6 +315,10 @@ def plan(
     realtime
         Let each horizon last its duration in wall-clock seconds (the plant's time), so the
         readiness of the next certificate is measured as a deployment would see it.
+    warm
+        Start each later horizon's choice of reach steps from the count the previous horizon
+        chose (the choice runs again only if that count fails); ``False`` certifies every
+        horizon from scratch.
 
     Raises
     ------
@@ -326,7 +331,7 @@ def plan(
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="next-horizon") as pool:
         return _plan(
             network, task, out_dir, settings, objective, executor, margin, seed,
-            certificate, report, prover, pool if pipeline else None, realtime,
+            certificate, report, prover, pool if pipeline else None, realtime, warm,
         )  # fmt: skip
 
 
@@ -353,6 +358,7 @@ def _plan(
     prover: Callable[[Any], CoverProver | None] | None,
     pool: ThreadPoolExecutor | None,
     realtime: bool,
+    warm: bool,
 ) -> PlanResult:
     start = time.perf_counter()
     pairs = neighbour_pairs(network)
@@ -403,6 +409,9 @@ def _plan(
                 else f"The certificate of horizon {k} does not pass its check ({first})."
             )
         record = read_certificate(cert)
+        if warm and (settings is None or settings.steps is None):
+            hint = int(cert["reach_construction"]["steps"])
+            settings = dataclasses.replace(settings or BoundSettings(), steps_hint=hint)
         path = None
         if out_dir is not None:
             folder = out_dir / f"horizon-{k:03d}"

@@ -260,3 +260,19 @@ def test_a_pipelined_certificate_covers_the_plan_end_states(
     document = result.to_json()
     with resources.as_file(resources.files("certify.planning") / "plan.schema.json") as schema_path:
         jsonschema.validate(document, json.loads(schema_path.read_text("utf-8")))
+
+
+def test_a_warm_horizon_keeps_the_previous_step_count_and_checks(
+    swap4: dynamics.Network, tmp_path: Path
+) -> None:
+    task = task_from_mapping(
+        _task(horizons=2, goals={"a1": {"center": [3, 3], "radius": 0.4}}), swap4
+    )
+    result = plan(swap4, task, tmp_path, BoundSettings(max_boxes=2000))
+    assert len(result.horizons) == 2
+    first, second = (
+        json.loads(h.certificate.read_text("utf-8")) for h in result.horizons if h.certificate
+    )
+    assert "kept" in second["bounds_settings"]["steps_choice"]
+    assert second["reach_construction"]["steps"] == first["reach_construction"]["steps"]
+    assert check_certificate(second).ok
