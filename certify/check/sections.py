@@ -399,7 +399,8 @@ def _check_reach(
             report.fail(
                 spec_agent.name,
                 "M",
-                f"M = {float(M[k]):.17g} is below a step rate {float(max(rr)):.17g} (constant:ci).",
+                f"M = {float(M[k]):.17g} is below a step rate {float(max(rr)):.17g} (eq. 3.6, the "
+                "growth constant c_i).",
             )
         radius_at.append(r)
         rates.append(rr)
@@ -459,7 +460,8 @@ def _check_reach(
             report.fail(
                 spec_agent.name,
                 "reach inflated",
-                f"radius {float(stored_inf):.17g} but (constant:ci) gives {float(inflated):.17g}.",
+                f"radius {float(stored_inf):.17g} but (eq. 3.6, the growth constant c_i) gives "
+                f"{float(inflated):.17g}.",
             )
         radii_R.append(r_T)
         radii_inf.append(inflated)

@@ -357,7 +357,8 @@ def _smallest_ell(network: Network, limits: np.ndarray, margin: Fraction = Fract
             name = network.agents[int(np.argmin(limits))].name
             kept = f" (with the safety margin {float(margin):g})" if margin else ""
             raise NotCertifiableError(
-                f"Agent {name!r}: (deltat:interval){kept} needs dt < {smallest:.3g}, more than "
+                f"Agent {name!r}: (eq. 5.5, the time-step interval){kept} needs dt < "
+                f"{smallest:.3g}, more than "
                 f"{MAX_ELL:.0e} steps of the horizon T = {float(T):g}; shorten the horizon or "
                 "lower the coupling gains."
             )
@@ -504,7 +505,8 @@ def explain_infeasible(
     )
     if limits[i] <= float(network.T) / (math.floor(network.T / network.tau) + 1) or limits[i] < tau:
         return (
-            f"Agent {a.name!r}: the dt interval (deltat:interval) needs dt {relation} "
+            f"Agent {a.name!r}: the dt interval (eq. 5.5, the time-step interval) needs dt "
+            f"{relation} "
             f"{kept}(1 - lambda) v_max / (L_1 M_bold + L_2 lambda v_max) = {limits[i]:.4g} "
             f"(L_1 = {float(a.L1):.4g}, M_bold = {mb:.4g}, L_2 = {float(a.L2):.4g}, "
             f"v_max = {float(a.v_max):.4g}, lambda = {float(a.lam):.4g}), and no dt = T/ell "
@@ -512,7 +514,8 @@ def explain_infeasible(
             f"bounds{also}; raise v_max, lower lambda, weaken the coupling, or shorten T."
         )
     return (
-        f"No dt = T/ell < tau = {tau:g} admits cell diameters satisfying (dmax:interval) for "
+        f"No dt = T/ell < tau = {tau:g} admits cell diameters satisfying (eq. 5.6, the "
+        "cell-diameter interval) for "
         f"every agent (the tightest is {a.name!r} with {kept}dt_max = {limits[i]:.4g}){also}; "
         "lower lambda, raise v_max or weaken the coupling."
     )

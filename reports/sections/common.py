@@ -59,9 +59,9 @@ MAX_CYCLES = 30
 
 
 CONDITION_TEXT = {
-    "dt_interval": "(deltat:interval) Δt < (1 − λ) v_max / (L₁ M + L₂ λ v_max)",
-    "d_max_B1": "(dmax:interval) d_max < B₁",
-    "d_max_B2": "(dmax:interval) d_max < B₂",
+    "dt_interval": "(eq. 5.5, the time-step interval) Δt < (1 − λ) v_max / (L₁ M + L₂ λ v_max)",
+    "d_max_B1": "(eq. 5.6, the cell-diameter interval) d_max < B₁",
+    "d_max_B2": "(eq. 5.6, the cell-diameter interval) d_max < B₂",
 }
 
 

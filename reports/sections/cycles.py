@@ -36,7 +36,8 @@ def cycles(doc: Document, view: CertificateRecord) -> None:
     bad = [(j, i) for j, i in view.edges if not d[j] <= view.mu[(j, i)] * d[i]]
     paragraph(doc,
         "The product of μ along every cycle of the graph must be at least 1 "
-        "(diameters:restrictions:consistency). It is certified without enumerating cycles: "
+        "(eq. 5.2, the cycle condition on the ratios mu). It is certified without enumerating "
+        "cycles: "
         "with potentials p_i = d_max(i) > 0, the inequality p_j ≤ μ(j,i) p_i on every edge "
         "(j, i) multiplies out, along any cycle, to p ≤ (∏ μ) p, so every cycle product is at "
         f"least 1. Here the potential inequality holds exactly on {len(view.edges) - len(bad)} "
@@ -110,7 +111,7 @@ def claimed(doc: Document, view: CertificateRecord) -> None:
             f"diameters d_max(i) stated is well posed {family}, over [0, T] {start}: from every "
             "cell configuration, agent i can move in one step Δt to every cell meeting the ball ",
             Math(r"B(\chi_i(\Delta t); r_i)", "B(chi_i (Delta t); r_i)"),
-            " (planning:condition), under a feedback with |v_i(t)| ≤ v_max(i).",
+            " (eq. 5.8, the well-posed transitions), under a feedback with |v_i(t)| ≤ v_max(i).",
         ),
         rich(
             "Every trajectory under admissible inputs stays in the stated reach sets R_i "

@@ -158,7 +158,8 @@ def _edge_table(
             ["neighbour j", rich("d_max(j)"), rich("μ(j,i)"), rich("μ(j,i) d_max(i)"), "holds"],
             rows,
             "lrrrl",
-            caption=f"(diameters:restrictions) on the edges into {agent.name}, decided exactly.",
+            caption=f"(eq. 5.1, the diameter ratios) on the edges into {agent.name}, decided "
+            "exactly.",
         )
     )
 

@@ -231,7 +231,7 @@ def failures(doc: Document, view: CertificateRecord) -> None:
     for f in view.failed:
         text = CONDITION_TEXT.get(f.condition, f.condition)
         if f.condition == "edges":
-            text = "(diameters:restrictions) d_max(j) ≤ μ(j,i) d_max(i) on some edge"
+            text = "(eq. 5.1, the diameter ratios) d_max(j) ≤ μ(j,i) d_max(i) on some edge"
         elif f.condition == "dt < tau":
             text = f"Δt < τ = {exact_text(view.tau)}"
         rel = "–"

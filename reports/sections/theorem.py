@@ -18,19 +18,20 @@ def theorem(doc: Document) -> None:
     doc.heading(1, "The theorem being certified")
     paragraph(
         doc,
-        "Theorem (discretizations:for:planning) of Boskos and Dimarogonas, “Online "
+        "Theorem 5.1 of Boskos and Dimarogonas, “Online "
         "Abstractions for Interconnected Multi-Agent Control Systems”. Each agent i follows ",
         Math(r"\dot x_i = f_i(x_i, x_{j(i)}) + v_i", "dot(x)_i = f_i (x_i, x_(j(i))) + v_i"),
-        " (single:integrator) with free inputs ",
+        " (eq. 3.1, the agents' dynamics) with free inputs ",
         Math(r"\|v_i(t)\| \le v_{\max}(i)", "norm(v_i (t)) <= v_max (i)"),
-        " (input:bound). R_i are open reach sets containing every trajectory over [0, T] "
+        " (eq. 3.3, the input bound). R_i are open reach sets containing every trajectory over "
+        "[0, T] "
         "(here growth balls, verified), and the bounds are taken over them:",
     )
     doc.bullets(
         [
             rich(
                 Math(r"M(i) \ge \sup |f_i|", "M(i) >= sup abs(f_i)"),
-                " over R_i([0,T]) and the neighbours' R_j([0,T]) (dynamics:bound);",
+                " over R_i([0,T]) and the neighbours' R_j([0,T]) (eq. 3.5, the bound on |f_i|);",
             ),
             rich(
                 Math(r"L_1(i)", "L_1 (i)"),
@@ -39,7 +40,8 @@ def theorem(doc: Document) -> None:
                 ": Lipschitz constants of f_i in the stacked neighbour states and in the own "
                 "state, over the inflated set ",
                 Math(r"R_i^{c_i(\tau)}([0,T-\tau])", "R_i^(c_i (tau)) ([0, T - tau])"),
-                " and the neighbours' R_j([0,T]) (dynamics:bound1), (dynamics:bound2); "
+                " and the neighbours' R_j([0,T]) (eq. 3.11, the Lipschitz bound in the "
+                "neighbours' states), (eq. 3.12, the Lipschitz bound in the own state); "
                 "certified as suprema of the spectral norms of the Jacobian blocks;",
             ),
             rich(
@@ -103,6 +105,7 @@ def theorem(doc: Document) -> None:
         Math(r"B(\chi_i(\Delta t); r_i)", "B(chi_i (Delta t); r_i)"),
         " with ",
         Math(r"r_i = \lambda(i)\, \Delta t\, v_{\max}(i)", "r_i = lambda(i) Delta t v_max (i)"),
-        " (planning:condition). (B₁ uses the bold μ(i), as the paper's proof does; its "
+        " (eq. 5.8, the well-posed transitions). (B₁ uses the bold μ(i), as the paper's proof "
+        "does; its "
         "statement prints a plain μ.)",
     )

@@ -115,7 +115,7 @@ def test_rejected_report_names_failing_conditions(rejected: dict[str, Any], tmp_
     for f in rejected["failed"]:
         assert f["agent"] in text
     assert "FAILS" in md
-    assert "(dmax:interval)" in text
+    assert "(eq. 5.6, the cell-diameter interval)" in text
 
 
 def _large(certified: dict[str, Any], n: int) -> dict[str, Any]:
@@ -272,3 +272,28 @@ def test_a_report_flags_a_condition_below_the_margin(
     md = (tmp_path / "large" / "report.md").read_text()
     assert "min / median / max" in md
     assert "| safety margin | m = 0.2" in md
+
+
+_LATEX_LABEL = re.compile(r"\([a-z]+(?::[a-z0-9]+)+\)")
+
+
+def test_reports_name_the_papers_equations_by_number_not_by_label(
+    report_dir: Path, rejected: dict[str, Any], tmp_path: Path
+) -> None:
+    write_reports(rejected, tmp_path)
+    for text in (
+        (report_dir / "report.md").read_text("utf-8"),
+        (tmp_path / "report.md").read_text("utf-8"),
+    ):
+        assert not _LATEX_LABEL.findall(text)
+        assert "Theorem 5.1" in text
+    assert "eq. 5.6, the cell-diameter interval" in (tmp_path / "report.md").read_text("utf-8")
+
+
+def test_plain_references_rewrite_every_known_label() -> None:
+    from certify.paper import REFERENCES, plain_references
+
+    for label, (number, _) in REFERENCES.items():
+        assert plain_references(f"x ({label}) y").startswith(f"x (eq. {number}, ")
+    assert plain_references("(discretizations:for:planning)") == "(Theorem 5.1)"
+    assert plain_references("f(x:y) (unknown:label)") == "f(x:y) (unknown:label)"
