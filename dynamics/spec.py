@@ -286,6 +286,13 @@ def network_from_mapping(data: object, source: str = "<mapping>") -> Network:
 def _build(data: object) -> Network:
     if data is None:
         raise ModelError("", "the spec is empty.")
+    if isinstance(data, Mapping) and str(data.get("format", "")).startswith("certify-"):
+        kind = str(data["format"]).split("/")[0].removeprefix("certify-")
+        raise ModelError(
+            "",
+            f"this is a {kind} file ({data['format']}), not a network spec; 'certify check' "
+            "verifies a certificate and 'certify report' renders it.",
+        )
     top = _mapping(data, "", _TOP_KEYS, ("name", "state", "horizon", "agents"))
     state = check_state(top["state"])
     horizon = _mapping(top["horizon"], "horizon", ("T", "tau"), ("T", "tau"))

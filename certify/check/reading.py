@@ -26,6 +26,11 @@ def load_certificate(path: str | Path) -> dict[str, Any]:
         text = Path(path).read_text("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise CertificateError(f"{path}: cannot read the certificate ({exc}).") from None
+    if _spec_like(text):
+        raise CertificateError(
+            f"{path}: this is a network spec, not a certificate; 'certify run {path}' "
+            "certifies it and writes its certificate."
+        )
     data = parse_certificate_text(text, str(path))
     if isinstance(data, dict) and data.get("format") != FORMAT:
         raise CertificateError(f"{path}: not a certificate of format {FORMAT!r}.")
@@ -33,6 +38,23 @@ def load_certificate(path: str | Path) -> dict[str, Any]:
         raise CertificateError(f"{path}: not a certificate (the document is not an object).")
     cert: dict[str, Any] = data
     return cert
+
+
+def _spec_like(text: str) -> bool:
+    """Whether a file that should be a certificate reads as a spec: top-level keys (YAML or
+    TOML lines, or a JSON object's) that include a spec's ``state`` and ``agents`` and no
+    ``format``."""
+    import json
+    import re
+
+    try:
+        data = json.loads(text)
+    except ValueError:
+        keys = set(re.findall(r"^([A-Za-z_]+)\s*[:=]", text, re.MULTILINE))
+        keys |= set(re.findall(r"^\[\[?([A-Za-z_]+)", text, re.MULTILINE))  # TOML tables
+    else:
+        keys = set(data) if isinstance(data, dict) else set()
+    return {"state", "agents"} <= keys and "format" not in keys
 
 
 def exact(value: object, where: str) -> Fraction:

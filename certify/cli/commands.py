@@ -118,6 +118,9 @@ def _cmd_examples(args: argparse.Namespace) -> int:
     from certify.planning import task_names
     from certify.planning.task import task_text
 
+    if args.write:
+        return _write_example(*args.write)
+
     table = Table(header_style="bold")
     for col in ("spec", "agents", "n", "edges", "description"):
         table.add_column(col)
@@ -134,6 +137,26 @@ def _cmd_examples(args: argparse.Namespace) -> int:
     for name in task_names():
         tasks.add_row(f"example:{name}", f"example:{name}", _first_sentence(task_text(name)))
     console.print(tasks)
+    return ExitCode.OK
+
+
+def _write_example(name: str, file: str) -> int:
+    """``certify examples --write NAME FILE``: the example's spec, comments and all."""
+    name = name.removeprefix(dynamics.EXAMPLE_PREFIX)
+    if name not in example_names():
+        raise UsageError(
+            f"--write {name}: there is no example {name!r}; available: "
+            f"{', '.join(example_names())}."
+        )
+    path = Path(file)
+    if path.exists():
+        raise UsageError(f"--write {name} {file}: {file} exists; it is left as it is.")
+    if path.parent and not path.parent.exists():
+        raise UsageError(f"--write {name} {file}: the folder {path.parent} does not exist.")
+    write_text_atomic(path, dynamics.example_text(name))
+    terminal().print(
+        f"wrote {file} (example:{name}); edit it, then 'certify run {file}' certifies it"
+    )
     return ExitCode.OK
 
 

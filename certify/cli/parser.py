@@ -170,6 +170,10 @@ def _add_show(sub: Any, handlers: Mapping[str, Handler]) -> None:
 
 def _add_examples(sub: Any, handlers: Mapping[str, Handler]) -> None:
     examples = sub.add_parser("examples", help="list the built-in example networks")
+    examples.add_argument(
+        "--write", nargs=2, metavar=("NAME", "FILE"), default=None,
+        help="write the spec of example NAME to FILE, as a starting point for your own",
+    )  # fmt: skip
     examples.set_defaults(run=handlers["examples"])
 
 

@@ -187,3 +187,48 @@ def test_bounds_not_certifiable_exits_1(tmp_path: Path, capsys: pytest.CaptureFi
     assert code == 1
     assert err.startswith("error: Agent 'a'")
     assert len(err.strip().splitlines()) == 1
+
+
+def test_a_file_of_the_wrong_kind_is_named_as_such(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    spec = tmp_path / "grid5.yaml"
+    assert main(["examples", "--write", "consensus", str(spec)]) == 0
+    capsys.readouterr()
+    assert main(["check", str(spec)]) == 2
+    err = capsys.readouterr().err
+    assert "is a network spec, not a certificate" in err
+    assert len(err.strip().splitlines()) == 1
+    cert = tmp_path / "certificate.json"
+    cert.write_text(json.dumps({"format": "certify-certificate/1", "agents": []}), "utf-8")
+    assert main(["run", str(cert), "-o", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "certificate file" in err
+    assert "not a network spec" in err
+    json_spec = tmp_path / "spec.json"
+    json_spec.write_text(json.dumps({"name": "a", "state": ["x"], "agents": []}), "utf-8")
+    assert main(["check", str(json_spec)]) == 2
+    assert "network spec" in capsys.readouterr().err
+
+
+def test_examples_write_a_starting_spec_and_keep_existing_files(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "mine.yaml"
+    assert main(["examples", "--write", "example:formation", str(out)]) == 0
+    from dynamics import example_text, load_network
+
+    assert out.read_text("utf-8") == example_text("formation")
+    assert load_network(out).name == "formation"
+    assert main(["examples", "--write", "formation", str(out)]) == 2
+    assert "exists" in capsys.readouterr().err
+    assert main(["examples", "--write", "nope", str(tmp_path / "x.yaml")]) == 2
+    assert "no example 'nope'" in capsys.readouterr().err
+
+
+def test_no_stale_demo_certificate_is_in_the_repository() -> None:
+    root = Path(__file__).resolve().parents[2]
+    tracked = subprocess.run(
+        ["git", "ls-files", "certify-demo"], cwd=root, capture_output=True, text=True, check=False
+    )
+    assert tracked.stdout.strip() == ""
