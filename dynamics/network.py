@@ -19,7 +19,10 @@ from dynamics.expressions import FUNCTIONS
 from dynamics.numbers import is_list_like, to_exact
 from dynamics.symbols import TEMPLATE_NEIGHBOR, symbol
 
-__all__ = ["Network", "check_state"]
+__all__ = ["DEFAULT_LAMBDA", "Network", "check_state"]
+
+#: lambda(i) of an agent when neither it nor the network sets one.
+DEFAULT_LAMBDA = Fraction(1, 2)
 
 
 def check_state(state: object) -> tuple[str, ...]:
@@ -303,6 +306,11 @@ class Network:
         """lambda(i): the agent's own value, else the network default (``None`` if neither)."""
         a = self.agent(agent) if isinstance(agent, str) else agent
         return a.lam if a.lam is not None else self.lam
+
+    def lambda_used(self, agent: Agent | str) -> Fraction:
+        """The lambda(i) a design uses: :meth:`lambda_of`, else :data:`DEFAULT_LAMBDA`."""
+        lam = self.lambda_of(agent)
+        return DEFAULT_LAMBDA if lam is None else lam
 
     @cached_property
     def graph(self) -> nx.DiGraph:

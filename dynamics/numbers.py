@@ -117,7 +117,27 @@ def _read(value: object, field: str) -> Fraction:
                 field, f'expected a number such as 0.5 or "1/3", got {value!r}.'
             ) from None
         return result
-    raise ModelError(field, f"expected a number, got {type(value).__name__} {value!r}.")
+    kind = "a list" if isinstance(value, list) else "a mapping" if isinstance(value, dict) else ""
+    shown = as_written(value)
+    raise ModelError(field, f"expected a number, got {kind + ' ' if kind else ''}{shown}.")
+
+
+def as_written(value: object) -> str:
+    """A value read from a spec file, spelled as the file spells it: decimals as written
+    (``0.1``, not ``Decimal('0.1')``), lists in brackets, mappings in braces, text quoted."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    if value is None:
+        return "null"
+    if isinstance(value, Decimal | Fraction | int | float):
+        return str(value)
+    if isinstance(value, str):
+        return repr(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(as_written(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {as_written(v)}" for k, v in value.items()) + "}"
+    return str(value)
 
 
 def format_exact(value: Fraction) -> int | str:

@@ -52,7 +52,7 @@ from dynamics.domain import DomainCondition
 from dynamics.errors import ModelError, SpecError
 from dynamics.expressions import expression_text, parse_condition, parse_expression
 from dynamics.network import Network, check_state
-from dynamics.numbers import format_exact, to_exact
+from dynamics.numbers import as_written, format_exact, to_exact
 from dynamics.symbols import TEMPLATE_NEIGHBOR, neighbor_symbols, own_symbols, symbol
 
 __all__ = [
@@ -249,7 +249,7 @@ def _kind(value: object) -> str:
         return "a list"
     if isinstance(value, Mapping):
         return "a mapping"
-    return f"{type(value).__name__} {value!r}"
+    return as_written(value)
 
 
 def _list(value: object, where: str, what: str) -> list[Any]:

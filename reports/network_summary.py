@@ -9,6 +9,7 @@ from rich.table import Table
 from rich.text import Text
 
 from dynamics import DomainCondition, Network, expression_text
+from dynamics.network import DEFAULT_LAMBDA
 
 __all__ = ["format_number", "network_summary"]
 
@@ -66,7 +67,7 @@ def network_summary(network: Network, max_agents: int = 20) -> Group:
         )
     head.add_row(
         "lambda",
-        "per agent (see table)"
+        f"{format_number(DEFAULT_LAMBDA)} (the default) unless an agent sets its own"
         if network.lam is None
         else f"{format_number(network.lam)} unless an agent sets its own",
     )
@@ -86,7 +87,7 @@ def network_summary(network: Network, max_agents: int = 20) -> Group:
         table.add_column(col, overflow="fold")
     shown = network.agents if max_agents <= 0 else network.agents[:max_agents]
     for agent in shown:
-        lam = network.lambda_of(agent)
+        lam = network.lambda_used(agent)
         f = (
             "template p, s"
             if agent.uses_template and agent.dynamics == network.coupling
@@ -97,7 +98,7 @@ def network_summary(network: Network, max_agents: int = 20) -> Group:
             "(" + ", ".join(format_number(v) for v in agent.x0) + ")",
             *((format_number(agent.x0_radius),) if radius else ()),
             format_number(agent.v_max),
-            "-" if lam is None else format_number(lam),
+            format_number(lam),
             ", ".join(agent.neighbors) or "(none)",
             Text(f),
         )

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -100,12 +100,7 @@ def print_run(
         n_more = len(record.agents) - len(rows)
         console.print(f"... {n_more} more agents in {path or 'the report'}")
     if record.by_ell:
-        tried = list(record.by_ell.items())
-        shown = ", ".join(
-            f"{k}: {'infeasible' if v is None else format(v, '.4g')}" for k, v in tried[:8]
-        )
-        more = f", ... ({len(tried)} ell tried, {record.solves} convex solves)"
-        console.print(f"objective by ell: {shown}{more if len(tried) > 8 else ''}")
+        console.print(ell_line(record.by_ell, record.ell, record.solves))
     if record.default_d_max is not None and record.default_log10_states is not None:
         ratio = record.default_log10_ratio or 0.0
         compare = (
@@ -187,6 +182,25 @@ def bounds_notes(bounds: BoundsResult, limit: int = 8) -> list[str]:
             "  (a larger --max-boxes, or a later --deadline, lets those searches reach tol)"
         )
     return lines
+
+
+def ell_line(by_ell: Mapping[int, float | None], chosen: int, solves: int, width: int = 8) -> str:
+    """``objective by ell: ..., 16 (chosen): -22.41, ...``: the ell tried around the chosen
+    one (at most ``width`` of them), with how many were tried in all."""
+    tried = sorted(by_ell.items())
+    keys = [k for k, _ in tried]
+    at = keys.index(chosen) if chosen in keys else 0
+    start = max(0, min(at - width // 2, len(tried) - width))
+    window = tried[start : start + width]
+    shown = ", ".join(
+        f"{k}{' (chosen)' if k == chosen else ''}: "
+        f"{'infeasible' if v is None else format(v, '.4g')}"
+        for k, v in window
+    )
+    before = "..., " if start > 0 else ""
+    after = ", ..." if start + width < len(tried) else ""
+    total = f" ({len(tried)} ell tried, {solves} convex solves)" if len(tried) > width else ""
+    return f"objective by ell: {before}{shown}{after}{total}"
 
 
 def margin_text(record: CertificateRecord) -> str:

@@ -97,12 +97,11 @@ def agent_data(
     """The exact per-agent data the conditions need, from the bounds' upper ends."""
     out = []
     for i, agent in enumerate(network.agents):
-        lam = network.lambda_of(agent)
         out.append(
             AgentData(
                 name=agent.name,
                 v_max=agent.v_max,
-                lam=Fraction(1, 2) if lam is None else lam,
+                lam=network.lambda_used(agent),
                 M=M[i],
                 L1=L1[i],
                 L2=L2[i],

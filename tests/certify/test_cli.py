@@ -232,3 +232,34 @@ def test_no_stale_demo_certificate_is_in_the_repository() -> None:
         ["git", "ls-files", "certify-demo"], cwd=root, capture_output=True, text=True, check=False
     )
     assert tracked.stdout.strip() == ""
+
+
+def test_show_prints_the_lambda_the_design_uses(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    spec = tmp_path / "s.yaml"
+    spec.write_text(
+        "name: s\nstate: [x]\nhorizon: {T: 1, tau: 0.5}\n"
+        "agents:\n  - {name: a, x0: [0], v_max: 1, f: ['-x']}\n"
+        "  - {name: b, x0: [1], v_max: 1, f: ['-x'], lambda: 0.3}\n",
+        "utf-8",
+    )
+    code, out, _ = run(["show", str(spec)], capsys)
+    assert code == 0
+    assert "0.5 (the default)" in out
+    rows = [line for line in out.splitlines() if line.startswith("│ a ") or line.startswith("│ b ")]
+    assert "0.5" in rows[0]
+    assert "0.3" in rows[1]
+    assert "-  " not in rows[0]
+
+
+def test_the_ell_line_shows_the_ell_around_the_chosen_one() -> None:
+    from certify.cli.display import ell_line
+
+    by_ell: dict[int, float | None] = {k: None if k < 10 else -30.0 + k / 10 for k in range(1, 41)}
+    line = ell_line(by_ell, 25, 40)
+    assert "25 (chosen): -27.5" in line
+    assert line.startswith("objective by ell: ..., ")
+    assert "1: infeasible" not in line
+    assert "(40 ell tried, 40 convex solves)" in line
+    assert ell_line({3: -1.0, 4: -2.0}, 3, 2) == "objective by ell: 3 (chosen): -1, 4: -2"

@@ -294,3 +294,15 @@ def test_yaml_document_dump_is_plain() -> None:
     data = yaml.safe_load(text)
     assert data["agents"][1]["v_max"] == "1/3"
     assert data["horizon"]["tau"] == 0.25
+
+
+def test_values_in_errors_are_printed_as_the_file_writes_them() -> None:
+    text = (
+        "name: n\nstate: [x]\nhorizon: {T: 1, tau: 0.5}\n"
+        "agents:\n  - {name: a, x0: [0], v_max: [0.1, 0.2], f: ['-x']}\n"
+    )
+    with pytest.raises(SpecError) as err:
+        parse_spec_text(text)
+    message = str(err.value)
+    assert "[0.1, 0.2]" in message
+    assert "Decimal" not in message
