@@ -15,7 +15,7 @@ from dynamics.errors import ModelError
 from dynamics.numbers import format_exact, is_list_like, to_exact
 from dynamics.symbols import neighbor_symbols, own_symbols, symbol
 
-__all__ = ["Agent", "check_identifier"]
+__all__ = ["Agent", "check_identifier", "check_name"]
 
 
 def check_identifier(name: object, field: str, what: str) -> str:
@@ -26,6 +26,21 @@ def check_identifier(name: object, field: str, what: str) -> str:
         raise ModelError(field, f"the {what} {name!r} is not an identifier (letters, digits, _).")
     if name.startswith("_"):
         raise ModelError(field, f"the {what} {name!r} must not start with an underscore.")
+    if len(name) > 64:
+        raise ModelError(field, f"the {what} {name!r} is longer than 64 characters.")
+    return name
+
+
+def check_name(name: object, field: str, what: str) -> str:
+    """Return ``name`` if it can name an agent or a network: printable text of 1 to 64
+    characters without leading or trailing spaces; else raise ModelError."""
+    if not isinstance(name, str):
+        raise ModelError(field, f"the {what} must be a string, got {type(name).__name__} {name!r}.")
+    if not name or not name.isprintable() or name != name.strip():
+        raise ModelError(
+            field,
+            f"the {what} {name!r} must be printable text without leading or trailing spaces.",
+        )
     if len(name) > 64:
         raise ModelError(field, f"the {what} {name!r} is longer than 64 characters.")
     return name
@@ -77,7 +92,7 @@ class Agent:
     x0_radius: Fraction = Fraction(0)
 
     def __post_init__(self) -> None:
-        check_identifier(self.name, "name", "agent name")
+        check_name(self.name, "name", "agent name")
         state = tuple(self.state)
         if not state:
             raise ModelError("state", "the state must have at least one component.")
@@ -112,7 +127,7 @@ class Agent:
         neighbors = tuple(self.neighbors)
         seen: set[str] = set()
         for k, j in enumerate(neighbors):
-            check_identifier(j, f"neighbors[{k}]", "neighbour name")
+            check_name(j, f"neighbors[{k}]", "neighbour name")
             if j == self.name:
                 raise ModelError(
                     f"neighbors[{k}]", f"agent {self.name!r} lists itself as a neighbour."

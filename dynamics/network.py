@@ -11,13 +11,13 @@ from types import MappingProxyType
 import networkx as nx
 import sympy
 
-from dynamics.agent import Agent, check_identifier
+from dynamics.agent import Agent, check_identifier, check_name
 from dynamics.coupling import ExplicitDynamics, PairwiseCoupling
 from dynamics.domain import DomainCondition
 from dynamics.errors import ModelError
 from dynamics.expressions import FUNCTIONS
 from dynamics.numbers import is_list_like, to_exact
-from dynamics.symbols import TEMPLATE_NEIGHBOR, symbol
+from dynamics.symbols import TEMPLATE_NEIGHBOR, symbol, symbol_name
 
 __all__ = ["DEFAULT_LAMBDA", "Network", "check_state"]
 
@@ -97,7 +97,7 @@ class Network:
     ranges: Mapping[str, tuple[Fraction, Fraction]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        check_identifier(self.name, "name", "network name")
+        check_name(self.name, "name", "network name")
         state = check_state(self.state)
         object.__setattr__(self, "state", state)
         self._check_horizon()
@@ -199,7 +199,17 @@ class Network:
 
     def _check_symbol_names(self, state: tuple[str, ...], index: Mapping[str, int]) -> None:
         """Own, neighbour and parameter names must never denote the same symbol."""
-        foreign = {f"{c}_{a}": a for a in [*index, TEMPLATE_NEIGHBOR] for c in state}
+        spelled: dict[str, str] = {}
+        for k, a in enumerate(index):
+            other = spelled.setdefault(symbol_name(a), a)
+            if other != a:
+                raise ModelError(
+                    f"agents[{k}].name",
+                    f"the agents {other!r} and {a!r} are both spelled {symbol_name(a)!r} in "
+                    "the symbols of f (each character other than letters, digits and _ "
+                    "becomes _); rename one of them.",
+                )
+        foreign = {f"{c}_{symbol_name(a)}": a for a in [*index, TEMPLATE_NEIGHBOR] for c in state}
         for k, c in enumerate(state):
             if c in foreign:
                 raise ModelError(

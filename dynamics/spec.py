@@ -33,10 +33,11 @@ normalised f no longer shows (``x/x`` is written ``1`` with ``domain: ["x != 0"]
 
 from __future__ import annotations
 
+import difflib
 import json
 import re
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from decimal import Decimal, InvalidOperation
 from fractions import Fraction
 from importlib import resources
@@ -46,14 +47,14 @@ from typing import Any
 import sympy
 import yaml
 
-from dynamics.agent import Agent, check_identifier
+from dynamics.agent import Agent, check_identifier, check_name
 from dynamics.coupling import ExplicitDynamics, PairwiseCoupling
 from dynamics.domain import DomainCondition
 from dynamics.errors import ModelError, SpecError
 from dynamics.expressions import expression_text, parse_condition, parse_expression
 from dynamics.network import Network, check_state
 from dynamics.numbers import as_written, format_exact, to_exact
-from dynamics.symbols import TEMPLATE_NEIGHBOR, neighbor_symbols, own_symbols, symbol
+from dynamics.symbols import TEMPLATE_NEIGHBOR, neighbor_symbols, own_symbols, symbol, symbol_name
 
 __all__ = [
     "EXAMPLE_PREFIX",
@@ -231,11 +232,20 @@ def _mapping(
         )
     for key in value:
         if key not in keys:
-            raise ModelError(where, f"unknown key {key!r}; expected one of {', '.join(keys)}.")
+            hint = _did_you_mean(str(key), keys)
+            raise ModelError(
+                where, f"unknown key {key!r}{hint}; expected one of {', '.join(keys)}."
+            )
     for key in required:
         if key not in value:
             raise ModelError(where, f"the required key {key!r} is missing.")
     return value
+
+
+def _did_you_mean(word: str, choices: Sequence[str]) -> str:
+    """``; did you mean 'a2'?`` when one of ``choices`` is close to ``word``, else ``''``."""
+    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def _kind(value: object) -> str:
@@ -321,7 +331,7 @@ def _build(data: object) -> Network:
     for k, agent_name in enumerate(agent_names):  # names first: neighbour checks rely on them
         if agent_name is None:
             continue
-        check_identifier(agent_name, f"agents[{k}].name", "agent name")
+        check_name(agent_name, f"agents[{k}].name", "agent name")
         if agent_name in first_use:
             raise ModelError(
                 f"agents[{k}].name",
@@ -355,7 +365,7 @@ def _build(data: object) -> Network:
         except ModelError as exc:
             err = exc.within(where)
             name = raw_agent.get("name") if isinstance(raw_agent, Mapping) else None
-            if isinstance(name, str) and name.isidentifier():
+            if isinstance(name, str) and name.isprintable():
                 err = type(err)(err.field, f"{err.message.rstrip('.')} (agent {name!r}).")
             raise err from None
     return Network(
@@ -414,7 +424,9 @@ def _build_agent(
         if not isinstance(j, str):
             raise ModelError(f"neighbors[{m}]", f"expected an agent name, got {_kind(j)}.")
         if j not in known:  # reported before f, whose symbols would otherwise fail first
-            raise ModelError(f"neighbors[{m}]", f"{j!r} is not an agent.")
+            raise ModelError(
+                f"neighbors[{m}]", f"{j!r} is not an agent{_did_you_mean(j, sorted(known))}."
+            )
     x0 = _list(spec["x0"], "x0", "numbers")
     if "f" in spec and spec["f"] is not None:
         texts = _list(spec["f"], "f", "expression strings")
@@ -425,10 +437,10 @@ def _build_agent(
             )
         names: dict[str, sympy.Expr] = dict(params)
         names.update(zip(state, own_symbols(state), strict=True))
-        valid_neighbors = [j for j in neighbors if j.isidentifier()]
+        valid_neighbors = [j for j in neighbors if isinstance(j, str) and j.isprintable()]
         for j in valid_neighbors:
             names.update({str(s): s for s in neighbor_symbols(state, j)})
-        explain = _explainer(name, state, neighbors, known)
+        explain = _explainer(name, state, neighbors, known, sorted(names))
         conditions: list[DomainCondition] = []
         exprs = [
             parse_expression(t, names, field=f"f[{c}]", explain_unknown=explain, domain=conditions)
@@ -464,29 +476,36 @@ def _build_agent(
 
 
 def _explainer(
-    name: str, state: tuple[str, ...], neighbors: list[str], known: frozenset[str]
+    name: str,
+    state: tuple[str, ...],
+    neighbors: list[str],
+    known: frozenset[str],
+    candidates: Sequence[str] = (),
 ) -> Callable[[str], str | None]:
     pattern = re.compile(rf"^({'|'.join(map(re.escape, state))})_(\w+)$")
+    spelled = {symbol_name(k): k for k in known}
 
-    def explain(symbol_name: str) -> str | None:
-        match = pattern.match(symbol_name)
+    def explain(symbol_text: str) -> str | None:
+        match = pattern.match(symbol_text)
         if not match:
-            return None
+            return f"unknown symbol '{symbol_text}'{_did_you_mean(symbol_text, candidates)}."
         other = match.group(2)
-        if other == TEMPLATE_NEIGHBOR and other not in known:
+        if other == TEMPLATE_NEIGHBOR and other not in spelled:
+            first = symbol_name(neighbors[0]) if neighbors else "a2"
             return (
-                f"'{symbol_name}' is a template symbol; in an explicit f name the neighbour, "
-                f"as in {match.group(1)}_{neighbors[0] if neighbors else 'a2'}."
+                f"'{symbol_text}' is a template symbol; in an explicit f name the neighbour, "
+                f"as in {match.group(1)}_{first}."
             )
-        if other == name:
-            return f"'{symbol_name}' names the agent's own component; write '{match.group(1)}'."
-        if other in known:
+        if other == symbol_name(name):
+            return f"'{symbol_text}' names the agent's own component; write '{match.group(1)}'."
+        if other in spelled:
             listed = ", ".join(neighbors) if neighbors else "none"
             return (
-                f"'{symbol_name}' is a component of agent {other!r}, which is not a neighbour "
-                f"(neighbors: {listed})."
+                f"'{symbol_text}' is a component of agent {spelled[other]!r}, which is not a "
+                f"neighbour (neighbors: {listed})."
             )
-        return f"unknown symbol '{symbol_name}': {other!r} is not an agent."
+        hint = _did_you_mean(symbol_text, candidates)
+        return f"unknown symbol '{symbol_text}': {other!r} is not an agent{hint}."
 
     return explain
 

@@ -28,6 +28,7 @@ from certify.kernel.local_problem import LocalProblem, Quantity, group_agents
 from certify.kernel.sets import Ball
 from certify.numbers import binary64_above, binary64_enclosure
 from dynamics import Network
+from dynamics.symbols import symbol_name
 
 #: Most agents searched in one vectorised branch and bound.
 AGENT_BATCH = 1024
@@ -184,7 +185,7 @@ def _agent_names(network: Network, index: int, label: str) -> str:
     def name(match: re.Match[str]) -> str:
         if match.group(1) is not None:
             return state[int(match.group(1))]
-        return f"{state[int(match.group(3))]}_{agent.neighbors[int(match.group(2))]}"
+        return f"{state[int(match.group(3))]}_{symbol_name(agent.neighbors[int(match.group(2))])}"
 
     return re.sub(r"_o(\d+)|_n(\d+)_(\d+)", name, label)
 

@@ -53,7 +53,8 @@ def test_agent_is_frozen_and_exact() -> None:
 @pytest.mark.parametrize(
     ("changes", "field"),
     [
-        ({"name": "1a"}, "name"),
+        ({"name": " a"}, "name"),
+        ({"name": "a\tb"}, "name"),
         ({"v_max": 0}, "v_max"),
         ({"v_max": float("inf")}, "v_max"),
         ({"x0": (0, 1)}, "x0"),

@@ -173,7 +173,7 @@ BAD_CASES = [
         "listed twice",
     ),
     ("duplicate name", _set("agents/3/name", "a2"), "agents[3].name", "already used"),
-    ("bad agent name", _set("agents/3/name", "a b"), "agents[3].name", "not an identifier"),
+    ("bad agent name", _set("agents/3/name", "a\nb"), "agents[3].name", "printable text"),
     ("empty network", _set("agents", []), "agents", "no agents"),
     ("lambda 0", _set("agents/0/lambda", 0), "agents[0].lambda", "0 < lambda < 1"),
     ("lambda 1", _set("design/lambda", 1), "design.lambda", "0 < lambda < 1"),
@@ -306,3 +306,50 @@ def test_values_in_errors_are_printed_as_the_file_writes_them() -> None:
     message = str(err.value)
     assert "[0.1, 0.2]" in message
     assert "Decimal" not in message
+
+
+NAMED = """\
+name: drone net-1
+state: [x, y]
+horizon: {T: 0.5, tau: 0.25}
+agents:
+  - {name: drone-1, x0: [0, 0], v_max: 1, neighbors: [Δ 3],
+     f: ["0.3*(x_Δ_3 - x)", "0.3*(y_Δ_3 - y)"]}
+  - {name: Δ 3, x0: [1, 0], v_max: 1, neighbors: [drone-1], f: ["0.3*(x_drone_1 - x)", "-y"]}
+"""
+
+
+def test_names_may_hold_hyphens_spaces_and_unicode_letters() -> None:
+    net = parse_spec_text(NAMED)
+    assert net.name == "drone net-1"
+    assert net.names == ("drone-1", "Δ 3")
+    assert {str(s) for s in net.agents[0].f.free_symbols} == {"x", "y", "x_Δ_3", "y_Δ_3"}
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "words"),
+    [
+        ("x_Δ_3 - x", "x_Δ_4 - x", "did you mean 'x_Δ_3'?"),
+        ("neighbors: [Δ 3]", "neighbors: [Δ3]", "did you mean 'Δ 3'?"),
+        (
+            "v_max: 1, neighbors: [drone-1]",
+            "vmax: 1, neighbors: [drone-1]",
+            "did you mean 'v_max'?",
+        ),
+        ('"-y"', '"-yy"', "did you mean 'y'?"),
+        ("name: Δ 3,", "name: ' Δ 3',", "without leading or trailing spaces"),
+    ],
+)
+def test_misspellings_get_a_suggestion(old: str, new: str, words: str) -> None:
+    assert old in NAMED
+    with pytest.raises(SpecError) as err:
+        parse_spec_text(NAMED.replace(old, new, 1))
+    assert words in str(err.value)
+
+
+def test_two_names_spelled_alike_in_symbols_are_refused() -> None:
+    text = NAMED.replace("name: Δ 3,", "name: drone_1,").replace("[Δ 3]", "[drone_1]")
+    text = text.replace("x_Δ_3", "x_drone_1").replace("y_Δ_3", "y_drone_1")
+    with pytest.raises(SpecError) as err:
+        parse_spec_text(text)
+    assert "both spelled 'drone_1'" in str(err.value)
