@@ -1,9 +1,9 @@
 """The report's content, composed once from a certificate and rendered as Markdown and PDF.
 
 Sections (one module each in :mod:`reports.sections`): verdict and summary, failures
-(rejected certificates), the theorem, per-agent tables, proof data for the tightest agent
-(and any named agent), the cycle condition, what the certificate certifies and what it
-does not claim.
+(rejected certificates) or what limits the design, the theorem, per-agent tables, proof
+data for the tightest agent (and any named agent), the cycle condition, what the
+certificate certifies and what it does not claim.
 Figures are referenced by file name; see :mod:`reports.figures`.
 """
 
@@ -16,6 +16,7 @@ from reports.document import Document
 from reports.sections.agents import agent_tables
 from reports.sections.common import FULL_TABLE_LIMIT, ReportFigures, agent_rows, paragraph
 from reports.sections.cycles import claimed, cycles, not_claimed
+from reports.sections.limits import limits
 from reports.sections.proof import proof
 from reports.sections.summary import failures, summary
 from reports.sections.theorem import theorem
@@ -36,6 +37,8 @@ def build_document(
     summary(doc, view, figs)
     if not view.certified:
         failures(doc, view)
+    else:
+        limits(doc, view)
     theorem(doc)
     agent_tables(doc, view, figs)
     doc.heading(1, "Proof data")

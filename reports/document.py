@@ -165,8 +165,12 @@ class Document:
         self.blocks.append(Bullets(tuple(para(i) if isinstance(i, str) else i for i in items)))
 
     def equation(self, latex: str, typst: str, label: str = "") -> None:
-        """Append a displayed formula."""
-        self.blocks.append(Equation(Math(latex, typst), label))
+        """Append a displayed formula; a paper label (``deltat:interval``) is shown as the
+        paper's equation number (``5.5``)."""
+        from certify.paper import REFERENCES
+
+        shown = REFERENCES[label][0] if label in REFERENCES else label
+        self.blocks.append(Equation(Math(latex, typst), shown))
 
     def add(self, block: Block) -> None:
         """Append any block."""

@@ -127,6 +127,11 @@ def print_run(
         )
     for line in bounds_notes(run.bounds):
         console.print(line, markup=False)
+    from reports.limits import limits_line
+
+    limit = limits_line(record)
+    if limit:
+        console.print(limit, markup=False)
     for f in record.failed:
         console.print(f"[red]failed[/red] {f.agent} {f.condition} (slack {f.slack})")
     if path is not None:

@@ -102,7 +102,7 @@ def test_proof_data_for_named_agent(report_dir: Path) -> None:
     md = (report_dir / "report.md").read_text()
     assert "Agent c (named by the user)" in md
     assert "(the agent with the smallest relative slack)" in md
-    assert "\\tag{deltat:interval}" in md
+    assert "\\tag{5.5}" in md
 
 
 def test_rejected_report_names_failing_conditions(rejected: dict[str, Any], tmp_path: Path) -> None:
@@ -297,3 +297,39 @@ def test_plain_references_rewrite_every_known_label() -> None:
         assert plain_references(f"x ({label}) y").startswith(f"x (eq. {number}, ")
     assert plain_references("(discretizations:for:planning)") == "(Theorem 5.1)"
     assert plain_references("f(x:y) (unknown:label)") == "f(x:y) (unknown:label)"
+
+
+def test_the_pdf_shows_equation_numbers_not_labels(report_dir: Path) -> None:
+    text, _ = _pdf_text(report_dir / "report.pdf")
+    assert not _LATEX_LABEL.findall(text)
+    assert "(5.5)" in text
+
+
+def test_the_report_and_the_run_say_what_limits_the_design(
+    certified: dict[str, Any], report_dir: Path
+) -> None:
+    from reports.limits import design_limits, limits_line
+
+    view = read_certificate(certified)
+    lim = design_limits(view)
+    assert lim is not None
+    cells = {a.name: view.log10_cells(a) for a in view.agents}
+    assert lim.agent == max(cells, key=lambda k: cells[k])
+    assert lim.condition
+    assert lim.relative_slack is not None
+    assert lim.relative_slack >= 0
+    assert any("--steps" in o for o in lim.options)
+    assert lim.dominant.startswith(("the coupling dominates", "the agent's own dynamics"))
+    line = limits_line(view)
+    assert line.startswith(f"limits the design: agent {lim.agent} ")
+    md = (report_dir / "report.md").read_text("utf-8")
+    assert "## What limits the design" in md
+    assert f"Agent {lim.agent} has the most cells" in md
+
+
+def test_a_rejected_report_has_no_limits_section(rejected: dict[str, Any], tmp_path: Path) -> None:
+    from reports.limits import design_limits
+
+    assert design_limits(read_certificate(rejected)) is None
+    write_reports(rejected, tmp_path)
+    assert "What limits the design" not in (tmp_path / "report.md").read_text("utf-8")
