@@ -7,7 +7,6 @@ check mode, a state space of dimension above 3 for the reach-set plot).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -19,12 +18,12 @@ import matplotlib.pyplot as plt
 import networkx as nx
 import numpy as np
 from matplotlib.axes import Axes
-from matplotlib.collections import LineCollection, PatchCollection
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle, Rectangle
 
 from certify.certificate.record import AgentRecord, CertificateRecord
 from certify.format import CONDITIONS
+from reports.reach_figure import COLOURS, draw_reach_sets
 
 __all__ = [
     "CONDITION_LABELS",
@@ -65,12 +64,29 @@ def spotlight_agents(view: CertificateRecord, extra: Sequence[str] = ()) -> list
 
 def _positions(view: CertificateRecord) -> dict[str, tuple[float, float]]:
     pts = {a.name: tuple(float(v) for v in a.x0) for a in view.agents}
-    if view.n >= 2 and len({p[:2] for p in pts.values()}) == len(pts):
+    if view.n >= 2 and len({p[:2] for p in pts.values()}) == len(pts) and _spread(pts):
         return {k: (p[0], p[1]) for k, p in pts.items()}
     g = nx.DiGraph(view.edges)
     g.add_nodes_from(pts)
     layout = nx.circular_layout(g) if len(pts) > 30 else nx.kamada_kawai_layout(g)
     return {k: (float(v[0]), float(v[1])) for k, v in layout.items()}
+
+
+def _spread(pts: dict[str, tuple[float, ...]]) -> bool:
+    """Whether the x0 (first two components) spread over the plane well enough to draw the
+    graph at them: not close to one line, and no two much closer than the typical spacing
+    (angle-like states, say, often sit on one line and their arcs would overlap)."""
+    xy = np.array([p[:2] for p in pts.values()])
+    if len(xy) < 3:
+        return True
+    centred = xy - xy.mean(axis=0)
+    sv = np.linalg.svd(centred, compute_uv=False)
+    if sv[0] == 0 or sv[1] < 0.15 * sv[0]:
+        return False
+    d = np.linalg.norm(xy[:, None] - xy[None], axis=-1)
+    np.fill_diagonal(d, np.inf)
+    nearest = d.min(axis=1)
+    return bool(nearest.min() > 0.2 * float(np.median(nearest)))
 
 
 def graph_figure(view: CertificateRecord, path: Path) -> Path:
@@ -120,92 +136,21 @@ def _uses_states(view: CertificateRecord, pos: dict[str, tuple[float, float]]) -
     return view.n >= 2 and pos[a.name] == (float(a.x0[0]), float(a.x0[1]))
 
 
-def _cells_2d(ax: Axes, a: AgentRecord, colour: str) -> None:
-    """Square cells of diameter d_max (side d_max / sqrt 2) that meet the reach disc."""
-    side = a.d_max / math.sqrt(2)
-    r = float(a.reach_radius)
-    cx, cy = float(a.x0[0]), float(a.x0[1])
-    k = math.ceil(r / side)
-    if (2 * k) ** 2 > 40_000:  # too many to draw: show the cells within a window of 40
-        k = 20
-    rects = []
-    for ix in range(-k, k):
-        for iy in range(-k, k):
-            x, y = cx + ix * side, cy + iy * side
-            nx_, ny_ = min(max(cx, x), x + side), min(max(cy, y), y + side)
-            if (nx_ - cx) ** 2 + (ny_ - cy) ** 2 < r * r:
-                rects.append(Rectangle((x, y), side, side))
-    ax.add_collection(
-        PatchCollection(rects, facecolor="none", edgecolor=colour, linewidths=0.25, alpha=0.8)
-    )
-
-
 def reach_figure(view: CertificateRecord, path: Path, extra: Sequence[str] = ()) -> Path | None:
-    """Reach sets R_i([0,T]) with each x0, and cells at d_max for the spotlighted agents.
+    """Reach sets R_i([0,T]) with each x0, and the cells of the detailed agents.
 
-    Agents with uncertain initial states also show their ball of initial states.
-
-    2-D states are drawn in the plane, 3-D states projected onto the first two components,
-    1-D states as intervals, one row per agent. Higher dimensions return None.
+    1-D states are drawn as intervals, one row per agent; 2-D and 3-D states by
+    :func:`reports.reach_figure.draw_reach_sets` (3-D in its three projections, small
+    multiples when the radii differ by more than 10x, real cells in an inset). Higher
+    dimensions return None.
     """
     n = view.n
     if n > 3:
         return None
     spot = spotlight_agents(view, extra)[:4]
-    colours = ["tab:red", "tab:green", "tab:purple", "tab:orange"]
     if n == 1:
-        return _reach_1d(view, path, spot, colours)
-    fig, ax = plt.subplots(figsize=(6.5, 5.0))
-    discs = [Circle((float(a.x0[0]), float(a.x0[1])), float(a.reach_radius)) for a in view.agents]
-    ax.add_collection(
-        PatchCollection(discs, facecolor="#cfe2f3", edgecolor="#3d6f9e", linewidths=0.5, alpha=0.35)
-    )
-    starts = [a for a in view.agents if a.x0_radius > 0]
-    for k, a in enumerate(starts):  # the balls of initial states, when uncertain
-        ax.add_patch(
-            Circle(
-                (float(a.x0[0]), float(a.x0[1])),
-                float(a.x0_radius),
-                facecolor="#1f3b57",
-                edgecolor="none",
-                alpha=0.3,
-                zorder=2,
-                label="initial states (x0_radius)" if k == 0 else None,
-            )
-        )
-    xy = np.array([[float(a.x0[0]), float(a.x0[1])] for a in view.agents])
-    ax.scatter(
-        xy[:, 0], xy[:, 1], s=6 if len(xy) > 60 else 14, color="#1f3b57", zorder=3, label="$x_0$"
-    )
-    for a, colour in zip(spot, colours, strict=False):
-        _cells_2d(ax, a, colour)
-        ax.add_patch(
-            Circle(
-                (float(a.x0[0]), float(a.x0[1])),
-                float(a.reach_radius),
-                fill=False,
-                edgecolor=colour,
-                linewidth=1.2,
-                label=f"{a.name}: cells of diameter $d_{{\\max}}$ = {a.d_max:.3g}",
-            )
-        )
-    if len(view.agents) <= 30:
-        for a in view.agents:
-            ax.annotate(
-                a.name,
-                (float(a.x0[0]), float(a.x0[1])),
-                fontsize=7,
-                xytext=(3, 3),
-                textcoords="offset points",
-            )
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.autoscale_view()
-    proj = " (projection onto the first two components)" if n == 3 else ""
-    ax.set_xlabel(view.state[0])
-    ax.set_ylabel(view.state[1])
-    ax.set_title(f"Reach sets $R_i([0,T])$, T = {float(view.T):g}{proj}", fontsize=10)
-    ax.legend(loc="upper right", fontsize=7, framealpha=0.9)
-    return _save(fig, path)
+        return _reach_1d(view, path, spot, list(COLOURS))
+    return draw_reach_sets(view, path, spot)
 
 
 def _reach_1d(

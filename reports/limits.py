@@ -86,7 +86,11 @@ def design_limits(view: CertificateRecord) -> DesignLimits | None:
     options = [
         f"more reach steps (--steps {2 * steps}; now {steps}): smaller reach sets give "
         "smaller M, L₁, L₂"
-        + (" (the choice found little to gain)" if "only" in view.steps_choice else ""),
+        + (
+            " (the choice found little to gain)"
+            if any(w in view.steps_choice for w in ("only", "gain"))
+            else ""
+        ),
         f"a shorter horizon T (now {float(view.T):g}): smaller reach sets, fewer cells",
         f"a smaller λ({a.name}) (now {float(a.lam):g}): a wider time-step interval, at the cost "
         "of reaching fewer cells per step",

@@ -26,6 +26,7 @@ from reports.sections.common import (
     power10,
     rich,
     slack_cell,
+    with_code,
     x0_radius_text,
     x0_text,
 )
@@ -178,7 +179,9 @@ def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) ->
              "margin Δt", rich("margin d_max")],
             design_rows,
             "lrrrrrrrrrr",
-            caption="Design: network terms, cell diameter, planning-ball radius r = λ Δt v, "
+            caption="Design: the network terms, bold M (the neighbours' speed bounds combined, "
+            "not the agent's own M of the bounds table) and bold μ (the neighbours' diameter "
+            "ratios combined), cell diameter, planning-ball radius r = λ Δt v, "
             "cell count, the slack of each strict inequality, and the relative slack "
             "(limit − value) / limit of Δt and of the cell diameter against min{B₁, B₂}.",
         )
@@ -187,8 +190,9 @@ def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) ->
         doc.add(
             Figure(
                 figs.reach,
-                "Reach sets R([0,T]) around each x0; for the detailed agents, the cells of "
-                "the chosen diameter that meet the set.",
+                "Reach sets R([0,T]) around each x0 (3-D states in their three "
+                "projections; radii more than 10x apart: each agent on its own scale). The "
+                "detailed agent is circled in red, with its real cells at their true size.",
             )
         )
     if figs.slacks:
@@ -200,7 +204,7 @@ def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) ->
 def _stops(doc: Document, view: CertificateRecord) -> None:
     """The reach sets' steps and why, and every bound whose search stopped short of tol."""
     if view.steps_choice:
-        paragraph(doc, f"Reach sets: {view.steps_choice}.")
+        paragraph(doc, *with_code(f"Reach sets: {view.steps_choice}."))
     short = view.short_bounds()
     if not short:
         paragraph(doc, f"Every bound's gap is within the target tol {percent_up(view.tol)}.")
@@ -220,7 +224,9 @@ def _stops(doc: Document, view: CertificateRecord) -> None:
     more = f"; and {len(short) - 12} more" if len(short) > 12 else ""
     paragraph(
         doc,
-        f"{len(short)} bound(s) stopped above the target tol {percent_up(view.tol)}: "
-        f"{listed}{more}. Their upper ends are as rigorous as the others; a larger "
-        "--max-boxes lets their searches reach tol.",
+        *with_code(
+            f"{len(short)} bound(s) stopped above the target tol {percent_up(view.tol)}: "
+            f"{listed}{more}. Their upper ends are as rigorous as the others; a larger "
+            "--max-boxes lets their searches reach tol."
+        ),
     )

@@ -11,6 +11,7 @@ import flint
 from certify.certificate.record import AgentRecord, CertificateRecord
 from dynamics import format_exact
 from reports.document import (
+    Code,
     Document,
     Inline,
     Math,
@@ -37,6 +38,7 @@ __all__ = [
     "ranges_text",
     "rich",
     "slack_cell",
+    "with_code",
     "x0_radius_text",
     "x0_text",
 ]
@@ -214,3 +216,22 @@ def ranges_text(view: CertificateRecord) -> str:
         f"{k} ∈ [{exact_text(lo)}, {exact_text(hi)}]"
         for k, (lo, hi) in view.parameter_ranges.items()
     )
+
+
+_FLAG_OR_POWER = re.compile(r"--[a-z][a-z-]*(?: \d+)?|10\^(-?[0-9.]+)")
+
+
+def with_code(text: str) -> tuple[Inline, ...]:
+    """``text`` with its command-line options (``--steps 4``) set as code and its powers of
+    ten (``10^0.73``) as formulas, the rest as :func:`rich` inline content."""
+    parts: list[str | Inline] = []
+    pos = 0
+    for m in _FLAG_OR_POWER.finditer(text):
+        parts.append(text[pos : m.start()])
+        if m.group(1) is not None:
+            parts.append(Math(f"10^{{{m.group(1)}}}", f"10^({m.group(1)})"))
+        else:
+            parts.append(Code(m.group(0)))
+        pos = m.end()
+    parts.append(text[pos:])
+    return rich(*parts)

@@ -2,25 +2,10 @@
 
 from __future__ import annotations
 
-import re
-
 from certify.certificate.record import CertificateRecord
-from reports.document import Code, Document, Inline
+from reports.document import Document
 from reports.limits import ENUMERABLE, design_limits
-from reports.sections.common import paragraph, power10, rich
-
-_FLAG = re.compile(r"--[a-z][a-z-]*(?: \d+)?")
-
-
-def _with_code(text: str) -> tuple[Inline, ...]:
-    """``text`` with its command-line options (``--steps 4``) set as code."""
-    parts: list[str | Inline] = []
-    pos = 0
-    for m in _FLAG.finditer(text):
-        parts += [text[pos : m.start()], Code(m.group(0))]
-        pos = m.end()
-    parts.append(text[pos:])
-    return rich(*parts)
+from reports.sections.common import paragraph, power10, with_code
 
 
 def limits(doc: Document, view: CertificateRecord) -> None:
@@ -51,4 +36,4 @@ def limits(doc: Document, view: CertificateRecord) -> None:
         f" cell configurations, {listing}. Its cells are held by {lim.condition}{slack}; "
         f"{lim.dominant}. To coarsen the design:",
     )
-    doc.bullets([_with_code(option) for option in lim.options])
+    doc.bullets([with_code(option) for option in lim.options])
