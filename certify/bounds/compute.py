@@ -403,6 +403,8 @@ def compute_bounds(
 
     def tick(label: str) -> Callable[[int], None]:
         done = [0]
+        if progress:
+            progress(label, 0, total)  # each search starts at 0, not at the last one's 100%
 
         def step(k: int) -> None:
             done[0] += k
@@ -436,7 +438,14 @@ def compute_bounds(
             for i, p, r in zip(agents, proofs, rates, strict=True)
         ]
         batches = [claims[k : k + AGENT_BATCH] for k in range(0, len(claims), AGENT_BATCH)]
-        confirmed = [c for part in executor.map(_confirm_task, context, batches) for c in part]
+        step = tick("M: confirming covers")
+        confirmed = [
+            c
+            for part in executor.map(
+                _confirm_task, context, batches, [len(b) for b in batches], step
+            )
+            for c in part
+        ]
         return [
             (c.upper, Bound(p.lower, c.upper, p.witness, p.boxes, c.tree, p.fault, p.radii))
             for p, c in zip(proofs, confirmed, strict=True)
@@ -447,9 +456,9 @@ def compute_bounds(
             network,
             lambda radii: m_over(radii, coarse),
             settings.steps,
-            refine=lambda radii: m_over(radii, step, "M"),
+            refine=lambda radii: m_over(radii, step, "M (reach steps)"),
             close=0.05,
-            polish=lambda radii: m_over(radii, final, "M"),
+            polish=lambda radii: m_over(radii, final, "M (last step, polished)"),
             settle=settings.tol / 10,
             confirm=confirm_rates,
             announce=lambda s: (

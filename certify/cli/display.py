@@ -35,10 +35,29 @@ def terminal() -> Console:
 @contextlib.contextmanager
 def progress_bar() -> Iterator[Callable[[str, int, int], None]]:
     """A progress bar on stderr (only on a terminal); yields the callback the stages call."""
-    from rich.progress import Progress
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
+    # The elapsed time moves while one long search runs (a batch reports only when it
+    # ends); the remaining time is estimated from the batches done.
     with Progress(
-        console=Console(stderr=True), transient=True, disable=not sys.stderr.isatty()
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("agents"),
+        TimeElapsedColumn(),
+        TextColumn("elapsed, about"),
+        TimeRemainingColumn(),
+        TextColumn("left"),
+        console=Console(stderr=True),
+        transient=True,
+        disable=not sys.stderr.isatty(),
     ) as bar:
         task = bar.add_task("reach sets", total=None)
 
@@ -52,6 +71,8 @@ def progress_bar() -> Iterator[Callable[[str, int, int], None]]:
                 bar.update(task, description=label, completed=0, total=None)
                 return
             bar.update(task, description=f"bound {label}", completed=done, total=total)
+            if done == 0:
+                bar.reset(task, total=total, description=f"bound {label}")  # a new stage's clock
 
         yield progress
 

@@ -88,3 +88,21 @@ def test_bounds_output_names_the_choice_and_the_gaps(capsys: pytest.CaptureFixtu
     out = capsys.readouterr().out
     assert "reach sets: 1 step (given)" in out
     assert "every gap within tol 1.0%" in out
+
+
+def test_progress_names_each_stage_and_starts_it_at_zero() -> None:
+    from certify.bounds.compute import BoundSettings, compute_bounds
+    from dynamics import load_network
+
+    calls: list[tuple[str, int, int]] = []
+    compute_bounds(
+        load_network("example:consensus"),
+        BoundSettings(steps=1, max_boxes=500),
+        progress=lambda label, done, total: calls.append((label, done, total)),
+    )
+    labels = [c[0] for c in calls]
+    for stage in ("M (reach steps)", "M: confirming covers", "L1", "L2"):
+        assert stage in labels
+        first = next(c for c in calls if c[0] == stage)
+        assert first[1] == 0  # a stage starts at 0, not at the previous one's 100%
+    assert calls[-1][1] == calls[-1][2]
