@@ -219,7 +219,11 @@ def _legend(ax: Axes, spot: Sequence[AgentRecord]) -> None:
             for a, c in zip(spot, COLOURS, strict=False)
         ),
     ]
-    ax.legend(handles=handles, loc="upper left", fontsize=6, framealpha=0.85)
+    # Above the panel, where it hides no ball and no cell.
+    ax.legend(
+        handles=handles, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=len(handles),
+        fontsize=6, frameon=False, borderaxespad=0.2,
+    )  # fmt: skip
 
 
 def draw_reach_sets(view: CertificateRecord, path: Path, spot: Sequence[AgentRecord]) -> Path:
