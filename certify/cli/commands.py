@@ -581,15 +581,9 @@ def _cmd_online(args: argparse.Namespace) -> int:
             args.margin,
             not args.cold,
         )
-    times = [h.seconds for h in done]
-    split = (
-        f", first {times[0]:.2f} s, later {sum(times[1:]) / (len(times) - 1):.2f} s on average"
-        if len(times) > 1
-        else ""
-    )
     console.print(
-        f"{len(done)} horizon(s) of {network.name} ({len(network)} agents): "
-        f"{sum(times):.2f} s in total{split}; summary in {out / 'summary.json'}"
+        f"{online_summary(network.name, len(network), [h.seconds for h in done])}; "
+        f"summary in {out / 'summary.json'}"
     )
     ok = len(done) == args.horizons and all(h.verdict == "certified" for h in done)
     return ExitCode.OK if ok else ExitCode.NOT_CERTIFIED
@@ -661,6 +655,19 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         f"{result.seconds:.1f} s; wrote {shown}"
     )
     return ExitCode.OK if result.ok else ExitCode.NOT_CERTIFIED
+
+
+def online_summary(name: str, agents: int, times: Sequence[float]) -> str:
+    """``3 horizon(s) of ring (10 agents): 9.1 s in total, first 4.0 s, later 2.6 s on
+    average`` (no first/later split for a single horizon)."""
+    split = (
+        f", first {times[0]:.2f} s, later {sum(times[1:]) / (len(times) - 1):.2f} s on average"
+        if len(times) > 1
+        else ""
+    )
+    return (
+        f"{len(times)} horizon(s) of {name} ({agents} agents): {sum(times):.2f} s in total{split}"
+    )
 
 
 def _readiness(h: Any) -> str:

@@ -263,3 +263,12 @@ def test_the_ell_line_shows_the_ell_around_the_chosen_one() -> None:
     assert "1: infeasible" not in line
     assert "(40 ell tried, 40 convex solves)" in line
     assert ell_line({3: -1.0, 4: -2.0}, 3, 2) == "objective by ell: 3 (chosen): -1, 4: -2"
+
+
+def test_the_online_summary_of_one_horizon_has_no_later_average() -> None:
+    from certify.cli.commands import online_summary
+
+    one = online_summary("n", 5, [140.44])
+    assert one == "1 horizon(s) of n (5 agents): 140.44 s in total"
+    three = online_summary("n", 5, [4.0, 2.0, 3.0])
+    assert "first 4.00 s, later 2.50 s on average" in three
