@@ -2,11 +2,12 @@
 
 This package is the trusted core. It shares no code with the producer (reach sets, bounds,
 design): it imports only the model (``dynamics``, to read the embedded spec), SymPy (to
-differentiate f_i), NumPy (arrays of balls) and python-flint (arb ball arithmetic);
+differentiate f_i), NumPy, python-flint (arb ball arithmetic: witnesses, constants,
+conditions) and ival (interval arithmetic on arrays: the leaves of covers, in batches);
 decisions are made in exact rational arithmetic wherever no transcendental function is
-involved. Each distinct f_i is compiled once to a straight-line arb program
+involved. Each distinct f_i is compiled once to a straight-line program
 (:mod:`certify.check.arb_program`), and the boxes of all agents that share it are enclosed
-in batches (:mod:`certify.check.covers`).
+in batches (:mod:`certify.check.covers`, :mod:`certify.check.interval_batch`).
 
 The producer may call :func:`prove_covers`, :func:`proven_claim`, :func:`repaired_tree`,
 :func:`attained_phi` and :func:`proven_lower` before it writes a certificate, so that it

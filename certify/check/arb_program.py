@@ -1,11 +1,12 @@
-"""Straight-line arb programs: SymPy expressions compiled once, evaluated on arrays of balls.
+"""Straight-line programs: SymPy expressions compiled once, evaluated in arb or on intervals.
 
 An :class:`ArbProgram` turns a list of SymPy expressions into a sequence of operations over
 numbered slots, every shared subexpression computed once. :meth:`ArbProgram.evaluate` runs
-it on NumPy object arrays of python-flint ``arb`` balls, one element per box, so one call
-encloses the expressions on a whole batch of boxes and no SymPy tree is walked per box. The
-arithmetic is arb's own (ball arithmetic with rigorous error bounds); nothing here rounds by
-hand.
+it on NumPy object arrays of python-flint ``arb`` balls (the checker's points: witnesses);
+:meth:`ArbProgram.evaluate_intervals` on interval arrays, one element per box, so one call
+per operation encloses it on a whole batch of boxes (:mod:`certify.check.interval_batch`,
+with the same domain rules as below). No SymPy tree is walked per box, and nothing here
+rounds by hand.
 
 Monotone functions (exp, log, sqrt, tanh, atan, sinh, and cosh on each side of 0) are
 evaluated at the ball's end points, which gives their range; the others (sin, cos) by arb.
@@ -26,8 +27,11 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import flint
+import ival
 import numpy as np
 import sympy
+
+from certify.check import interval_batch as ib
 
 __all__ = ["ArbArray", "ArbProgram", "arb_constant", "finite_mask", "map_arb", "power"]
 
@@ -202,7 +206,8 @@ class ArbProgram:
         if expr.is_Symbol:
             raise ValueError(f"The symbol {expr} is not a variable of this program.")
         if expr.is_number and (expr.is_Rational or expr in (sympy.pi, sympy.E)):
-            return self._emit("const", arb_constant(expr), ())
+            value = arb_constant(expr)
+            return self._emit("const", (value, ib.interval_of_arb(value)), ())
         if isinstance(expr, sympy.Add | sympy.Mul):
             op = "add" if isinstance(expr, sympy.Add) else "mul"
             return self._emit(op, None, tuple(self._compile(a) for a in expr.args))
@@ -211,18 +216,23 @@ class ArbProgram:
             b = self._compile(base)
             if e.is_Integer:
                 k = int(e)
-                fn = _power_op(k) if k >= 0 else _inverse_power_op(-k)
-                return self._emit("unary", fn, (b,))
+                if k >= 0:
+                    return self._emit("unary", (_power_op(k), _interval_op(ib.power, k)), (b,))
+                pair = (_inverse_power_op(-k), _interval_op(ib.inverse_power, -k))
+                return self._emit("unary", pair, (b,))
             if e.is_Rational:
-                return self._emit("unary", _rational_power(int(e.p), int(e.q)), (b,))
+                p, q = int(e.p), int(e.q)
+                pair = (_rational_power(p, q), ib.rational_power(p, q))
+                return self._emit("unary", pair, (b,))
             if e.is_number and e.is_extended_real:
                 return self._emit("rpow", None, (b, self._compile(e)))
             raise ValueError(f"The checker cannot enclose the power {expr}.")
         func = type(expr)
         if func in _UNARY and len(expr.args) == 1:
-            return self._emit("unary", _UNARY[func], (self._compile(expr.args[0]),))
+            pair = (_UNARY[func], ib.UNARY[func.__name__])
+            return self._emit("unary", pair, (self._compile(expr.args[0]),))
         if func is sympy.DiracDelta and len(expr.args) == 1:
-            return self._emit("unary", _delta, (self._compile(expr.args[0]),))
+            return self._emit("unary", (_delta, ib.delta), (self._compile(expr.args[0]),))
         raise ValueError(f"The checker cannot enclose {str(expr)[:80]!r}.")
 
     def evaluate(self, inputs: Sequence[ArbArray]) -> list[ArbArray]:
@@ -236,7 +246,7 @@ class ArbProgram:
             if op == "var":
                 value: Any = inputs[data]
             elif op == "const":
-                value = data
+                value = data[0]
             elif op == "add":
                 value = values[args[0]]
                 for a in args[1:]:
@@ -248,7 +258,7 @@ class ArbProgram:
             elif op == "rpow":
                 value = _binary(_real_power, values[args[0]], values[args[1]])
             else:
-                value = _apply(data, values[args[0]])
+                value = _apply(data[0], values[args[0]])
             values.append(value)
         out = []
         for slot in self.outputs:
@@ -259,6 +269,49 @@ class ArbProgram:
                 v = full
             out.append(v)
         return out
+
+    def evaluate_intervals(self, inputs: Sequence[ib.Intervals]) -> list[ib.Intervals]:
+        """The outputs on a batch of boxes as intervals (:mod:`certify.check.interval_batch`):
+        ``inputs[m]`` holds the intervals of variable m, shape (B,).
+
+        Returns one interval array of shape (B,) per output (a constant output is broadcast);
+        an output is empty (NaN ends) on a box where some operation leaves its domain.
+        """
+        batch = inputs[0].shape[0] if inputs else 1
+        values: list[Any] = []
+        for op, data, args in self._ops:
+            if op == "var":
+                value: Any = inputs[data]
+            elif op == "const":
+                value = data[1]
+            elif op == "add":
+                value = values[args[0]]
+                for a in args[1:]:
+                    value = value + values[a]
+            elif op == "mul":
+                value = values[args[0]]
+                for a in args[1:]:
+                    value = value * values[a]
+            elif op == "rpow":
+                value = ib.real_power(values[args[0]], values[args[1]])
+            else:
+                value = data[1](values[args[0]])
+            values.append(value)
+        out = []
+        zeros = np.zeros(batch)
+        for slot in self.outputs:
+            v = values[slot]
+            if np.ndim(v.lo) == 0:
+                v = ival.Interval(zeros + v.lo, zeros + v.hi)
+            out.append(v)
+        return out
+
+
+def _interval_op(fn: Callable[[Any, int], Any], k: int) -> Callable[[Any], Any]:
+    def op(x: Any) -> Any:
+        return fn(x, k)
+
+    return op
 
 
 def _point_power(x: flint.arb, k: int) -> flint.arb:

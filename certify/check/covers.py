@@ -25,12 +25,12 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 
 import flint
+import ival
 import numpy as np
 
+from certify.check import interval_batch as ib
 from certify.check.enclosures import FORMS, BoxBatch, form_upper
 from certify.check.quantities import AgentPrograms, QuantityPrograms
-from certify.check.reading import ball
-from certify.check.spectral import smaller
 from dynamics import Network
 
 __all__ = [
@@ -172,29 +172,39 @@ def _misses(
     radii: Sequence[Fraction],
     n: int,
 ) -> np.ndarray:
-    """Which boxes (rows of lo, hi) provably miss the product of balls, in arb.
+    """Which boxes (rows of lo, hi) provably miss the product of balls.
 
     A box misses when, for some block b, the distance from the ball's centre to the box,
-    sqrt(sum_k max(0, lo_k - c_k, c_k - hi_k)^2), exceeds the radius R_b.
+    sqrt(sum_k max(0, lo_k - c_k, c_k - hi_k)^2), exceeds the radius R_b: here a lower
+    bound of the squared distance (interval arithmetic) exceeds an upper bound of R_b^2.
     """
     count = lo.shape[0]
     out = np.zeros(count, dtype=bool)
     for b, (c, r) in enumerate(zip(centers, radii, strict=True)):
-        r_arb = ball(r)
-        limit = (r_arb * r_arb).upper()
-        dist2 = [flint.arb(0)] * count
+        limit = _square_above(r)
+        dist2 = ival.Interval(np.zeros(count), np.zeros(count))
         for k in range(n):
-            ck = ball(c[k])
-            los = lo[:, b * n + k].tolist()
-            his = hi[:, b * n + k].tolist()
-            for row in range(count):
-                below = (flint.arb(los[row]) - ck).lower()
-                above = (ck - flint.arb(his[row])).lower()
-                gap = below if below > above else above
-                if gap > 0:
-                    dist2[row] = dist2[row] + gap * gap
-        out |= np.fromiter((bool(d > limit) for d in dist2), dtype=bool, count=count)
+            ck = ival.Interval(c[k])
+            below = np.asarray((ib.point(lo[:, b * n + k]) - ck).lo)
+            above = np.asarray((ck - ib.point(hi[:, b * n + k])).lo)
+            gap = np.maximum(np.maximum(below, above), 0.0)
+            dist2 = dist2 + ival.sqr(ib.point(gap))
+        out |= np.asarray(dist2.lo) > limit
     return out
+
+
+def _square_above(q: Fraction) -> float:
+    """The smallest binary64 number >= q^2."""
+    square = q * q
+    f = float(square)  # correctly rounded (a quotient of two integers)
+    return f if Fraction(f) >= square else math.nextafter(f, math.inf)
+
+
+def _square_below(q: Fraction) -> float:
+    """The largest binary64 number <= q^2."""
+    square = q * q
+    f = float(square)
+    return f if Fraction(f) <= square else math.nextafter(f, -math.inf)
 
 
 def repaired_tree(
@@ -230,25 +240,18 @@ def repaired_tree(
 
 
 def proven_claim(worst: flint.arb) -> float:
-    """The smallest binary64 c with c^2 >= worst in arb (so a cover bounded by worst proves c)."""
-    saved = flint.ctx.prec
-    flint.ctx.prec = 96
-    try:
-        return _proven_claim(worst)
-    finally:
-        flint.ctx.prec = saved
+    """The smallest binary64 c >= 0 with c^2 >= worst (so a cover bounded by worst proves c).
 
-
-def _proven_claim(worst: flint.arb) -> float:
-    c = float(worst.sqrt().upper().mid()) if worst > 0 else 0.0
-    c = max(c, 0.0)
-    while not (flint.arb(c) * flint.arb(c) >= worst):
+    ``worst`` is an exact point (a phi upper bound); the comparison is exact.
+    """
+    if not worst > 0:
+        return 0.0
+    man, exp = worst.upper().mid().man_exp()
+    target = Fraction(int(man)) * Fraction(2) ** int(exp)
+    c = math.sqrt(float(target))
+    while Fraction(c) ** 2 < target:
         c = math.nextafter(c, math.inf)
-    while (
-        c > 0
-        and flint.arb(math.nextafter(c, -math.inf)) * flint.arb(math.nextafter(c, -math.inf))
-        >= worst
-    ):
+    while c > 0 and Fraction(math.nextafter(c, -math.inf)) ** 2 >= target:
         c = math.nextafter(c, -math.inf)
     return c
 
@@ -259,8 +262,17 @@ class _Leaves:
     rows: np.ndarray
     lo: np.ndarray
     hi: np.ndarray
-    centers: list[flint.arb]
-    radii: list[flint.arb]
+    #: binary64 ends around the exact centres (per variable) and radii (per block).
+    centers: tuple[np.ndarray, np.ndarray]
+    radii: tuple[np.ndarray, np.ndarray]
+
+
+def _ends(values: Sequence[Fraction]) -> tuple[np.ndarray, np.ndarray]:
+    pairs = [ival.Interval(v) for v in values]
+    return (
+        np.array([p.lo for p in pairs], dtype=float),
+        np.array([p.hi for p in pairs], dtype=float),
+    )
 
 
 def prove_covers(
@@ -328,8 +340,8 @@ def _prove(
                 np.flatnonzero(keep),
                 lo[keep],
                 hi[keep],
-                [ball(x) for c in centers for x in c] + [flint.arb(0)] * len(box),
-                [ball(r) for r in task.radii],
+                _ends([Fraction(x) for c in centers for x in c] + [Fraction(0)] * len(box)),
+                _ends(list(task.radii)),
             )
         )
     for group, members in groups.items():
@@ -342,15 +354,16 @@ def _domain_holds(q: QuantityPrograms, batch: BoxBatch) -> np.ndarray:
     failed = np.full(batch.lo.shape[0], -1, dtype=np.int64)
     if q.domain is None:
         return failed
-    values = q.domain.values.evaluate(batch.box)
+    values = q.domain.values.evaluate_intervals(batch.box)
     for k, (condition, v) in enumerate(zip(q.domain.conditions, values, strict=True)):
+        low, high = np.asarray(v.lo), np.asarray(v.hi)
         if condition.relation == ">":
-            test = [bool(x > 0) for x in v]
+            test = low > 0
         elif condition.relation == ">=":
-            test = [bool(x >= 0) for x in v]
+            test = low >= 0
         else:
-            test = [bool(x > 0) or bool(x < 0) for x in v]
-        bad = ~np.array(test, dtype=bool) & (failed < 0)
+            test = (low > 0) | (high < 0)
+        bad = ~test & (failed < 0)
         failed[bad] = k
     return failed
 
@@ -363,23 +376,26 @@ def _prove_group(
     network: Network,
 ) -> None:
     owner = np.concatenate([np.full(mb.lo.shape[0], mb.task) for mb in members])
+    member = np.concatenate([np.full(mb.lo.shape[0], k) for k, mb in enumerate(members)])
     leaf = np.concatenate([mb.rows for mb in members])
     lo = np.concatenate([mb.lo for mb in members])
     hi = np.concatenate([mb.hi for mb in members])
-    index = {mb.task: mb for mb in members}
-    target_of = {mb.task: ball(tasks[mb.task].claim) * ball(tasks[mb.task].claim) for mb in members}
+    c_lo = np.stack([mb.centers[0] for mb in members])
+    c_hi = np.stack([mb.centers[1] for mb in members])
+    r_lo = np.stack([mb.radii[0] for mb in members])
+    r_hi = np.stack([mb.radii[1] for mb in members])
+    # A leaf proves the claim c when its phi bound is at most c^2 (here: at most the largest
+    # binary64 number below c^2).
+    targets = np.array([_square_below(tasks[mb.task].claim) for mb in members], dtype=float)
     for start in range(0, lo.shape[0], CHUNK):
         stop = min(start + CHUNK, lo.shape[0])
         own = owner[start:stop]
-        centers = np.empty((stop - start, q.m), dtype=object)
-        radii = np.empty((stop - start, q.blocks), dtype=object)
-        for row, t in enumerate(own.tolist()):
-            centers[row, :] = index[t].centers
-            radii[row, :] = index[t].radii
-        batch = BoxBatch(lo[start:stop], hi[start:stop], centers, radii)
-        target = np.empty(stop - start, dtype=object)
-        target[:] = [target_of[t] for t in own.tolist()]
-        best = np.full(stop - start, flint.arb.nan(), dtype=object)
+        which = member[start:stop]
+        batch = BoxBatch(
+            lo[start:stop], hi[start:stop], c_lo[which], c_hi[which], r_lo[which], r_hi[which]
+        )
+        target = targets[which]
+        best = np.full(stop - start, np.nan)
         # f must be defined on every box: a box where a domain condition is not proven
         # proves nothing.
         undefined = _domain_holds(q, batch)
@@ -400,17 +416,16 @@ def _prove_group(
             rows = np.flatnonzero(open_)
             sub = batch if rows.shape[0] == stop - start else batch.subset(open_)
             up = form_upper(q, form, sub)
-            for r, u in zip(rows.tolist(), up, strict=True):
-                best[r] = smaller(best[r], u)
-                if u.is_finite() and u <= target[r]:
-                    open_[r] = False
+            best[rows] = np.fmin(best[rows], up)
+            proven = np.isfinite(up) & (up <= target[rows])
+            open_[rows[proven]] = False
         for r in np.flatnonzero(open_).tolist():
             out = outcomes[int(own[r])]
-            value = best[r]
-            if not value.is_finite():
+            if not np.isfinite(best[r]):
                 if out.problem is None:
                     out.problem = "no enclosure is finite on a box of the cover."
                 out.bad_leaves.append(int(leaf[start + r]))
                 continue
+            value = flint.arb(float(best[r]))
             out.worst = value if out.worst is None or value > out.worst else out.worst
             out.unproven.append((int(leaf[start + r]), value))

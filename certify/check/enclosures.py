@@ -1,4 +1,4 @@
-"""Upper bounds of phi over boxes met with products of balls, in three forms (arb).
+"""Upper bounds of phi over boxes met with products of balls, in three forms (batch intervals).
 
 For a batch of boxes X (one per element of the object arrays) inside the bounding box of
 the product of balls B(C_b; R_b) (one ball per variable block), each form encloses every
@@ -19,18 +19,22 @@ term is taken over the box alone.
 phi's upper bound then follows from the entries (:func:`certify.check.spectral.lambda_max_upper`).
 A form that needs a quantity which is not finite on a box (a derivative that does not exist
 at a kink of ``abs``, a singular expression) gives no bound there; the others still may.
+
+A batch is enclosed at once: every quantity is an interval array with one element per box
+(:mod:`certify.check.interval_batch`), and each sum or product of enclosures is an interval
+operation, so every stated upper end is rounded upward.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import flint
+import ival
 import numpy as np
 
-from certify.check.arb_program import ArbArray, finite_mask, map_arb
+from certify.check import interval_batch as ib
 from certify.check.quantities import QuantityPrograms
-from certify.check.spectral import lambda_max_upper, smaller
+from certify.check.spectral import lambda_max_upper
 
 __all__ = ["FORMS", "BoxBatch", "form_upper"]
 
@@ -38,126 +42,131 @@ __all__ = ["FORMS", "BoxBatch", "form_upper"]
 FORMS = ("natural", "mean_value", "taylor")
 
 
-def _upper(x: flint.arb) -> flint.arb:
-    return x.upper()
-
-
-def _lower(x: flint.arb) -> flint.arb:
-    return x.lower()
-
-
-def _column(values: np.ndarray) -> ArbArray:
-    out = np.empty(values.shape[0], dtype=object)
-    out[:] = [flint.arb(float(v)) for v in values]
-    return out
-
-
 @dataclass
 class BoxBatch:
-    """Boxes with the balls of their domain, as arb object arrays (one element per box).
+    """Boxes with the balls of their domain, one row per box.
 
     Parameters
     ----------
     lo, hi
         Float arrays (B, m): the boxes.
-    centers
-        Object array (B, m): the exact centre C of the ball of each variable's block (0 for
-        the parameters, which have no ball).
-    radii
-        Object array (B, blocks): the ball radii R_b.
+    centers_lo, centers_hi
+        Float arrays (B, m): binary64 ends around the exact centre C of the ball of each
+        variable's block (0 for the parameters, which have no ball).
+    radii_lo, radii_hi
+        Float arrays (B, blocks): binary64 ends around the ball radii R_b.
     """
 
     lo: np.ndarray
     hi: np.ndarray
-    centers: np.ndarray
-    radii: np.ndarray
+    centers_lo: np.ndarray
+    centers_hi: np.ndarray
+    radii_lo: np.ndarray
+    radii_hi: np.ndarray
 
     def __post_init__(self) -> None:
         m = self.lo.shape[1]
         mid = np.minimum(np.maximum(0.5 * (self.lo + self.hi), self.lo), self.hi)
-        self.box = [self._ball(v) for v in range(m)]
-        self.point = [_column(mid[:, v]) for v in range(m)]
+        self.box = [ival.Interval(self.lo[:, v], self.hi[:, v]) for v in range(m)]
+        self.point = [ib.point(mid[:, v]) for v in range(m)]
         self.dx = [self.box[v] - self.point[v] for v in range(m)]
-        self.dx_mag = [map_arb(lambda x: x.abs_upper(), d) for d in self.dx]
-        self.offset = [self.centers[:, v] - self.point[v] for v in range(m)]
-
-    def _ball(self, v: int) -> ArbArray:
-        out = np.empty(self.lo.shape[0], dtype=object)
-        out[:] = [
-            flint.arb(a).union(flint.arb(b))
-            for a, b in zip(self.lo[:, v].tolist(), self.hi[:, v].tolist(), strict=True)
+        # Upper bounds of |x_v - c_v| as point intervals (so that products round outward).
+        self.dx_mag = [ib.point(d.mag) for d in self.dx]
+        self.offset = [
+            ival.Interval(self.centers_lo[:, v], self.centers_hi[:, v]) - self.point[v]
+            for v in range(m)
         ]
-        return out
+        self.radius = [
+            ival.Interval(self.radii_lo[:, b], self.radii_hi[:, b])
+            for b in range(self.radii_lo.shape[1])
+        ]
 
     def subset(self, keep: np.ndarray) -> BoxBatch:
         """The boxes selected by the boolean mask ``keep``."""
-        return BoxBatch(self.lo[keep], self.hi[keep], self.centers[keep], self.radii[keep])
+        return BoxBatch(
+            self.lo[keep],
+            self.hi[keep],
+            self.centers_lo[keep],
+            self.centers_hi[keep],
+            self.radii_lo[keep],
+            self.radii_hi[keep],
+        )
 
 
-def _total(terms: list[ArbArray]) -> ArbArray:
+def _total(terms: list[ib.Intervals]) -> ib.Intervals:
     out = terms[0]
     for t in terms[1:]:
         out = out + t
     return out
 
 
-def _linear_max(g: list[ArbArray], batch: BoxBatch, n: int, blocks: int, upper: bool) -> ArbArray:
-    """sum_b of max (or min) of g_b.(x_b - c_b) over box_b meet ball_b, per box."""
-    total: ArbArray | None = None
+def _linear_max(
+    g: list[ib.Intervals], batch: BoxBatch, n: int, blocks: int, upper: bool
+) -> ib.Intervals:
+    """sum_b of max (or min) of g_b.(x_b - c_b) over box_b meet ball_b, per box.
+
+    Each block's term is the better of the box's and the ball's bound (a bound that is not
+    finite loses), returned as point intervals whose sum is then rounded outward.
+    """
+    total: ib.Intervals | None = None
     for b in range(blocks):
         idx = range(b * n, (b + 1) * n)
-        box_term: ArbArray = _total([g[v] * batch.dx[v] for v in idx])
+        box_term = _total([g[v] * batch.dx[v] for v in idx])
         shift = _total([g[v] * batch.offset[v] for v in idx])
-        norm = map_arb(lambda x: x.sqrt(), _total([g[v] * g[v] for v in idx]))
+        norm = ival.sqrt(_total([ival.sqr(g[v]) for v in idx]))
         if upper:
-            ball_term = map_arb(_upper, shift + batch.radii[:, b] * norm)
-            term = np.empty(box_term.shape[0], dtype=object)
-            term[:] = [smaller(x.upper(), y) for x, y in zip(box_term, ball_term, strict=True)]
+            ball_end = np.asarray((shift + batch.radius[b] * norm).hi)
+            best = np.fmin(np.asarray(box_term.hi), ball_end)
         else:
-            ball_term = map_arb(_lower, shift - batch.radii[:, b] * norm)
-            term = np.empty(box_term.shape[0], dtype=object)
-            term[:] = [-smaller(-x.lower(), -y) for x, y in zip(box_term, ball_term, strict=True)]
+            ball_end = np.asarray((shift - batch.radius[b] * norm).lo)
+            best = np.fmax(np.asarray(box_term.lo), ball_end)
+        term = ib.point(best)
         total = term if total is None else total + term
     assert total is not None  # noqa: S101 - at least one block
     # The parameters' sides: the linear term over the box only.
     for v in range(blocks * n, len(g)):
         lin = g[v] * batch.dx[v]
-        total = total + map_arb(_upper if upper else _lower, lin)
+        total = total + ib.point(np.asarray(lin.hi if upper else lin.lo))
     return total
 
 
 def _entry_ends_natural(
     q: QuantityPrograms, batch: BoxBatch
-) -> tuple[list[ArbArray], list[ArbArray]]:
-    values = q.entries.evaluate(batch.box)
-    return [map_arb(_lower, v) for v in values], [map_arb(_upper, v) for v in values]
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    values = q.entries.evaluate_intervals(batch.box)
+    return [np.asarray(v.lo) for v in values], [np.asarray(v.hi) for v in values]
 
 
 def _entry_ends_mean_value(
     q: QuantityPrograms, batch: BoxBatch
-) -> tuple[list[ArbArray], list[ArbArray]]:
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
     m = q.m
-    at_c = q.entries.evaluate(batch.point)
-    grads = q.gradients.evaluate(batch.box)
+    at_c = q.entries.evaluate_intervals(batch.point)
+    grads = q.gradients.evaluate_intervals(batch.box)
     lows, ups = [], []
     for e, centre in enumerate(at_c):
         g = grads[e * m : (e + 1) * m]
-        g_mid = [map_arb(lambda x: flint.arb(x.mid()), gv) for gv in g]
-        g_rad = [map_arb(lambda x: flint.arb(x.rad()), gv) for gv in g]
-        rem = sum((g_rad[v] * batch.dx_mag[v] for v in range(m)), flint.arb(0))
+        # G = g_mid + a remainder whose magnitude is at most delta (rounded up).
+        g_mid = [ib.point(np.asarray(gv.mid)) for gv in g]
+        delta = [ib.point((gv - gm).mag) for gv, gm in zip(g, g_mid, strict=True)]
+        rem = _total([delta[v] * batch.dx_mag[v] for v in range(m)])
         up = centre + _linear_max(g_mid, batch, q.n, q.blocks, True) + rem
         lo = centre + _linear_max(g_mid, batch, q.n, q.blocks, False) - rem
-        lows.append(map_arb(_lower, lo))
-        ups.append(map_arb(_upper, up))
+        bad = ~(np.isfinite(np.asarray(lo.lo)) & np.isfinite(np.asarray(up.hi)))
+        lows.append(np.where(bad, np.nan, np.asarray(lo.lo)))
+        ups.append(np.where(bad, np.nan, np.asarray(up.hi)))
     return lows, ups
 
 
-def _taylor_upper(q: QuantityPrograms, batch: BoxBatch) -> ArbArray:
+def _taylor_upper(q: QuantityPrograms, batch: BoxBatch) -> np.ndarray:
     if q.hessian is None or q.phi_and_gradient is None:  # pragma: no cover - M only
         raise ValueError("The Taylor form applies to M only.")
     m = q.m
-    at_c = q.phi_and_gradient.evaluate(batch.point)
-    hess = q.hessian.evaluate(batch.box)
+    at_c = q.phi_and_gradient.evaluate_intervals(batch.point)
+    hess = q.hessian.evaluate_intervals(batch.box)
+    bad = np.zeros(batch.lo.shape[0], dtype=bool)
+    for v in [*at_c, *hess]:
+        bad |= ~ib.finite(v)
     total = at_c[0] + _linear_max(at_c[1:], batch, q.n, q.blocks, True)
     k = 0
     for u in range(m):
@@ -165,27 +174,21 @@ def _taylor_upper(q: QuantityPrograms, batch: BoxBatch) -> ArbArray:
             h = hess[k]
             k += 1
             if u == v:
-                coeff = map_arb(lambda x: (x.upper() / 2).nonnegative_part().upper(), h)
-                total = total + coeff * batch.dx_mag[u] * batch.dx_mag[u]
+                coeff = ib.point(np.maximum(np.asarray(h.hi), 0.0)) / 2
+                total = total + coeff * ival.sqr(batch.dx_mag[u])
             else:
-                total = (
-                    total
-                    + map_arb(lambda x: x.abs_upper(), h) * batch.dx_mag[u] * (batch.dx_mag[v])
-                )
-    return map_arb(_upper, total)
+                total = total + ib.point(h.mag) * batch.dx_mag[u] * batch.dx_mag[v]
+    return np.where(bad, np.nan, np.asarray(total.hi))
 
 
-def form_upper(q: QuantityPrograms, form: str, batch: BoxBatch) -> ArbArray:
-    """Upper bounds (exact points, NaN where the form gives none) of phi on each box."""
+def form_upper(q: QuantityPrograms, form: str, batch: BoxBatch) -> np.ndarray:
+    """Upper bounds of phi on each box (float64, rounded up; NaN where the form gives none)."""
     if form == "taylor":
         if q.hessian is None:
-            return np.full(batch.lo.shape[0], flint.arb.nan(), dtype=object)
+            return np.full(batch.lo.shape[0], np.nan)
         out = _taylor_upper(q, batch)
     else:
         lows, ups = (_entry_ends_natural if form == "natural" else _entry_ends_mean_value)(q, batch)
         out = ups[0] if q.kind == "M" else lambda_max_upper(q.n, lows, ups)
-    ok = finite_mask(out)
-    if not ok.all():
-        out = out.copy()
-        out[~ok] = flint.arb.nan()
-    return out
+    out = np.asarray(out, dtype=float)
+    return np.where(np.isfinite(out), out, np.nan)

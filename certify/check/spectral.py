@@ -3,11 +3,11 @@
 Given, per box, lower and upper ends of the entries of the symmetric n x n matrix G (its
 upper triangle, row by row), :func:`lambda_max_upper` bounds lambda_max over every symmetric
 matrix in that interval matrix, and :func:`lambda_max_lower` bounds lambda_max of a matrix
-enclosed by balls from below (at a witness point). Everything is arb ball arithmetic on
-object arrays (one element per box); floats are used only to choose test vectors and
-shifts, and any choice gives a valid bound. Those floats come from elementwise IEEE
-operations in a fixed order (no library eigensolver), so the bounds are the same on every
-machine.
+enclosed by balls from below (at a witness point). The upper bounds are interval arithmetic
+on arrays (one element per box, :mod:`certify.check.interval_batch`), the lower bound arb
+ball arithmetic; floats are used only to choose test vectors and shifts, and any choice
+gives a valid bound. Those floats come from elementwise IEEE operations in a fixed order
+(no library eigensolver), so the bounds are the same on every machine.
 
 - n = 1: the entry itself; n = 2: the closed form at the corner (sup a, sup |b|, sup c),
   which is exact (lambda_max is nondecreasing in a, c and |b|).
@@ -22,9 +22,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import flint
+import ival
 import numpy as np
 
-from certify.check.arb_program import ArbArray, finite_mask, map_arb, power
+from certify.check import interval_batch as ib
+from certify.check.arb_program import power
 
 __all__ = ["entry_index", "lambda_max_lower", "lambda_max_upper", "smaller"]
 
@@ -42,22 +44,6 @@ def smaller(x: flint.arb, y: flint.arb) -> flint.arb:
     if not y.is_finite():
         return x
     return x if x <= y else y
-
-
-def _smaller(x: ArbArray, y: ArbArray) -> ArbArray:
-    out = np.empty(x.shape[0], dtype=object)
-    out[:] = [smaller(a, b) for a, b in zip(x, y, strict=True)]
-    return out
-
-
-def _larger_magnitude(lo: ArbArray, up: ArbArray) -> ArbArray:
-    out = np.empty(lo.shape[0], dtype=object)
-    out[:] = [abs(a).max(abs(b)) for a, b in zip(lo, up, strict=True)]
-    return out
-
-
-def _floats(values: ArbArray) -> np.ndarray:
-    return np.array([float(v.mid()) if v.is_finite() else np.inf for v in values], dtype=float)
 
 
 def _power_vector(H: list[list[np.ndarray]], iterations: int = 40) -> list[np.ndarray]:
@@ -90,99 +76,95 @@ def _power_vector(H: list[list[np.ndarray]], iterations: int = 40) -> list[np.nd
     return x
 
 
-def lambda_max_upper(n: int, lo: Sequence[ArbArray], up: Sequence[ArbArray]) -> ArbArray:
-    """Upper bounds (exact points) of lambda_max over each box's interval matrix.
+def _pt(values: np.ndarray) -> ib.Intervals:
+    return ib.point(values)
 
-    ``lo[k]``, ``up[k]`` are exact lower and upper ends of entry k of the upper triangle.
-    A non-finite entry gives a non-finite bound.
+
+def lambda_max_upper(n: int, lo: Sequence[np.ndarray], up: Sequence[np.ndarray]) -> np.ndarray:
+    """Upper bounds (float64, rounded up) of lambda_max over each box's interval matrix.
+
+    ``lo[k]``, ``up[k]`` are float arrays of exact lower and upper ends of entry k of the
+    upper triangle (one element per box). A non-finite entry gives NaN.
     """
-    if n == 1:
-        return np.asarray(up[0])
-    if n == 2:
-        g00, g11 = up[0], up[2]
-        g01 = _larger_magnitude(lo[1], up[1])
-        lam = (g00 + g11) / 2 + map_arb(
-            lambda v: v.nonnegative_part().sqrt(),
-            map_arb(lambda v: power(v, 2), (g00 - g11) / 2) + g01 * g01,
-        )
-        return map_arb(lambda v: v.upper(), lam)
+    lo = [np.asarray(v, dtype=float) for v in lo]
+    up = [np.asarray(v, dtype=float) for v in up]
     batch = lo[0].shape[0]
     finite = np.ones(batch, dtype=bool)
     for k in range(len(lo)):
-        finite &= finite_mask(lo[k]) & finite_mask(up[k])
-    H = [
+        finite &= np.isfinite(lo[k]) & np.isfinite(up[k])
+    if n == 1:
+        return np.where(finite, up[0], np.nan)
+    if n == 2:
+        g00, g11 = _pt(up[0]), _pt(up[2])
+        g01 = _pt(np.maximum(np.abs(lo[1]), np.abs(up[1])))
+        lam = (g00 + g11) / 2 + ival.sqrt(ival.sqr((g00 - g11) / 2) + ival.sqr(g01))
+        return np.where(finite, np.asarray(lam.hi), np.nan)
+    safe_lo = [np.where(finite, v, 0.0) for v in lo]
+    safe_up = [np.where(finite, v, 0.0) for v in up]
+    # H: the entrywise upper bounds (diagonal) and magnitudes (off the diagonal), exact.
+    Hf = [
         [
-            up[entry_index(n, a, a)] if a == b else _larger_magnitude(*_pair(lo, up, n, a, b))
+            safe_up[entry_index(n, a, a)]
+            if a == b
+            else np.maximum(
+                np.abs(safe_lo[entry_index(n, a, b)]), np.abs(safe_up[entry_index(n, a, b)])
+            )
             for b in range(n)
         ]
         for a in range(n)
     ]
+    H = [[_pt(h) for h in row] for row in Hf]
     # Gershgorin on H.
-    gersh: ArbArray | None = None
+    gersh = np.full(batch, -np.inf)
     for a in range(n):
-        row: ArbArray = H[a][0]
-        for b in range(1, n):
-            row = row + H[a][b]
-        row = map_arb(lambda v: v.upper(), row)
-        gersh = row if gersh is None else _larger(gersh, row)
-    assert gersh is not None  # noqa: S101 - n >= 3
+        gersh = np.maximum(gersh, np.asarray(_total(H[a]).hi))
     best = gersh
     # Collatz-Wielandt on H + s I (nonnegative off-diagonal): lambda_max <= max (H x)_a / x_a.
-    Hf = [[np.where(finite, _floats(H[a][b]), 0.0) for b in range(n)] for a in range(n)]
-    x = [np.maximum(v, 2.0**-20) for v in _power_vector(Hf)]
-    xa = [_arbs(v) for v in x]
-    cw: ArbArray | None = None
+    x = [_pt(np.maximum(v, 2.0**-20)) for v in _power_vector(Hf)]
+    cw = np.full(batch, -np.inf)
     for a in range(n):
-        acc: ArbArray = H[a][0] * xa[0]
-        for b in range(1, n):
-            acc = acc + H[a][b] * xa[b]
-        ratio = map_arb(lambda v: v.upper(), acc / xa[a])
-        cw = ratio if cw is None else _larger(cw, ratio)
-    assert cw is not None  # noqa: S101 - n >= 3
-    best = _smaller(best, cw)
-    best = _smaller(best, _weyl_upper(n, lo, up, finite))
-    out = np.empty(batch, dtype=object)
-    out[:] = [v if ok else flint.arb.nan() for v, ok in zip(best, finite, strict=True)]
-    return out
+        acc = _total([H[a][b] * x[b] for b in range(n)])
+        cw = np.maximum(cw, np.asarray((acc / x[a]).hi))
+    best = np.fmin(best, cw)
+    best = np.fmin(best, _weyl_upper(n, safe_lo, safe_up, finite))
+    return np.where(finite, best, np.nan)
 
 
-def _pair(
-    lo: Sequence[ArbArray], up: Sequence[ArbArray], n: int, a: int, b: int
-) -> tuple[ArbArray, ArbArray]:
-    k = entry_index(n, a, b)
-    return lo[k], up[k]
-
-
-def _larger(x: ArbArray, y: ArbArray) -> ArbArray:
-    out = np.empty(x.shape[0], dtype=object)
-    out[:] = [a if a >= b else b for a, b in zip(x, y, strict=True)]
-    return out
-
-
-def _arbs(values: np.ndarray) -> ArbArray:
-    out = np.empty(values.shape[0], dtype=object)
-    out[:] = [flint.arb(float(v)) for v in values]
+def _total(terms: Sequence[ib.Intervals]) -> ib.Intervals:
+    out = terms[0]
+    for t in terms[1:]:
+        out = out + t
     return out
 
 
 def _weyl_upper(
-    n: int, lo: Sequence[ArbArray], up: Sequence[ArbArray], finite: np.ndarray
-) -> ArbArray:
-    """lambda_max(mid G) + ||rad G||_F, lambda_max(mid G) verified by LDL^T of s I - mid G."""
+    n: int, lo: Sequence[np.ndarray], up: Sequence[np.ndarray], finite: np.ndarray
+) -> np.ndarray:
+    """lambda_max(mid G) + ||rad G||_F, lambda_max(mid G) verified by LDL^T of s I - mid G.
+
+    ``mid`` and ``rad`` are enclosed as intervals, so the interval matrix [mid - rad,
+    mid + rad] holds [lo, up] and the bound covers every matrix in it.
+    """
     batch = lo[0].shape[0]
     mid = [
-        [(lo[entry_index(n, a, b)] + up[entry_index(n, a, b)]) / 2 for b in range(n)]
+        [(_pt(lo[entry_index(n, a, b)]) + _pt(up[entry_index(n, a, b)])) / 2 for b in range(n)]
         for a in range(n)
     ]
-    rad2 = None
+    rad2: ib.Intervals | None = None
     for a in range(n):
         for b in range(a, n):
             k = entry_index(n, a, b)
-            r = (up[k] - lo[k]) / 2
-            term = r * r if a == b else 2 * r * r
+            r = (_pt(up[k]) - _pt(lo[k])) / 2
+            term = ival.sqr(r) if a == b else 2 * ival.sqr(r)
             rad2 = term if rad2 is None else rad2 + term
     assert rad2 is not None  # noqa: S101
-    mf = [[np.where(finite, _floats(mid[a][b]), 0.0) for b in range(n)] for a in range(n)]
+    mf = [
+        [
+            np.where(finite, 0.5 * (lo[entry_index(n, a, b)] + up[entry_index(n, a, b)]), 0.0)
+            for b in range(n)
+        ]
+        for a in range(n)
+    ]
     x = _power_vector(mf)
     num = np.zeros(batch)
     den = np.zeros(batch)
@@ -195,30 +177,31 @@ def _weyl_upper(
     for a in range(n):
         for b in range(n):
             scale = np.maximum(scale, np.abs(mf[a][b]))
-    verified = np.full(batch, flint.arb.nan(), dtype=object)
+    verified = np.full(batch, np.nan)
     pending = finite.copy()
     for relative in (1e-12, 1e-9, 1e-6, 1e-3, 1e-1, 1.0):
         if not pending.any():
             break
-        shift = _arbs(np.where(pending, estimate + relative * (scale + 1e-300), 0.0))
+        shift = np.where(pending, estimate + relative * (scale + 1e-300), 0.0)
         ok = _positive_definite(n, shift, mid) & pending
         verified[ok] = shift[ok]
         pending &= ~ok
-    root = map_arb(lambda v: v.nonnegative_part().sqrt(), rad2)
-    return map_arb(lambda v: v.upper(), verified + root)
+    root = ival.sqrt(rad2)
+    return np.asarray((_pt(verified) + root).hi)
 
 
-def _positive_definite(n: int, shift: ArbArray, mid: list[list[ArbArray]]) -> np.ndarray:
-    """Whether s I - M is positive definite for every matrix in the balls (LDL^T pivots > 0)."""
-    a = [[(shift - mid[r][c]) if r == c else -mid[r][c] for c in range(n)] for r in range(n)]
+def _positive_definite(n: int, shift: np.ndarray, mid: list[list[ib.Intervals]]) -> np.ndarray:
+    """Whether s I - M is positive definite for every matrix M in the intervals (LDL^T
+    pivots > 0, in interval arithmetic)."""
+    s = _pt(shift)
+    a = [[(s - mid[r][c]) if r == c else -mid[r][c] for c in range(n)] for r in range(n)]
     batch = shift.shape[0]
     ok = np.ones(batch, dtype=bool)
     for k in range(n):
         pivot = a[k][k]
-        positive = np.fromiter((bool(p > 0) for p in pivot), dtype=bool, count=batch)
+        positive = np.asarray(pivot.lo) > 0
         ok &= positive
-        safe = pivot.copy()
-        safe[~positive] = flint.arb(1)
+        safe = ival.Interval(np.where(positive, pivot.lo, 1.0), np.where(positive, pivot.hi, 1.0))
         for r in range(k + 1, n):
             factor = a[r][k] / safe
             for c in range(k + 1, n):

@@ -280,11 +280,13 @@ def test_check_cli_exit_codes(
 
 def test_checker_imports_no_solver_and_no_producer() -> None:
     # The checker package imports nothing of the rest of certify (certify/__init__ brings
-    # only the error classes), and no solver or producer arithmetic.
+    # only the error classes), and no solver. Its batch arithmetic is the interval library
+    # ival (a dependency it trusts, as it trusts python-flint), never the producer's
+    # interval programs or searches.
     code = (
         "import sys, certify.check;"
         "bad = [m for m in sys.modules if m.split('.')[0] in"
-        " ('cvxpy', 'casadi', 'clarabel', 'ival', 'crival', 'scipy')"
+        " ('cvxpy', 'casadi', 'clarabel', 'scipy')"
         " or (m.startswith('certify.') and not m.startswith('certify.check')"
         " and m != 'certify.errors')];"
         "print(bad); sys.exit(1 if bad else 0)"

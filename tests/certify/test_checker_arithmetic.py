@@ -43,12 +43,6 @@ def _working_precision() -> Iterator[None]:
     flint.ctx.prec = saved
 
 
-def _arb_column(values: list[flint.arb]) -> np.ndarray:
-    out = np.empty(len(values), dtype=object)
-    out[:] = values
-    return out
-
-
 def _mp(x: float | Fraction) -> mpmath.mpf:
     if isinstance(x, Fraction):
         return mpmath.mpf(x.numerator) / x.denominator
@@ -89,11 +83,11 @@ def test_lambda_max_upper_bounds_every_matrix_of_the_interval_matrix(
     for a in range(n):
         for b in range(a, n):
             low, high = G[a, b] - radius, G[a, b] + radius  # the interval matrix, in binary64
-            lo.append(_arb_column([flint.arb(low)]))
-            up.append(_arb_column([flint.arb(high)]))
+            lo.append(np.array([low]))
+            up.append(np.array([high]))
             ends.append((_mp(low), _mp(high)))
-    bound = lambda_max_upper(n, lo, up)[0]
-    assert bound.is_finite()
+    bound = float(lambda_max_upper(n, lo, up)[0])
+    assert math.isfinite(bound)
     for pick in picks:  # symmetric matrices inside the interval matrix
         H = mpmath.matrix(n, n)
         k = 0
@@ -103,7 +97,7 @@ def test_lambda_max_upper_bounds_every_matrix_of_the_interval_matrix(
                 H[a, b] = H[b, a] = low + (high - low) * _mp(pick[k])
                 k += 1
         top = max(mpmath.eigsy(H)[0])
-        assert top <= _upper(bound), (n, G, radius, top, bound)
+        assert top <= _mp(bound), (n, G, radius, top, bound)
 
 
 @given(n=st.integers(1, 4), entries=st.lists(_ENTRY, min_size=16, max_size=16))
@@ -137,11 +131,11 @@ def _boxes(draw: st.DrawFn) -> tuple[float, float, float, float, float, float]:
 
 def _batch(box: tuple[float, ...]) -> BoxBatch:
     c0, r0, lo0, hi0, c1, r1, lo1, hi1 = box
-    centers = np.empty((1, 2), dtype=object)
-    centers[0, :] = [flint.arb(c0), flint.arb(c1)]
-    radii = np.empty((1, 2), dtype=object)
-    radii[0, :] = [flint.arb(r0), flint.arb(r1)]
-    return BoxBatch(np.array([[lo0, lo1]]), np.array([[hi0, hi1]]), centers, radii)
+    centers = np.array([[c0, c1]])  # binary64 numbers: their own enclosures
+    radii = np.array([[r0, r1]])
+    return BoxBatch(
+        np.array([[lo0, lo1]]), np.array([[hi0, hi1]]), centers, centers, radii, radii
+    )
 
 
 def _parsed(text: str) -> tuple[sympy.Expr, tuple[object, ...]]:
@@ -171,7 +165,7 @@ def test_every_form_bounds_phi_where_the_domain_is_proven(
     defined = _domain_holds(q, batch)[0] < 0
     phi = expr**2 if kind == "M" else real_diff(expr, NBR if kind == "L1" else OWN) ** 2
     forms = ["natural", "mean_value"] + (["taylor"] if kind == "M" else [])
-    bounds = {form: form_upper(q, form, batch)[0] for form in forms}
+    bounds = {form: float(form_upper(q, form, batch)[0]) for form in forms}
     lo0, hi0, lo1, hi1 = box[2], box[3], box[6], box[7]
     for u, v in samples:
         point = {OWN: lo0 + (hi0 - lo0) * u, NBR: lo1 + (hi1 - lo1) * v}
@@ -198,8 +192,8 @@ def test_every_form_bounds_phi_where_the_domain_is_proven(
         if true is None:
             continue  # a kink of abs or sign: phi is a generalised derivative there
         for form, bound in bounds.items():
-            if bound.is_finite():
-                assert true <= _upper(bound) * (1 + mpmath.mpf(2) ** -150), (
+            if math.isfinite(bound):
+                assert true <= _mp(bound), (
                     text,
                     kind,
                     form,

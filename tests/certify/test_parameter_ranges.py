@@ -306,7 +306,10 @@ def test_simulate_cli_takes_parameters_and_a_plant(
     plain = tmp_path / "nominal.json"
     plain.write_text(json.dumps(nominal))
     plant = tmp_path / "plant.yaml"
-    plant.write_text(LINE.replace("K", "0.9"))
+    # k = 1.2, far enough from the certified 0.7 that the feedback needs |v| >= v_max within
+    # 200 transitions whatever the last bits of the certificate's bounds (k = 0.9 was at
+    # the edge: worst |v| / v_max 0.99 or 1.008 depending on them).
+    plant.write_text(LINE.replace("K", "1.2"))
     code = main(["simulate", str(plain), "--transitions", "200", "--plant", str(plant)])
     out = capsys.readouterr().out
     assert code == 1
