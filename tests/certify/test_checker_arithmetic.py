@@ -133,9 +133,7 @@ def _batch(box: tuple[float, ...]) -> BoxBatch:
     c0, r0, lo0, hi0, c1, r1, lo1, hi1 = box
     centers = np.array([[c0, c1]])  # binary64 numbers: their own enclosures
     radii = np.array([[r0, r1]])
-    return BoxBatch(
-        np.array([[lo0, lo1]]), np.array([[hi0, hi1]]), centers, centers, radii, radii
-    )
+    return BoxBatch(np.array([[lo0, lo1]]), np.array([[hi0, hi1]]), centers, centers, radii, radii)
 
 
 def _parsed(text: str) -> tuple[sympy.Expr, tuple[object, ...]]:
