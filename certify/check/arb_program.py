@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import operator
 from collections.abc import Callable, Sequence
+from fractions import Fraction
 from typing import Any
 
 import flint
@@ -207,7 +208,18 @@ class ArbProgram:
             raise ValueError(f"The symbol {expr} is not a variable of this program.")
         if expr.is_number and (expr.is_Rational or expr in (sympy.pi, sympy.E)):
             value = arb_constant(expr)
-            return self._emit("const", (value, ib.interval_of_arb(value)), ())
+            if expr.is_Rational:
+                interval = ib.constant_interval(value, Fraction(int(expr.p), int(expr.q)))
+            else:
+                # At a fixed precision, so that producer and checker get the same interval
+                # whatever precision each compiled the program at.
+                saved = flint.ctx.prec
+                flint.ctx.prec = 128
+                try:
+                    interval = ib.constant_interval(arb_constant(expr))
+                finally:
+                    flint.ctx.prec = saved
+            return self._emit("const", (value, interval), ())
         if isinstance(expr, sympy.Add | sympy.Mul):
             op = "add" if isinstance(expr, sympy.Add) else "mul"
             return self._emit(op, None, tuple(self._compile(a) for a in expr.args))

@@ -32,6 +32,7 @@ import numpy as np
 __all__ = [
     "UNARY",
     "Intervals",
+    "constant_interval",
     "delta",
     "empty_where",
     "finite",
@@ -70,7 +71,11 @@ def empty_where(x: Intervals, bad: np.ndarray | bool) -> Intervals:
 
 
 def interval_of_arb(x: flint.arb) -> Intervals:
-    """The smallest binary64 interval holding the ball ``x`` (empty when it is not finite)."""
+    """The smallest binary64 interval holding the ball ``x`` (empty when it is not finite).
+
+    For a constant, enclose it at a fixed precision first (:func:`constant_interval`), so
+    that the interval is the same whatever precision the caller works at.
+    """
     if not x.is_finite():
         return ival.Interval.empty()
     ends = []
@@ -78,6 +83,14 @@ def interval_of_arb(x: flint.arb) -> Intervals:
         man, exp = end.mid().man_exp()
         ends.append(Fraction(int(man)) * Fraction(2) ** int(exp))
     return ival.Interval(ends[0], ends[1])
+
+
+def constant_interval(value: flint.arb, exact: Fraction | None = None) -> Intervals:
+    """The binary64 interval of a constant: from ``exact`` when it is rational (the two
+    doubles around it), else from ``value`` recomputed by the caller at 128 bits."""
+    if exact is not None:
+        return ival.Interval(exact)
+    return interval_of_arb(value)
 
 
 def _lo(x: Intervals) -> np.ndarray:
