@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -194,16 +195,24 @@ def _misses(
 
 
 def _square_above(q: Fraction) -> float:
-    """The smallest binary64 number >= q^2."""
+    """The smallest binary64 number >= q^2 (inf beyond the largest)."""
     square = q * q
-    f = float(square)  # correctly rounded (a quotient of two integers)
+    try:
+        f = float(square)  # correctly rounded (a quotient of two integers)
+    except OverflowError:
+        return math.inf
     return f if Fraction(f) >= square else math.nextafter(f, math.inf)
 
 
 def _square_below(q: Fraction) -> float:
-    """The largest binary64 number <= q^2."""
+    """The largest binary64 number <= q^2 (the largest finite one beyond it)."""
     square = q * q
-    f = float(square)
+    try:
+        f = float(square)
+    except OverflowError:
+        return sys.float_info.max
+    if math.isinf(f):
+        return sys.float_info.max
     return f if Fraction(f) <= square else math.nextafter(f, -math.inf)
 
 

@@ -305,3 +305,16 @@ def _numerical(
             return None  # a complex value: outside the real domain
         values.append(value)
     return (values[0] - values[1]) / (2 * h)
+
+
+# -- the claim and radius squares ---------------------------------------------------------
+
+
+@given(st.fractions(0, 10**200, max_denominator=10**6))
+def test_squares_bracket_q_squared_exactly(q: Fraction) -> None:
+    from certify.check.covers import _square_above, _square_below
+
+    below, above = _square_below(q), _square_above(q)
+    assert Fraction(below) <= q * q
+    assert above == math.inf or Fraction(above) >= q * q
+    assert math.isfinite(below)  # a claim too large to square still compares, never raises
