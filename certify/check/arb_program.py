@@ -247,18 +247,21 @@ class ArbProgram:
             return self._emit("unary", (_delta, ib.delta), (self._compile(expr.args[0]),))
         raise ValueError(f"The checker cannot enclose {str(expr)[:80]!r}.")
 
-    def evaluate(self, inputs: Sequence[ArbArray]) -> list[ArbArray]:
-        """The outputs on a batch: ``inputs[m]`` holds the balls of variable m, shape (B,).
-
-        Returns one object array of shape (B,) per output (a constant output is broadcast).
-        """
-        batch = inputs[0].shape[0] if inputs else 1
+    def _run(
+        self,
+        inputs: Sequence[Any],
+        side: int,
+        multiply: Callable[[Any, Any], Any],
+        real_power: Callable[[Any, Any], Any],
+    ) -> list[Any]:
+        """The output slots' values, with ``side`` 0 (arb) or 1 (intervals) of each
+        constant and unary operation, and the arithmetic's own product and real power."""
         values: list[Any] = []
         for op, data, args in self._ops:
             if op == "var":
                 value: Any = inputs[data]
             elif op == "const":
-                value = data[0]
+                value = data[side]
             elif op == "add":
                 value = values[args[0]]
                 for a in args[1:]:
@@ -266,15 +269,24 @@ class ArbProgram:
             elif op == "mul":
                 value = values[args[0]]
                 for a in args[1:]:
-                    value = _multiply(value, values[a])
+                    value = multiply(value, values[a])
             elif op == "rpow":
-                value = _binary(_real_power, values[args[0]], values[args[1]])
-            else:
+                value = real_power(values[args[0]], values[args[1]])
+            elif side == 0:
                 value = _apply(data[0], values[args[0]])
+            else:
+                value = data[1](values[args[0]])
             values.append(value)
+        return [values[slot] for slot in self.outputs]
+
+    def evaluate(self, inputs: Sequence[ArbArray]) -> list[ArbArray]:
+        """The outputs on a batch: ``inputs[m]`` holds the balls of variable m, shape (B,).
+
+        Returns one object array of shape (B,) per output (a constant output is broadcast).
+        """
+        batch = inputs[0].shape[0] if inputs else 1
         out = []
-        for slot in self.outputs:
-            v = values[slot]
+        for v in self._run(inputs, 0, _multiply, _arb_real_power):
             if not isinstance(v, np.ndarray):
                 full = np.empty(batch, dtype=object)
                 full[:] = [v] * batch
@@ -290,33 +302,17 @@ class ArbProgram:
         an output is empty (NaN ends) on a box where some operation leaves its domain.
         """
         batch = inputs[0].shape[0] if inputs else 1
-        values: list[Any] = []
-        for op, data, args in self._ops:
-            if op == "var":
-                value: Any = inputs[data]
-            elif op == "const":
-                value = data[1]
-            elif op == "add":
-                value = values[args[0]]
-                for a in args[1:]:
-                    value = value + values[a]
-            elif op == "mul":
-                value = values[args[0]]
-                for a in args[1:]:
-                    value = value * values[a]
-            elif op == "rpow":
-                value = ib.real_power(values[args[0]], values[args[1]])
-            else:
-                value = data[1](values[args[0]])
-            values.append(value)
-        out = []
         zeros = np.zeros(batch)
-        for slot in self.outputs:
-            v = values[slot]
+        out = []
+        for v in self._run(inputs, 1, operator.mul, ib.real_power):
             if np.ndim(v.lo) == 0:
                 v = ival.Interval(zeros + v.lo, zeros + v.hi)
             out.append(v)
         return out
+
+
+def _arb_real_power(x: Any, e: Any) -> Any:
+    return _binary(_real_power, x, e)
 
 
 def _interval_op(fn: Callable[[Any, int], Any], k: int) -> Callable[[Any], Any]:
