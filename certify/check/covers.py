@@ -10,7 +10,8 @@ The root box is the checker's own: each exact ball end rounded outward to binary
 :func:`prove_covers` verifies many covers at once. Covers of agents with the same canonical
 f_i and quantity are batched: their leaves are enclosed together, cheapest form first
 (:data:`certify.check.enclosures.FORMS`), and only the leaves a form did not prove are
-passed to the next. A cover proves a claim c when every leaf has a form with phi <= c^2.
+passed to the next. A cover proves a claim c when every leaf has a form with phi <= c^2 (or, failing that, when
+each of the leaf's 8 parts has: the checker may bisect a leaf for its own proof).
 For a claim that is not proven, the outcome carries the largest phi upper bound over the
 leaves no form proved (each leaf taking its best form), so that :func:`proven_claim` gives
 the smallest binary64 claim the same cover does prove.
@@ -47,6 +48,9 @@ __all__ = [
 
 #: Leaves enclosed per vectorised evaluation (bounds the memory of one batch).
 CHUNK = 4096
+
+#: A leaf no form proves whole is bisected this many times (into 8 parts) and proven in parts.
+PARTS_DEPTH = 3
 
 _TOKEN = re.compile(r"L|P|(\d+)\.")
 
@@ -377,6 +381,38 @@ def _domain_holds(q: QuantityPrograms, batch: BoxBatch) -> np.ndarray:
     return failed
 
 
+def _bound_in_parts(q: QuantityPrograms, batch: BoxBatch, depth: int) -> np.ndarray:
+    """Per box, an upper bound of phi from its 2^depth parts (each box bisected ``depth``
+    times, at the midpoint of its widest side): the largest of the parts' bounds, inf when
+    some part has none. The parts tile the box exactly (each cut is one binary64 number
+    shared by both halves), so the bound holds on the whole box."""
+    count = batch.lo.shape[0]
+    lo, hi, owner = batch.lo, batch.hi, np.arange(count)
+    for _ in range(depth):
+        rows = np.arange(lo.shape[0])
+        dim = np.argmax(hi - lo, axis=1)
+        mid = 0.5 * (lo[rows, dim] + hi[rows, dim])
+        left_hi, right_lo = hi.copy(), lo.copy()
+        left_hi[rows, dim] = mid
+        right_lo[rows, dim] = mid
+        lo, hi = np.concatenate([lo, right_lo]), np.concatenate([left_hi, hi])
+        owner = np.concatenate([owner, owner])
+    parts = BoxBatch(
+        lo,
+        hi,
+        batch.centers_lo[owner],
+        batch.centers_hi[owner],
+        batch.radii_lo[owner],
+        batch.radii_hi[owner],
+    )
+    bound = np.full(lo.shape[0], np.nan)
+    for form in FORMS:
+        bound = np.fmin(bound, form_upper(q, form, parts))
+    worst = np.full(count, -np.inf)
+    np.maximum.at(worst, owner, np.where(np.isfinite(bound), bound, np.inf))
+    return worst
+
+
 def _prove_group(
     q: QuantityPrograms,
     members: list[_Leaves],
@@ -427,6 +463,15 @@ def _prove_group(
             up = form_upper(q, form, sub)
             best[rows] = np.fmin(best[rows], up)
             proven = np.isfinite(up) & (up <= target[rows])
+            open_[rows[proven]] = False
+        if open_.any():
+            # A leaf no form proves whole may still be proven in parts: the checker bisects
+            # it (its own work; the cover is unchanged) and takes the largest bound of the
+            # parts, each by its best form.
+            rows = np.flatnonzero(open_)
+            parts = _bound_in_parts(q, batch.subset(open_), PARTS_DEPTH)
+            best[rows] = np.fmin(best[rows], parts)
+            proven = np.isfinite(parts) & (parts <= target[rows])
             open_[rows[proven]] = False
         for r in np.flatnonzero(open_).tolist():
             out = outcomes[int(own[r])]

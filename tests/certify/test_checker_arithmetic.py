@@ -22,7 +22,7 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from certify.check.covers import MalformedCoverError, _domain_holds, _misses, leaves_of
-from certify.check.enclosures import BoxBatch, form_upper
+from certify.check.enclosures import FORMS, BoxBatch, form_upper
 from certify.check.quantities import canonical_symbols, quantity_programs
 from certify.check.spectral import lambda_max_lower, lambda_max_upper
 from dynamics import real_diff
@@ -318,3 +318,16 @@ def test_squares_bracket_q_squared_exactly(q: Fraction) -> None:
     assert Fraction(below) <= q * q
     assert above == math.inf or Fraction(above) >= q * q
     assert math.isfinite(below)  # a claim too large to square still compares, never raises
+
+
+def test_a_leaf_no_form_proves_whole_is_proven_in_parts() -> None:
+    from certify.check.covers import _bound_in_parts
+
+    (own,) = canonical_symbols(1, 0)
+    q = quantity_programs(sympy.ImmutableMatrix([own * (1 - own)]), 1, 0, "M")
+    centre, radius = np.array([[0.5]]), np.array([[0.5]])
+    batch = BoxBatch(np.array([[0.0]]), np.array([[1.0]]), centre, centre, radius, radius)
+    whole = min(float(form_upper(q, form, batch)[0]) for form in FORMS)
+    parts = float(_bound_in_parts(q, batch, 3)[0])
+    # sup of phi = (x (1 - x))^2 on [0, 1] is 1/16: every bound holds, the parts' is tighter.
+    assert Fraction(1, 16) <= Fraction(parts) <= Fraction(1, 10) < Fraction(whole)
