@@ -10,8 +10,9 @@ The root box is the checker's own: each exact ball end rounded outward to binary
 :func:`prove_covers` verifies many covers at once. Covers of agents with the same canonical
 f_i and quantity are batched: their leaves are enclosed together, cheapest form first
 (:data:`certify.check.enclosures.FORMS`), and only the leaves a form did not prove are
-passed to the next. A cover proves a claim c when every leaf has a form with phi <= c^2 (or, failing that, when
-each of the leaf's 8 parts has: the checker may bisect a leaf for its own proof).
+passed to the next. A cover proves a claim c when every leaf has a form with phi <= c^2
+(or, failing that, when each of the leaf's 8 parts has: the checker may bisect a leaf for
+its own proof).
 For a claim that is not proven, the outcome carries the largest phi upper bound over the
 leaves no form proved (each leaf taking its best form), so that :func:`proven_claim` gives
 the smallest binary64 claim the same cover does prove.
