@@ -209,14 +209,14 @@ class ArbProgram:
         if expr.is_number and (expr.is_Rational or expr in (sympy.pi, sympy.E)):
             value = arb_constant(expr)
             if expr.is_Rational:
-                interval = ib.constant_interval(value, Fraction(int(expr.p), int(expr.q)))
+                interval = ival.Interval(Fraction(int(expr.p), int(expr.q)))
             else:
                 # At a fixed precision, so that producer and checker get the same interval
                 # whatever precision each compiled the program at.
                 saved = flint.ctx.prec
                 flint.ctx.prec = 128
                 try:
-                    interval = ib.constant_interval(arb_constant(expr))
+                    interval = ib.interval_of_arb(arb_constant(expr))
                 finally:
                     flint.ctx.prec = saved
             return self._emit("const", (value, interval), ())

@@ -93,13 +93,6 @@ class BoxBatch:
         )
 
 
-def _total(terms: list[ib.Intervals]) -> ib.Intervals:
-    out = terms[0]
-    for t in terms[1:]:
-        out = out + t
-    return out
-
-
 def _linear_max(
     g: list[ib.Intervals], batch: BoxBatch, n: int, blocks: int, upper: bool
 ) -> ib.Intervals:
@@ -111,9 +104,9 @@ def _linear_max(
     total: ib.Intervals | None = None
     for b in range(blocks):
         idx = range(b * n, (b + 1) * n)
-        box_term = _total([g[v] * batch.dx[v] for v in idx])
-        shift = _total([g[v] * batch.offset[v] for v in idx])
-        norm = ival.sqrt(_total([ival.sqr(g[v]) for v in idx]))
+        box_term = ib.total([g[v] * batch.dx[v] for v in idx])
+        shift = ib.total([g[v] * batch.offset[v] for v in idx])
+        norm = ival.sqrt(ib.total([ival.sqr(g[v]) for v in idx]))
         if upper:
             ball_end = np.asarray((shift + batch.radius[b] * norm).hi)
             best = np.fmin(np.asarray(box_term.hi), ball_end)
@@ -149,7 +142,7 @@ def _entry_ends_mean_value(
         # G = g_mid + a remainder whose magnitude is at most delta (rounded up).
         g_mid = [ib.point(np.asarray(gv.mid)) for gv in g]
         delta = [ib.point((gv - gm).mag) for gv, gm in zip(g, g_mid, strict=True)]
-        rem = _total([delta[v] * batch.dx_mag[v] for v in range(m)])
+        rem = ib.total([delta[v] * batch.dx_mag[v] for v in range(m)])
         up = centre + _linear_max(g_mid, batch, q.n, q.blocks, True) + rem
         lo = centre + _linear_max(g_mid, batch, q.n, q.blocks, False) - rem
         bad = ~(np.isfinite(np.asarray(lo.lo)) & np.isfinite(np.asarray(up.hi)))

@@ -21,7 +21,7 @@ gradient ``[-1, 1]`` on an interval that contains 0; ``DiracDelta`` (a derivativ
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from fractions import Fraction
 from typing import Any, TypeAlias
 
@@ -32,7 +32,6 @@ import numpy as np
 __all__ = [
     "UNARY",
     "Intervals",
-    "constant_interval",
     "delta",
     "empty_where",
     "finite",
@@ -42,6 +41,7 @@ __all__ = [
     "power",
     "rational_power",
     "real_power",
+    "total",
 ]
 
 #: An ``ival.Interval``, one interval per box: ``lo`` and ``hi`` are float64 arrays of one
@@ -73,8 +73,8 @@ def empty_where(x: Intervals, bad: np.ndarray | bool) -> Intervals:
 def interval_of_arb(x: flint.arb) -> Intervals:
     """The smallest binary64 interval holding the ball ``x`` (empty when it is not finite).
 
-    For a constant, enclose it at a fixed precision first (:func:`constant_interval`), so
-    that the interval is the same whatever precision the caller works at.
+    For a constant, enclose it at a fixed precision first, so that the interval is the same
+    whatever precision the caller works at.
     """
     if not x.is_finite():
         return ival.Interval.empty()
@@ -83,14 +83,6 @@ def interval_of_arb(x: flint.arb) -> Intervals:
         man, exp = end.mid().man_exp()
         ends.append(Fraction(int(man)) * Fraction(2) ** int(exp))
     return ival.Interval(ends[0], ends[1])
-
-
-def constant_interval(value: flint.arb, exact: Fraction | None = None) -> Intervals:
-    """The binary64 interval of a constant: from ``exact`` when it is rational (the two
-    doubles around it), else from ``value`` recomputed by the caller at 128 bits."""
-    if exact is not None:
-        return ival.Interval(exact)
-    return interval_of_arb(value)
 
 
 def _lo(x: Intervals) -> np.ndarray:
@@ -122,11 +114,8 @@ def rational_power(p: int, q: int) -> Callable[[Intervals], Intervals]:
     for p < 0 where it may be 0."""
 
     def fn(x: Intervals) -> Intervals:
-        bad = ~(_lo(x) >= 0)
+        bad = ~(_lo(x) >= 0) if p >= 0 else ~(_lo(x) > 0)
         root = ival.sqrt(x) if q == 2 else ival.rootn(x, q)
-        if p < 0:
-            bad = bad | ~(_lo(x) > 0)
-            return empty_where(ival.pown(root, p), bad)
         return empty_where(ival.pown(root, p), bad)
 
     return fn
@@ -161,6 +150,14 @@ def delta(x: Intervals) -> Intervals:
     """DiracDelta: zero off the kink, empty on an interval that contains 0."""
     zero = 0.0 * x
     return empty_where(zero, _contains_zero(x) | ~finite(x))
+
+
+def total(terms: Sequence[Intervals]) -> Intervals:
+    """The interval sum of ``terms`` (each end rounded outward)."""
+    out = terms[0]
+    for t in terms[1:]:
+        out = out + t
+    return out
 
 
 def _abs(x: Intervals) -> Intervals:

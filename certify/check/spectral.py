@@ -76,10 +76,6 @@ def _power_vector(H: list[list[np.ndarray]], iterations: int = 40) -> list[np.nd
     return x
 
 
-def _pt(values: np.ndarray) -> ib.Intervals:
-    return ib.point(values)
-
-
 def lambda_max_upper(n: int, lo: Sequence[np.ndarray], up: Sequence[np.ndarray]) -> np.ndarray:
     """Upper bounds (float64, rounded up) of lambda_max over each box's interval matrix.
 
@@ -95,8 +91,8 @@ def lambda_max_upper(n: int, lo: Sequence[np.ndarray], up: Sequence[np.ndarray])
     if n == 1:
         return np.where(finite, up[0], np.nan)
     if n == 2:
-        g00, g11 = _pt(up[0]), _pt(up[2])
-        g01 = _pt(np.maximum(np.abs(lo[1]), np.abs(up[1])))
+        g00, g11 = ib.point(up[0]), ib.point(up[2])
+        g01 = ib.point(np.maximum(np.abs(lo[1]), np.abs(up[1])))
         lam = (g00 + g11) / 2 + ival.sqrt(ival.sqr((g00 - g11) / 2) + ival.sqr(g01))
         return np.where(finite, np.asarray(lam.hi), np.nan)
     safe_lo = [np.where(finite, v, 0.0) for v in lo]
@@ -113,28 +109,21 @@ def lambda_max_upper(n: int, lo: Sequence[np.ndarray], up: Sequence[np.ndarray])
         ]
         for a in range(n)
     ]
-    H = [[_pt(h) for h in row] for row in Hf]
+    H = [[ib.point(h) for h in row] for row in Hf]
     # Gershgorin on H.
     gersh = np.full(batch, -np.inf)
     for a in range(n):
-        gersh = np.maximum(gersh, np.asarray(_total(H[a]).hi))
+        gersh = np.maximum(gersh, np.asarray(ib.total(H[a]).hi))
     best = gersh
     # Collatz-Wielandt on H + s I (nonnegative off-diagonal): lambda_max <= max (H x)_a / x_a.
-    x = [_pt(np.maximum(v, 2.0**-20)) for v in _power_vector(Hf)]
+    x = [ib.point(np.maximum(v, 2.0**-20)) for v in _power_vector(Hf)]
     cw = np.full(batch, -np.inf)
     for a in range(n):
-        acc = _total([H[a][b] * x[b] for b in range(n)])
+        acc = ib.total([H[a][b] * x[b] for b in range(n)])
         cw = np.maximum(cw, np.asarray((acc / x[a]).hi))
     best = np.fmin(best, cw)
     best = np.fmin(best, _weyl_upper(n, safe_lo, safe_up, finite))
     return np.where(finite, best, np.nan)
-
-
-def _total(terms: Sequence[ib.Intervals]) -> ib.Intervals:
-    out = terms[0]
-    for t in terms[1:]:
-        out = out + t
-    return out
 
 
 def _weyl_upper(
@@ -147,14 +136,17 @@ def _weyl_upper(
     """
     batch = lo[0].shape[0]
     mid = [
-        [(_pt(lo[entry_index(n, a, b)]) + _pt(up[entry_index(n, a, b)])) / 2 for b in range(n)]
+        [
+            (ib.point(lo[entry_index(n, a, b)]) + ib.point(up[entry_index(n, a, b)])) / 2
+            for b in range(n)
+        ]
         for a in range(n)
     ]
     rad2: ib.Intervals | None = None
     for a in range(n):
         for b in range(a, n):
             k = entry_index(n, a, b)
-            r = (_pt(up[k]) - _pt(lo[k])) / 2
+            r = (ib.point(up[k]) - ib.point(lo[k])) / 2
             term = ival.sqr(r) if a == b else 2 * ival.sqr(r)
             rad2 = term if rad2 is None else rad2 + term
     assert rad2 is not None  # noqa: S101
@@ -187,13 +179,13 @@ def _weyl_upper(
         verified[ok] = shift[ok]
         pending &= ~ok
     root = ival.sqrt(rad2)
-    return np.asarray((_pt(verified) + root).hi)
+    return np.asarray((ib.point(verified) + root).hi)
 
 
 def _positive_definite(n: int, shift: np.ndarray, mid: list[list[ib.Intervals]]) -> np.ndarray:
     """Whether s I - M is positive definite for every matrix M in the intervals (LDL^T
     pivots > 0, in interval arithmetic)."""
-    s = _pt(shift)
+    s = ib.point(shift)
     a = [[(s - mid[r][c]) if r == c else -mid[r][c] for c in range(n)] for r in range(n)]
     batch = shift.shape[0]
     ok = np.ones(batch, dtype=bool)
