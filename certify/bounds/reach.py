@@ -150,23 +150,26 @@ def _step_once(
     confirm: RadiusConfirm | None = None,
     estimate: RadiusBound | None = None,
     guess: list[Fraction] | None = None,
+    quick: bool = False,
 ) -> tuple[list[Fraction], list[Fraction], list[Any]]:
     """A verified post-fixed point M of one step starting from ``radii``.
 
     ``guess`` (rates expected to be a post-fixed point, from a coarser construction) is
     tried first; without it the search starts from the bound over the balls ``radii``.
 
-    ``bound`` (a cheap, looser bound) finds a post-fixed point M_c: the bound over the balls
-    of radii ``ends(M_c)`` is at most M_c. ``refine`` (the tight bound) then bounds |f| over
-    those same balls by B; where B <= M_c, B is a post-fixed point as well, because the sets
-    built from B lie inside the balls B was proven over, and the agent states B with the
-    refined cover; elsewhere it keeps M_c with the cover that proved it. Refining once more,
+    ``bound`` (a cheap, looser bound) finds rates m whose bound over the balls of radii
+    ``ends(m)`` is some M_c <= m: M_c is a post-fixed point proven over balls containing the
+    sets it builds (a few rounds lower it; with ``quick``, for the choice of steps, the
+    first that holds is kept). ``refine`` (the tight bound) then bounds |f| over those same
+    balls by B; where B <= M_c, B is a post-fixed point as well, because the sets built from
+    B lie inside the balls B was proven over, and the agent states B with the refined cover;
+    elsewhere it keeps M_c with the cover that proved it. Refining once more,
     over ``ends(B)``, brings the proof domain close to the final sets; that round is kept
     only if its confirmed rates B' satisfy B' <= B for every agent (its domain depends on
     all of them: the sets built from B' then lie inside the balls B' was proven over, so
     the first round's covers are not needed and are never confirmed). Every stated cover is
     confirmed with ``confirm`` (the checker's pass, which may raise a rate); a refined rate
-    the confirmation raises above M_c falls back to M_c. With ``estimate`` (a cheaper bound
+    the confirmation raises above m falls back to M_c. With ``estimate`` (a cheaper bound
     than ``refine``), the first refinement is the estimate's, the second always runs, and
     when it is not kept the tight bound over ``ends(M_c)`` is stated instead. Returns
     (M, proof radii, proofs).
@@ -232,27 +235,35 @@ def _step_once(
         # A guess is already close to the bound over its own balls: tighten it once.
         m = list(guess)
         tightenings = 1
-    verified: list[Fraction] | None = None
-    verified_proofs: list[Any] = []
+    # domain: the rates m of the last round that held (b <= m for every agent), whose balls
+    # ends(m) the coarse covers are proven over; coarse: the bounds b that round found.
+    # Every b is itself a post-fixed point: the sets built from b lie inside ends(m), since
+    # b <= m. So each round that holds lowers the rates, and a round that fails (the loose
+    # search is not monotone in the balls) loses nothing.
+    domain: list[Fraction] | None = None
+    coarse_rates: list[Fraction] = []
+    coarse_proofs: list[Any] = []
     worst: tuple[int, float] = (0, 0.0)
     stalled = 0
     for _ in range(40):
         values, faults, found = bound(ends(m))
         _require_finite(values, faults, network, ends(m))
-        ok = all(Fraction(float(b)) <= mi for b, mi in zip(values, m, strict=True))
-        if ok:
-            # A verified post-fixed point; lower it a couple of times while that is cheap
-            # (the tight bound refines it afterwards, so the loose one need not converge).
-            verified, verified_proofs = m, list(found)
-            tighter = [fraction_above(float(b) * (1 + 1e-6)) for b in values]
+        bounds = [Fraction(float(b)) for b in values]
+        if all(b <= mi for b, mi in zip(bounds, m, strict=True)):
+            domain, coarse_rates, coarse_proofs = m, bounds, list(found)
             tightenings += 1
-            if tightenings > 2 or all(
-                t >= mi * Fraction(99, 100) for t, mi in zip(tighter, m, strict=True)
+            # Lower them a couple of times while that is cheap (the tight bound refines them
+            # afterwards, so the loose one need not converge); the choice of steps, which
+            # only compares the sets, stops at the first round that holds.
+            if (
+                quick
+                or tightenings > 2
+                or all(b >= mi * Fraction(99, 100) for b, mi in zip(bounds, m, strict=True))
             ):
                 break
-            m = tighter
+            m = bounds
             continue
-        if verified is not None:
+        if domain is not None:
             break
         growth = [float(b) / float(mi) for b, mi in zip(values, m, strict=True)]
         i = int(np.argmax(growth))
@@ -263,29 +274,30 @@ def _step_once(
         worst = (i, growth[i])
         if stalled >= 4:
             break
-        # Raise the rates of the agents whose bound exceeded their rate (their neighbours
-        # follow on the next round if their sets grew too much).
+        # Every rate gets 20% of headroom over its bound: the agents whose bound exceeded
+        # their rate, and those close to it, whose neighbours' sets grow with this round.
         m = [
-            fraction_above(max(float(mi), float(b)) * 1.2) if Fraction(float(b)) > mi else mi
+            fraction_above(float(b) * 1.2) if Fraction(float(b)) * Fraction(6, 5) > mi else mi
             for b, mi in zip(values, m, strict=True)
         ]
         if max(float(x) for x in m) > 1e12:
             break
-    if verified is None:
+    if domain is None:
         name = network.agents[worst[0]].name
         raise NotCertifiableError(
             f"Agent {name!r}: no reach-set enclosure exists on a step of length {float(h):g}."
         )
-    rates, proof_radii, proofs = list(verified), ends(verified), list(verified_proofs)
+    rates, proof_radii, proofs = list(coarse_rates), ends(domain), list(coarse_proofs)
     coarse = list(range(len(rates)))
     if refine is None:
-        return _confirm_coarse(network, coarse, rates, proofs, verified, confirm, proof_radii)
+        return _confirm_coarse(network, coarse, rates, proofs, domain, confirm, proof_radii)
 
     def refine_below_coarse(search: RadiusBound) -> list[int]:
-        """Take ``search``'s rate over ends(M_c) wherever it is at most M_c; those agents."""
+        """Take ``search``'s rate over ends(M_c) wherever it is below the coarse bound (every
+        rate at most M_c is proven over balls containing the sets); those agents."""
         values, _, found = search(proof_radii)
         taken = []
-        for i, (b, mi) in enumerate(zip(values, verified, strict=True)):
+        for i, (b, mi) in enumerate(zip(values, coarse_rates, strict=True)):
             if math.isfinite(float(b)) and Fraction(float(b)) <= mi:
                 rates[i], proofs[i] = Fraction(float(b)), found[i]
                 taken.append(i)
@@ -295,7 +307,7 @@ def _step_once(
     # ends(B), when kept, proves its rates over its own balls by itself.
     refined = refine_below_coarse(estimate or refine)
     shrink = min(
-        (float(r / mi) for r, mi in zip(rates, verified, strict=True) if mi > 0), default=1.0
+        (float(r / mi) for r, mi in zip(rates, domain, strict=True) if mi > 0), default=1.0
     )
     if len(refined) == len(rates) and (estimate is not None or shrink < 1 - close):
         # Over the smaller balls (M's lower end is re-attained inside the final sets, so a
@@ -305,17 +317,17 @@ def _step_once(
             return kept[0], ends(rates), kept[1]
     if estimate is not None:
         # The estimate's covers are too loose to state: refine over ends(M_c) instead.
-        rates[:], proofs[:] = verified, verified_proofs
+        rates[:], proofs[:] = coarse_rates, coarse_proofs
         refined = refine_below_coarse(refine)
     if refined:
         confirmed = stated(refined, [proofs[i] for i in refined], [rates[i] for i in refined])
         for i, (rate, proof) in zip(refined, confirmed, strict=True):
-            if math.isfinite(rate) and Fraction(rate) <= verified[i]:
+            if math.isfinite(rate) and Fraction(rate) <= domain[i]:
                 rates[i], proofs[i] = Fraction(rate), proof
                 coarse.remove(i)
             else:  # the refined cover does not confirm: state the coarse one
-                rates[i], proofs[i] = verified[i], verified_proofs[i]
-    return _confirm_coarse(network, coarse, rates, proofs, verified, confirm, proof_radii)
+                rates[i], proofs[i] = coarse_rates[i], coarse_proofs[i]
+    return _confirm_coarse(network, coarse, rates, proofs, domain, confirm, proof_radii)
 
 
 def _step(
@@ -331,6 +343,7 @@ def _step(
     guess: list[Fraction] | None = None,
     polish: RadiusBound | None = None,
     settle: float = 0.0,
+    quick: bool = False,
 ) -> tuple[list[Fraction], list[Fraction], list[Any]]:
     """:func:`_step_once`, then, with ``polish`` (a tight bound), rounds that bring the proof
     balls onto the step's own sets.
@@ -343,7 +356,9 @@ def _step(
     and a cover over wider balls leaves its gap above tol.
     """
     if polish is None:
-        return _step_once(radii, v, h, bound, network, refine, close, confirm, estimate, guess)
+        return _step_once(
+            radii, v, h, bound, network, refine, close, confirm, estimate, guess, quick
+        )
     stated = confirm or _as_found
 
     def ends(m: list[Fraction]) -> list[Fraction]:
@@ -352,8 +367,10 @@ def _step(
     # The rounds are searched first and only the one that is stated is confirmed: the last
     # whose confirmed rates c still satisfy ends(c) <= its proof radii (then c is a
     # post-fixed point proven over balls containing the step's sets), else the one before.
+    # The step's own second refinement is left out (close = 1): the polish rounds bring
+    # the proof balls onto the sets, tighter.
     rates, proof_radii, proofs = _step_once(
-        radii, v, h, bound, network, refine, close, None, estimate, guess
+        radii, v, h, bound, network, refine, 1.0, None, estimate, guess
     )
     rounds = [(rates, proof_radii, proofs)]
 
@@ -398,18 +415,22 @@ def _confirm_coarse(
     coarse: list[int],
     rates: list[Fraction],
     proofs: list[Any],
-    verified: list[Fraction],
+    domain: list[Fraction],
     confirm: RadiusConfirm | None,
     proof_radii: list[Fraction],
 ) -> tuple[list[Fraction], list[Fraction], list[Any]]:
-    """State the coarse post-fixed point M_c for the agents in ``coarse``, confirmed."""
+    """State the coarse rates for the agents in ``coarse``, confirmed.
+
+    The covers are proven over the balls ``proof_radii`` = ends(``domain``); a confirmed
+    rate up to ``domain`` keeps the sets inside them.
+    """
     if coarse and confirm is not None:
         confirmed = confirm(coarse, [proofs[i] for i in coarse], [rates[i] for i in coarse])
         for i, (rate, proof) in zip(coarse, confirmed, strict=True):
-            if not (math.isfinite(rate) and Fraction(rate) <= verified[i]):
+            if not (math.isfinite(rate) and Fraction(rate) <= domain[i]):
                 raise NotCertifiableError(
                     f"Agent {network.agents[i].name!r}: the independent checker does not confirm "
-                    f"the speed bound {float(verified[i]):.6g} of a reach-set step; raise "
+                    f"the speed bound {float(rates[i]):.6g} of a reach-set step; raise "
                     "--max-boxes so the bound is proven on smaller boxes."
                 )
             rates[i], proofs[i] = max(rates[i], Fraction(rate)), proof
@@ -534,7 +555,7 @@ def choose_steps(
                 # Step k of s lies inside step k // 2 of s / 2, whose rates were proven over
                 # larger sets: they are the guess.
                 guess = None if known is None else [row[k // 2] for row in known]
-                return _step(r, v, h, bound, network, guess=guess)
+                return _step(r, v, h, bound, network, guess=guess, quick=True)
 
             radii, found = _grow(network, s, cheap)[:2]
         except NotCertifiableError as exc:
