@@ -99,14 +99,24 @@ class SearchResult:
 
 
 def _iv(lo: np.ndarray, hi: np.ndarray | None = None) -> ival.Interval:
-    return ival.Interval(lo, lo if hi is None else hi)
+    """The intervals [lo, hi] of binary64 arrays (points when ``hi`` is None), as they are.
+
+    Every array wrapped here holds binary64 ends with lo <= hi by construction (box ends,
+    enclosures already computed, exact points), so ival's own constructor, which rounds
+    other numbers outward and checks every pair (about 90 microseconds a call on these
+    arrays, more than most operations on them), has nothing to do.
+    """
+    out: ival.Interval = object.__new__(ival.Interval)
+    out.lo = np.asarray(lo, dtype=float)
+    out.hi = out.lo if hi is None else np.asarray(hi, dtype=float)
+    return out
 
 
 def initial_boxes(domain: BallDomain) -> tuple[np.ndarray, np.ndarray]:
     """The bounding box of each agent's product of balls, rounded outward."""
     c = _iv(domain.center_lo, domain.center_hi)
     r = _iv(domain.radius_lo, domain.radius_hi)
-    rr = ival.Interval(r.lo[..., None] * np.ones_like(c.lo), r.hi[..., None] * np.ones_like(c.hi))
+    rr = _iv(r.lo[..., None] * np.ones_like(c.lo), r.hi[..., None] * np.ones_like(c.hi))
     lo = (c - rr).lo
     hi = (c + rr).hi
     a = lo.shape[0]
@@ -129,9 +139,9 @@ def _misses(lo: np.ndarray, hi: np.ndarray, owner: np.ndarray, d: BallDomain) ->
     gap = np.maximum(0.0, np.maximum(below, above))
     g = _iv(gap)
     sq = g * g
-    s = ival.Interval(sq.lo[..., 0], sq.hi[..., 0])
+    s = _iv(sq.lo[..., 0], sq.hi[..., 0])
     for k in range(1, n):
-        s = s + ival.Interval(sq.lo[..., k], sq.hi[..., k])
+        s = s + _iv(sq.lo[..., k], sq.hi[..., k])
     r = _iv(d.radius_lo[owner], d.radius_hi[owner])
     r2 = r * r
     return np.asarray((s.lo > r2.hi).any(axis=1))
@@ -164,9 +174,9 @@ def _inside(points: np.ndarray, owner: np.ndarray, d: BallDomain) -> np.ndarray:
     p = points[:, :sm].reshape(-1, a_blocks, n)
     diff = _iv(p) - _iv(d.center_lo[owner], d.center_hi[owner])
     sq = diff * diff
-    s = ival.Interval(sq.lo[..., 0], sq.hi[..., 0])
+    s = _iv(sq.lo[..., 0], sq.hi[..., 0])
     for k in range(1, n):
-        s = s + ival.Interval(sq.lo[..., k], sq.hi[..., k])
+        s = s + _iv(sq.lo[..., k], sq.hi[..., k])
     r = _iv(d.radius_lo[owner], d.radius_hi[owner])
     return np.asarray((s.hi <= (r * r).lo).all(axis=1) & in_box)
 
@@ -258,7 +268,7 @@ def _entry_enclosures(
     smear = np.where(ok[:, None] & np.isfinite(smear), smear, width)
     smear = np.where((smear.max(axis=1) > 0)[:, None], smear, width)
     fault = np.where(invalid, nat.fault, -1)
-    return ival.Interval(e_lo, e_hi), invalid, fault, smear
+    return _iv(e_lo, e_hi), invalid, fault, smear
 
 
 _UNIT = 2.0**-53
@@ -347,7 +357,7 @@ def _taylor_upper(
     start = n_entries + n_entries * m
     h_lo, h_hi = nat.lo[:, start:], nat.hi[:, start:]
     r = np.maximum(np.abs(np.asarray(dx.lo)), np.abs(np.asarray(dx.hi)))
-    g = ival.Interval(at_c.lo[:, 1 : 1 + m], at_c.hi[:, 1 : 1 + m])
+    g = _iv(at_c.lo[:, 1 : 1 + m], at_c.hi[:, 1 : 1 + m])
     box_up, _, ball_up, _ = _linear_terms(g, dx, offset, radius_hi, blocks, n)
     params = [_parameter_term(g, dx, blocks * n, True)[:, None]] if m > blocks * n else []
     pairs_u, pairs_v = np.triu_indices(m)
@@ -391,9 +401,9 @@ def _lambda_max_upper(n: int, entries: ival.Interval) -> np.ndarray:
     for a in range(n):
         for b in range(n):
             H[:, a, b] = hi[:, index(a, a)] if a == b else mag[:, index(a, b)]
-    row = ival.Interval(H[:, :, 0])
+    row = _iv(H[:, :, 0])
     for b in range(1, n):
-        row = row + ival.Interval(H[:, :, b])
+        row = row + _iv(H[:, :, b])
     gersh: np.ndarray = np.asarray(row.hi).max(axis=1)
     best = np.minimum(gersh, _verified_lambda_max(H))
     return np.asarray(np.minimum(best, _weyl_upper(entries, n)))
@@ -421,7 +431,7 @@ def _verified_lambda_max(S: np.ndarray) -> np.ndarray:
         for k in range(n):
             pivot = a[k][k]
             ok &= np.asarray(pivot.lo) > 0
-            safe_pivot = ival.Interval(
+            safe_pivot = _iv(
                 np.where(np.asarray(pivot.lo) > 0, pivot.lo, 1.0),
                 np.where(np.asarray(pivot.lo) > 0, pivot.hi, 1.0),
             )
@@ -442,14 +452,14 @@ def _weyl_upper(entries: ival.Interval, n: int) -> np.ndarray:
     """
     batch = entries.lo.shape[0]
     mid = np.empty((batch, n, n))
-    rad2 = ival.Interval(np.zeros(batch))
+    rad2 = _iv(np.zeros(batch))
     k = 0
     for a in range(n):
         for b in range(a, n):
             lo_ab, hi_ab = np.asarray(entries.lo[:, k]), np.asarray(entries.hi[:, k])
             m = 0.5 * (lo_ab + hi_ab)
             mid[:, a, b] = mid[:, b, a] = m
-            r = ival.Interval(np.maximum((_iv(hi_ab) - _iv(m)).hi, (_iv(m) - _iv(lo_ab)).hi))
+            r = _iv(np.maximum((_iv(hi_ab) - _iv(m)).hi, (_iv(m) - _iv(lo_ab)).hi))
             rad2 = rad2 + (r * r if a == b else r * r * ival.Interval(2.0))
             k += 1
     return np.asarray((_iv(_verified_lambda_max(mid)) + ival.sqrt(rad2)).hi)
@@ -479,14 +489,14 @@ def _phi_lower_at(problem: LocalProblem, quantity: Quantity, points: np.ndarray)
     safe = np.where(np.isfinite(mid), mid, 0.0)
     _, vecs = np.linalg.eigh(safe)
     u = vecs[:, :, -1]
-    num = ival.Interval(np.zeros(points.shape[0]))
-    den = ival.Interval(np.zeros(points.shape[0]))
+    num = _iv(np.zeros(points.shape[0]))
+    den = _iv(np.zeros(points.shape[0]))
     k = 0
     for a in range(n):
         ua = _iv(u[:, a])
         den = den + ua * ua
         for b in range(a, n):
-            gab = ival.Interval(out.lo[:, k], out.hi[:, k])
+            gab = _iv(out.lo[:, k], out.hi[:, k])
             term = ua * _iv(u[:, b]) * gab
             num = num + (term if a == b else term * ival.Interval(2.0))
             k += 1

@@ -24,7 +24,7 @@ x**2 - 1 >= 0``) as the fault.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -32,6 +32,7 @@ import ival
 import numpy as np
 import sympy
 
+from certify.kernel.ival_rows import BINARY, UNARY, Rows
 from dynamics.domain import DomainCondition
 
 __all__ = ["DOMAIN_FAULT", "IntervalBatch", "IntervalProgram", "guard_label", "interval_constant"]
@@ -89,16 +90,17 @@ def interval_constant(value: sympy.Expr) -> ival.Interval:
     raise TypeError(f"Cannot enclose the constant {value}.")
 
 
-_UNARY: dict[type, Callable[[ival.Interval], ival.Interval]] = {
-    sympy.sin: ival.sin,
-    sympy.cos: ival.cos,
-    sympy.tan: ival.tan,
-    sympy.exp: ival.exp,
-    sympy.tanh: ival.tanh,
-    sympy.atan: ival.atan,
-    sympy.sinh: ival.sinh,
-    sympy.cosh: ival.cosh,
-    sympy.Abs: abs,
+#: SymPy's functions and ival's names of them.
+_UNARY: dict[type, str] = {
+    sympy.sin: "sin",
+    sympy.cos: "cos",
+    sympy.tan: "tan",
+    sympy.exp: "exp",
+    sympy.tanh: "tanh",
+    sympy.atan: "atan",
+    sympy.sinh: "sinh",
+    sympy.cosh: "cosh",
+    sympy.Abs: "abs",
 }
 
 
@@ -146,6 +148,15 @@ class IntervalProgram:
             self._guards.append((slot, condition.relation, len(self.labels) - 1))
         self._unbounded_label = len(self.labels)
         self.labels.append("an unbounded intermediate result (a pole of tan, or overflow)")
+        # An operation of k > 2 arguments is a chain of k - 1 binary calls: the k - 2
+        # intermediate results get slots of their own after the operations' slots.
+        self._temps: list[tuple[int, ...]] = []
+        slots = len(self._ops)
+        for op, _, args in self._ops:
+            extra = len(args) - 2 if op in ("add", "mul") and len(args) > 2 else 0
+            self._temps.append(tuple(range(slots, slots + extra)))
+            slots += extra
+        self._slots = slots
 
     def _emit(self, op: str, data: object, args: tuple[int, ...], label: str) -> int:
         self._ops.append((op, data, args))
@@ -199,13 +210,14 @@ class IntervalProgram:
             if e == sympy.Rational(1, 2):
                 return self._emit("sqrt", None, (b,), label)
             if e.is_Rational:
-                return self._emit("powq", Fraction(int(e.p), int(e.q)), (b,), label)
+                q = self._compile(e)
+                return self._emit("powq", Fraction(int(e.p), int(e.q)), (b, q), label)
             if e.is_number and e.is_extended_real:
                 # An irrational constant exponent: base**e = exp(e log(base)) for base > 0,
                 # with e enclosed as the constant expression it is (sqrt(2), pi).
                 log_b = self._emit("log", None, (b,), label)
                 product = self._emit("mul", None, (self._compile(e), log_b), label)
-                return self._emit("unary", ival.exp, (product,), label)
+                return self._emit("unary", "exp", (product,), label)
             raise ValueError(f"Unsupported power {expr}: exponents must be real constants.")
         func = type(expr)
         if func in _UNARY:
@@ -227,7 +239,13 @@ class IntervalProgram:
 
     def _evaluate(self, lo: FloatArray, hi: FloatArray) -> IntervalBatch:
         batch = lo.shape[0]
-        values: list[ival.Interval] = []
+        # A box with lo > hi (or a NaN end) is empty, as ival.Interval makes it: its
+        # outputs come out empty, so unbounded, so invalid.
+        empty = ~(lo <= hi)
+        if empty.any():
+            lo, hi = np.where(empty, np.nan, lo), np.where(empty, np.nan, hi)
+        rows = Rows(self._slots, batch)
+        w = rows.values
         # Per slot: index of the first subexpression that failed on each box (-1: none), or
         # None for a slot that is valid everywhere (constants, variables).
         faults: list[np.ndarray | None] = []
@@ -242,7 +260,6 @@ class IntervalProgram:
             return out
 
         def mark(fault: np.ndarray | None, bad: np.ndarray, index: int) -> np.ndarray | None:
-            bad = np.broadcast_to(bad, (batch,))
             if not bad.any():
                 return fault
             if fault is None:
@@ -254,59 +271,53 @@ class IntervalProgram:
             fault = inherit(args)
             if op == "var":
                 k = int(data)  # type: ignore[call-overload]
-                value = ival.Interval(lo[:, k].copy(), hi[:, k].copy())
+                w[2 * index] = lo[:, k]
+                w[2 * index + 1] = hi[:, k]
             elif op == "const":
-                value = data
-            elif op == "add":
-                value = values[args[0]]
-                for a in args[1:]:
-                    value = value + values[a]
-            elif op == "mul":
-                value = values[args[0]]
-                for a in args[1:]:
-                    value = value * values[a]
+                value: ival.Interval = data
+                w[2 * index] = value.lo
+                w[2 * index + 1] = value.hi
+            elif op in ("add", "mul"):
+                call = BINARY[op]
+                acc = args[0]
+                for a, z in zip(args[1:], (*self._temps[index], index), strict=True):
+                    rows.binary(call, acc, a, z)
+                    acc = z
             elif op == "div":
-                den = values[args[1]]
-                fault = mark(fault, (den.lo <= 0) & (den.hi >= 0), index)
-                value = values[args[0]] / den
+                d = args[1]
+                fault = mark(fault, (w[2 * d] <= 0) & (w[2 * d + 1] >= 0), index)
+                rows.binary(BINARY["div"], args[0], d, index)
             elif op == "pown":
-                value = ival.pown(values[args[0]], int(data))  # type: ignore[call-overload]
+                rows.pown(args[0], int(data), index)  # type: ignore[call-overload]
             elif op == "sqrt":
-                arg = values[args[0]]
-                fault = mark(fault, arg.lo < 0, index)
-                value = ival.sqrt(arg)
+                fault = mark(fault, w[2 * args[0]] < 0, index)
+                rows.unary(UNARY["sqrt"], args[0], index)
             elif op == "powq":
-                arg = values[args[0]]
                 q = data if isinstance(data, Fraction) else Fraction(str(data))
-                fault = mark(fault, arg.lo <= 0 if q < 0 else arg.lo < 0, index)
-                value = ival.pow(arg, ival.Interval(q))
+                arg_lo = w[2 * args[0]]
+                fault = mark(fault, arg_lo <= 0 if q < 0 else arg_lo < 0, index)
+                rows.binary(BINARY["pow"], args[0], args[1], index)
             elif op == "log":
-                arg = values[args[0]]
-                fault = mark(fault, arg.lo <= 0, index)
-                value = ival.log(arg)
+                fault = mark(fault, w[2 * args[0]] <= 0, index)
+                rows.unary(UNARY["log"], args[0], index)
             elif op == "sign":
-                arg = values[args[0]]
-                s_lo = np.where(arg.lo < 0, -1.0, np.where(arg.lo > 0, 1.0, 0.0))
-                s_hi = np.where(arg.hi > 0, 1.0, np.where(arg.hi < 0, -1.0, 0.0))
-                value = ival.Interval(np.asarray(s_lo, float), np.asarray(s_hi, float))
+                a_lo, a_hi = w[2 * args[0]], w[2 * args[0] + 1]
+                w[2 * index] = np.where(a_lo < 0, -1.0, np.where(a_lo > 0, 1.0, 0.0))
+                w[2 * index + 1] = np.where(a_hi > 0, 1.0, np.where(a_hi < 0, -1.0, 0.0))
             elif op == "delta":
-                arg = values[args[0]]
-                fault = mark(fault, (arg.lo <= 0) & (arg.hi >= 0), index)
-                zero = np.zeros(np.broadcast(arg.lo, arg.hi).shape)
-                value = ival.Interval(zero, zero.copy())
+                a_lo, a_hi = w[2 * args[0]], w[2 * args[0] + 1]
+                fault = mark(fault, (a_lo <= 0) & (a_hi >= 0), index)
+                w[2 * index : 2 * index + 2] = 0.0
             else:  # unary
-                fn: Callable[[ival.Interval], ival.Interval] = data  # type: ignore[assignment]
-                value = fn(values[args[0]])
-            values.append(value)
+                rows.unary(UNARY[str(data)], args[0], index)
             faults.append(fault)
         n_out = len(self.outputs)
         out_lo = np.empty((batch, n_out))
         out_hi = np.empty((batch, n_out))
         out_fault = np.full((batch, n_out), -1, dtype=np.int64)
         for k, slot in enumerate(self.outputs):
-            v = values[slot]
-            out_lo[:, k] = np.broadcast_to(np.asarray(v.lo, float), (batch,))
-            out_hi[:, k] = np.broadcast_to(np.asarray(v.hi, float), (batch,))
+            out_lo[:, k] = w[2 * slot]
+            out_hi[:, k] = w[2 * slot + 1]
             f = faults[slot]
             if f is not None:
                 out_fault[:, k] = f
@@ -315,9 +326,7 @@ class IntervalProgram:
         # A guard not proven on a box: f is not known to be defined there, so no output is;
         # the guard is named (rather than a subexpression it makes fail).
         for slot, relation, label in reversed(self._guards):
-            v = values[slot]
-            g_lo = np.broadcast_to(np.asarray(v.lo, float), (batch,))
-            g_hi = np.broadcast_to(np.asarray(v.hi, float), (batch,))
+            g_lo, g_hi = w[2 * slot], w[2 * slot + 1]
             if relation == ">":
                 holds = g_lo > 0
             elif relation == ">=":

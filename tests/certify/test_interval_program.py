@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import flint
+import ival
 import numpy as np
 import pytest
 import sympy
@@ -138,3 +140,94 @@ def test_abs_derivative_is_generalised_gradient() -> None:
     out = program.evaluate(np.array([[-1.0]]), np.array([[1.0]]))
     assert out.lo[0, 0] == -1.0
     assert out.hi[0, 0] == 1.0
+
+
+_IVAL = {
+    sympy.sin: ival.sin,
+    sympy.cos: ival.cos,
+    sympy.tan: ival.tan,
+    sympy.exp: ival.exp,
+    sympy.log: ival.log,
+    sympy.tanh: ival.tanh,
+    sympy.atan: ival.atan,
+    sympy.sinh: ival.sinh,
+    sympy.cosh: ival.cosh,
+    sympy.Abs: abs,
+}
+
+
+def _ival(expr: sympy.Expr, env: dict[sympy.Symbol, ival.Interval]) -> ival.Interval:
+    """expr over the boxes env with ival's own Python operators, one operation at a time."""
+    if expr.is_Symbol:
+        return env[expr]
+    if expr.is_Rational:
+        return ival.Interval(Fraction(int(expr.p), int(expr.q)))
+    if expr == sympy.pi:
+        return ival.atan(ival.Interval(1.0)) * 4
+    if expr == sympy.E:
+        return ival.exp(ival.Interval(1.0))
+    if isinstance(expr, sympy.Add):
+        args = [_ival(a, env) for a in expr.args]
+        out = args[0]
+        for a in args[1:]:
+            out = out + a
+        return out
+    if isinstance(expr, sympy.Mul):
+        # As the program compiles a product: the factors with a negative integer power
+        # divide the product of the others once.
+        def negative(a: sympy.Expr) -> bool:
+            return isinstance(a, sympy.Pow) and a.exp.is_Integer and a.exp < 0
+
+        num = [_ival(a, env) for a in expr.args if not negative(a)] or [ival.Interval(1.0)]
+        den = [_ival(sympy.Pow(a.base, -a.exp), env) for a in expr.args if negative(a)]
+        out = num[0]
+        for a in num[1:]:
+            out = out * a
+        if den:
+            d = den[0]
+            for a in den[1:]:
+                d = d * a
+            out = out / d
+        return out
+    if isinstance(expr, sympy.Pow):
+        base, e = _ival(expr.args[0], env), expr.args[1]
+        if e.is_Integer:
+            k = int(e)
+            if k >= 0:
+                return ival.pown(base, k)
+            return 1 / (ival.pown(base, -k) if k != -1 else base)
+        if e == sympy.Rational(1, 2):
+            return ival.sqrt(base)
+        if e.is_Rational:
+            return ival.pow(base, _ival(e, env))
+        return ival.exp(_ival(e, env) * ival.log(base))
+    return _IVAL[type(expr)](_ival(expr.args[0], env))
+
+
+@settings(max_examples=80)
+@given(
+    expression_text(["x", "y"], 4),
+    st.lists(st.tuples(st.floats(-3, 3), st.floats(0, 2)), min_size=6, max_size=6),
+)
+def test_a_batch_is_what_ival_gives_box_by_box(text: str, sides: list[tuple[float, float]]) -> None:
+    """The program's direct calls on a workspace give, on every box of a batch, exactly the
+    interval ival's own operators give on that box alone (no row of the workspace leaks
+    into another, n-ary sums and products are the same chains)."""
+    try:
+        expr = parse_expression(text, NAMES)
+    except ExpressionError:
+        assume(False)
+        return
+    program = IntervalProgram([expr, X * Y * expr + X + Y + 1], [X, Y])
+    starts = np.array([[c for c, _ in sides[:3]], [c for c, _ in sides[3:]]]).T
+    widths = np.array([[w for _, w in sides[:3]], [w for _, w in sides[3:]]]).T
+    lo, hi = starts, starts + widths
+    out = program.evaluate(lo, hi)
+    for b in range(lo.shape[0]):
+        env = {X: ival.Interval(lo[b, 0], hi[b, 0]), Y: ival.Interval(lo[b, 1], hi[b, 1])}
+        for k, e in enumerate([expr, X * Y * expr + X + Y + 1]):
+            if out.output_invalid[b, k]:
+                continue
+            with np.errstate(all="ignore"):
+                ref = _ival(e, env)
+            assert (out.lo[b, k], out.hi[b, k]) == (ref.lo, ref.hi)
