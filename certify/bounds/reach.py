@@ -159,15 +159,17 @@ def _step_once(
 
     ``bound`` (a cheap, looser bound) finds rates m whose bound over the balls of radii
     ``ends(m)`` is some M_c <= m: M_c is a post-fixed point proven over balls containing the
-    sets it builds (a few rounds lower it; with ``quick``, for the choice of steps, the
+    sets it builds (a round or two lower it; with ``quick``, for the choice of steps, the
     first that holds is kept). ``refine`` (the tight bound) then bounds |f| over those same
     balls by B; where B <= M_c, B is a post-fixed point as well, because the sets built from
     B lie inside the balls B was proven over, and the agent states B with the refined cover;
-    elsewhere it keeps M_c with the cover that proved it. Refining once more,
-    over ``ends(B)``, brings the proof domain close to the final sets; that round is kept
-    only if its confirmed rates B' satisfy B' <= B for every agent (its domain depends on
-    all of them: the sets built from B' then lie inside the balls B' was proven over, so
-    the first round's covers are not needed and are never confirmed). Every stated cover is
+    elsewhere it keeps M_c with the cover that proved it. Where B fell by more than
+    ``close``, rounds over ``ends(B)`` (then over the ends of each round's rates, while some
+    rate still falls by more than ``close``, at most four) bring the proof domain close to
+    the final sets; a round is kept only if its confirmed rates B' satisfy B' <= B for every
+    agent (its domain depends on all of them: the sets built from B' then lie inside the
+    balls B' was proven over, so the earlier rounds' covers are not needed and are never
+    confirmed). Every stated cover is
     confirmed with ``confirm`` (the checker's pass, which may raise a rate); a refined rate
     the confirmation raises above m falls back to M_c. With ``estimate`` (a cheaper bound
     than ``refine``), the first refinement is the estimate's, the second always runs, and
@@ -180,21 +182,35 @@ def _step_once(
 
     stated = confirm or _as_found
 
-    def tight_round(base: list[Fraction]) -> tuple[list[Fraction], list[Any]] | None:
-        """The refined rates over ends(base), confirmed, if every one is at most its base."""
+    def tight_rounds(
+        base: list[Fraction],
+    ) -> tuple[list[Fraction], list[Fraction], list[Any]] | None:
+        """Rounds of the tight bound, each over the balls the last one's rates end with,
+        while some rate still falls by more than ``close`` (at most four): the last round
+        whose confirmed rates are at most the rates its balls were built from is stated
+        (rates, proof radii, proofs); None when the first round does not hold."""
         assert refine is not None  # noqa: S101 - only called with a tight bound
-        radii_now = ends(base)
-        values, _, found = refine(radii_now)
-        again = [Fraction(float(b)) if math.isfinite(float(b)) else None for b in values]
-        if not all(b is not None and b <= r for b, r in zip(again, base, strict=True)):
-            return None
-        claimed = [b for b in again if b is not None]
-        confirmed = stated(list(range(len(base))), list(found), claimed)
-        if not all(
-            math.isfinite(c) and Fraction(c) <= r for (c, _), r in zip(confirmed, base, strict=True)
-        ):
-            return None
-        return [Fraction(c) for c, _ in confirmed], [p for _, p in confirmed]
+        rounds: list[tuple[list[Fraction], list[Fraction], list[Any], list[Fraction]]] = []
+        current = base
+        for _ in range(4):
+            radii_now = ends(current)
+            values, _, found = refine(radii_now)
+            again = [Fraction(float(b)) if math.isfinite(float(b)) else None for b in values]
+            if not all(b is not None and b <= r for b, r in zip(again, current, strict=True)):
+                break
+            lowered = [b for b in again if b is not None]
+            rounds.append((lowered, radii_now, list(found), current))
+            if all(b >= r * Fraction(1 - close) for b, r in zip(lowered, current, strict=True)):
+                break
+            current = lowered
+        for lowered, radii_now, found, source in reversed(rounds):
+            confirmed = stated(list(range(len(base))), found, lowered)
+            if all(
+                math.isfinite(c) and Fraction(c) <= r
+                for (c, _), r in zip(confirmed, source, strict=True)
+            ):
+                return [Fraction(c) for c, _ in confirmed], radii_now, [p for _, p in confirmed]
+        return None
 
     if guess is not None and refine is not None:
         # The guess is a post-fixed point when the refined (or estimated) bound over its
@@ -206,10 +222,10 @@ def _step_once(
             base = [b for b in placed if b is not None]
             loose = any(b < g * Fraction(1 - close) for b, g in zip(base, guess, strict=True))
             if estimate is None and loose:
-                # The guess was well above the bound: once more over the smaller balls.
-                kept = tight_round(base)
+                # The guess was well above the bound: again over the smaller balls.
+                kept = tight_rounds(base)
                 if kept is not None:
-                    return kept[0], ends(base), kept[1]
+                    return kept
             if estimate is None:
                 confirmed = stated(list(range(len(base))), list(found), base)
                 if all(
@@ -222,9 +238,9 @@ def _step_once(
                         [p for _, p in confirmed],
                     )
             else:
-                kept = tight_round(base)
+                kept = tight_rounds(base)
                 if kept is not None:
-                    return kept[0], ends(base), kept[1]
+                    return kept
 
     if guess is None:
         start, faults, _ = bound(list(radii))
@@ -254,7 +270,7 @@ def _step_once(
             tightenings += 1
             # Lower them a couple of times while that is cheap (the tight bound refines them
             # afterwards, so the loose one need not converge); the choice of steps, which
-            # only compares the sets, stops at the first round that holds.
+            # compares the sets the way it always has, keeps the first round that holds.
             if (
                 quick
                 or tightenings > 2
@@ -274,10 +290,10 @@ def _step_once(
         worst = (i, growth[i])
         if stalled >= 4:
             break
-        # Every rate gets 20% of headroom over its bound: the agents whose bound exceeded
-        # their rate, and those close to it, whose neighbours' sets grow with this round.
+        # Raise the rates of the agents whose bound exceeded their rate (their neighbours
+        # follow on the next round if their sets grew too much).
         m = [
-            fraction_above(float(b) * 1.2) if Fraction(float(b)) * Fraction(6, 5) > mi else mi
+            fraction_above(max(float(mi), float(b)) * 1.2) if Fraction(float(b)) > mi else mi
             for b, mi in zip(values, m, strict=True)
         ]
         if max(float(x) for x in m) > 1e12:
@@ -312,9 +328,9 @@ def _step_once(
     if len(refined) == len(rates) and (estimate is not None or shrink < 1 - close):
         # Over the smaller balls (M's lower end is re-attained inside the final sets, so a
         # loose domain would widen its gap); kept only if it holds everywhere.
-        kept = tight_round(rates)
+        kept = tight_rounds(rates)
         if kept is not None:
-            return kept[0], ends(rates), kept[1]
+            return kept
     if estimate is not None:
         # The estimate's covers are too loose to state: refine over ends(M_c) instead.
         rates[:], proofs[:] = coarse_rates, coarse_proofs
@@ -351,7 +367,8 @@ def _step(
     Each round bounds |f| with ``polish`` over the balls the current rates R end with; the
     round is kept when every new rate is at most R, which makes it a post-fixed point proven
     over balls just containing the sets. Rounds stop when no rate falls by more than the
-    fraction ``settle`` (at most four rounds). Only the round that is stated is confirmed.
+    fraction ``settle`` (at most :data:`POLISH_ROUNDS`). Only the round that is stated is
+    confirmed.
     The step whose rate is M(i) needs this: M's lower end is attained inside the final sets,
     and a cover over wider balls leaves its gap above tol.
     """
@@ -381,7 +398,7 @@ def _step(
             out.append((b, p) if b is not None and b <= r else None)
         return out
 
-    for _ in range(4):
+    for _ in range(POLISH_ROUNDS):
         values, _, found = polish(ends(rates))
         picked = below(values, list(found))
         if any(x is None for x in picked) and refine is not None:
@@ -436,6 +453,11 @@ def _confirm_coarse(
             rates[i], proofs[i] = max(rates[i], Fraction(rate)), proof
     return rates, proof_radii, proofs
 
+
+#: The most rounds that bring the last step's proof balls onto its sets (each stops early
+#: once no rate falls by more than the settle fraction: a close guess takes one or two, a
+#: loose one, from a count whose sets are much larger, up to this many).
+POLISH_ROUNDS = 8
 
 #: A doubling of the steps is taken while it shrinks some agent's reach radius by more
 #: than this factor: finer steps track the growth ODE r' = M(r) + v_max more closely, and the

@@ -106,3 +106,22 @@ def test_progress_names_each_stage_and_starts_it_at_zero() -> None:
         first = next(c for c in calls if c[0] == stage)
         assert first[1] == 0  # a stage starts at 0, not at the previous one's 100%
     assert calls[-1][1] == calls[-1][2]
+
+
+@pytest.mark.parametrize("rate", [1, 2])
+def test_every_step_rate_is_close_to_the_bound_over_its_own_set(rate: int) -> None:
+    """x' = k x from x0 = 1: the step ending with radius r has sup |f| = k (1 + r) over its
+    set; the stated rate bounds it and, however loose the step's first guess, stays within a
+    few percent of it (the rounds go on while a rate still falls)."""
+    spec = {
+        "name": "growing",
+        "state": ["x"],
+        "horizon": {"T": 0.8, "tau": 0.2},
+        "agents": [{"name": "a", "x0": [1], "v_max": 1, "neighbors": [], "f": [f"{rate}*x"]}],
+    }
+    reach = compute_bounds(dynamics.network_from_mapping(spec, "growing")).reach
+    radii, rates = reach.radii[0], reach.rates[0]
+    for k, m in enumerate(rates):
+        exact = rate * (1 + radii[k + 1])
+        assert m >= exact
+        assert m <= Fraction(103, 100) * exact
