@@ -249,18 +249,35 @@ class DesignSearch:
             ).any()
         ):
             return None
-        try:
-            with warnings.catch_warnings(), np.errstate(all="ignore"):
-                # An inaccurate solution is rejected below by its status; no need to warn
-                # (cvxpy also evaluates log(d) at a degenerate d = 0 on the way).
-                warnings.simplefilter("ignore", UserWarning)
-                self.problem.solve(solver=cp.CLARABEL)
-        except cp.SolverError:
-            return None
-        if self.problem.status != cp.OPTIMAL or self.d.value is None:
-            return None  # infeasible, unbounded, or OPTIMAL_INACCURATE: never a certificate
+        for options in SOLVER_RETRIES:
+            try:
+                with warnings.catch_warnings(), np.errstate(all="ignore"):
+                    # An inaccurate solution is rejected below by its status; no need to
+                    # warn (cvxpy also evaluates log(d) at a degenerate d = 0 on the way).
+                    warnings.simplefilter("ignore", UserWarning)
+                    self.problem.solve(solver=cp.CLARABEL, **options)
+            except cp.SolverError:
+                continue
+            if self.problem.status == cp.OPTIMAL and self.d.value is not None:
+                break
+            if self.problem.status in (cp.INFEASIBLE, cp.UNBOUNDED):
+                return None  # certain: no other setting changes it
+        else:
+            return None  # no accurate optimum (OPTIMAL_INACCURATE): never a certificate
         lam = self.lam if self.lam_var is None else np.asarray(self.lam_var.value)
         return np.asarray(self.d.value) * dt, lam
+
+
+#: Clarabel's settings tried in turn until one ends at an accurate optimum: its defaults,
+#: then a smaller static regularisation, more equilibration, and tighter tolerances with
+#: more iterations. Networks of many alike agents (rows that differ in the last digits)
+#: leave the defaults "inaccurate" at some dt where the others find the optimum.
+SOLVER_RETRIES: tuple[dict[str, float], ...] = (
+    {},
+    {"static_regularization_constant": 1e-7},
+    {"equilibrate_max_iter": 50},
+    {"max_iter": 500, "tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7},
+)
 
 
 def _objective_value(objective: str, d: Sequence[Fraction], data: list[AgentData], n: int) -> float:
