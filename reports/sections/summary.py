@@ -193,9 +193,16 @@ def margin_text(view: CertificateRecord) -> str:
     )
 
 
+#: Ratios up to 10^AS_NUMBER are written as numbers (3 digits), larger ones as powers of 10
+#: (a thousand heterogeneous agents reach 10^310, beyond binary64).
+AS_NUMBER = 6
+
+
 def as_many(log10_ratio: float) -> tuple[Inline, ...]:
-    if log10_ratio >= 0:
+    if 0 <= log10_ratio < AS_NUMBER:
         return (Text(f"{near(10**log10_ratio, 3)} times as many as this design"),)
+    if log10_ratio >= AS_NUMBER:
+        return (power10(log10_ratio), Text(" times as many as this design"))
     return (
         power10(-log10_ratio),
         Text(

@@ -333,3 +333,21 @@ def test_a_rejected_report_has_no_limits_section(rejected: dict[str, Any], tmp_p
     assert design_limits(read_certificate(rejected)) is None
     write_reports(rejected, tmp_path)
     assert "What limits the design" not in (tmp_path / "report.md").read_text("utf-8")
+
+
+@pytest.mark.parametrize(
+    ("log10_ratio", "spelled"), [(2.0, "100 times as many"), (310.0, "10^{310} times as many")]
+)
+def test_the_default_design_ratio_is_spelled_whatever_its_size(
+    log10_ratio: float, spelled: str
+) -> None:
+    """A thousand agents that all differ put the paper's default design 10^310 times above
+    the optimised one, beyond binary64: it is written as a power of 10."""
+    from reports.document import Math, Text
+    from reports.sections.summary import as_many
+
+    parts = as_many(log10_ratio)
+    text = "".join(
+        p.latex if isinstance(p, Math) else p.text for p in parts if isinstance(p, Math | Text)
+    )
+    assert spelled in text
