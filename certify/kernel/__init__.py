@@ -1,7 +1,8 @@
 """The numerical kernel every stage builds on.
 
 - :mod:`~certify.kernel.interval_program`: SymPy expressions compiled to vectorised interval
-  programs with outward rounding and the domain guards of f;
+  programs with outward rounding and the domain guards of f, evaluated with ival's C
+  functions on the rows of one workspace (:mod:`~certify.kernel.ival_rows`);
 - :mod:`~certify.kernel.local_problem`: f_i in canonical variables, grouped by agent, and the
   quantities whose suprema are M, L_1, L_2;
 - :mod:`~certify.kernel.casadi_expr`: the same expressions as CasADi graphs (derivatives,
