@@ -26,6 +26,7 @@ import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
+from typing import Any
 
 import flint
 import ival
@@ -54,6 +55,8 @@ CHUNK = 4096
 PARTS_DEPTH = 3
 
 _TOKEN = re.compile(r"L|P|(\d+)\.")
+_TOKENS = re.compile(r"L|P|\d+\.")
+_TREE_TEXT = re.compile(r"(?:L|P|\d+\.)*")
 
 
 class MalformedCoverError(ValueError):
@@ -125,43 +128,54 @@ def leaves_of(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The leaves of a preorder bisection tree: (lo, hi, pruned) arrays, one row per leaf.
 
+    One walk down the tree with the current node's box kept in two lists: a split saves the
+    ends of its variable and halves the box there (left half first); a leaf records the box
+    and hands over to the right half of the innermost split still in its left half, undoing
+    the splits whose right halves are done. Each split halves the box of its own node at
+    the midpoint, computed once for both halves, so the leaves tile the root box.
+
     Raises
     ------
     MalformedCoverError
         When the text is not a complete binary tree over ``len(lo0)`` variables.
     """
     m = len(lo0)
-    los: list[list[float]] = []
-    his: list[list[float]] = []
+    prefix = _TREE_TEXT.match(tree)
+    end = prefix.end() if prefix is not None else 0  # the text is tokens up to here
+    lo, hi = list(lo0), list(hi0)
+    los: list[tuple[float, ...]] = []
+    his: list[tuple[float, ...]] = []
     pruned: list[bool] = []
-    stack = [(lo0, hi0)]
-    pos = 0
-    for match in _TOKEN.finditer(tree):
-        if match.start() != pos:
-            raise MalformedCoverError(f"unexpected text at position {pos} of the cover tree.")
-        pos = match.end()
-        if not stack:
+    # The splits on the path to the current node: [variable, its lower end, its upper end,
+    # the midpoint, whether the current node lies in the right half].
+    path: list[list[Any]] = []
+    complete = False
+    for token in _TOKENS.findall(tree, 0, end):
+        if complete:
             raise MalformedCoverError("the cover tree has more nodes than a binary tree allows.")
-        lo, hi = stack.pop()
-        token = match.group(0)
         if token in ("L", "P"):
-            los.append(lo)
-            his.append(hi)
+            los.append(tuple(lo))
+            his.append(tuple(hi))
             pruned.append(token == "P")  # noqa: S105 - a tree token
+            while path and path[-1][4]:
+                d, lo_d, hi_d, _, _ = path.pop()
+                lo[d], hi[d] = lo_d, hi_d
+            if not path:
+                complete = True
+                continue
+            top = path[-1]
+            top[4] = True
+            lo[top[0]], hi[top[0]] = top[3], top[2]
             continue
-        d = int(match.group(1))
+        d = int(token[:-1])
         if d >= m:
             raise MalformedCoverError(f"the cover tree splits variable {d} of {m}.")
         mid = 0.5 * (lo[d] + hi[d])
-        left_hi = list(hi)
-        left_hi[d] = mid
-        right_lo = list(lo)
-        right_lo[d] = mid
-        stack.append((right_lo, hi))
-        stack.append((lo, left_hi))
-    if pos != len(tree):
-        raise MalformedCoverError(f"unexpected text at position {pos} of the cover tree.")
-    if stack:
+        path.append([d, lo[d], hi[d], mid, False])
+        hi[d] = mid
+    if end != len(tree):
+        raise MalformedCoverError(f"unexpected text at position {end} of the cover tree.")
+    if not complete:
         raise MalformedCoverError("the cover tree is incomplete.")
     shape = (len(los), m)
     return (
