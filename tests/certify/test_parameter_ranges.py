@@ -164,7 +164,11 @@ def test_bounds_over_the_range_dominate_those_at_each_end() -> None:
         for a, b in zip(family.agents, at.agents, strict=True):
             assert a.M.upper >= b.M.lower
             assert a.L1.upper >= b.L1.lower
-            assert a.reach.radius >= b.reach.radius
+            # Both radii over-approximate; where |f| is largest at this end the two are
+            # the same sets, and their rates the same bound found by two searches (the
+            # family's over one more variable), equal to within a few units in the last
+            # place either way.
+            assert a.reach.radius >= b.reach.radius * (1 - Fraction(1, 10**12))
     # The Jacobians are in the states only: L_1 is k's top, attained at k = 0.9.
     assert all(abs(a.L1.lower - 0.9) < 1e-9 for a in family.agents)
     assert all(abs(a.L1.witness[-1] - 0.9) < 1e-12 for a in family.agents)
