@@ -145,7 +145,8 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
     rows += [
         (
             "reach sets",
-            f"growth balls{start}, {view.steps} step(s), ε = {near(view.epsilon, 4)}",
+            f"growth balls{start}, {view.steps} step{'' if view.steps == 1 else 's'}, "
+            f"ε = {near(view.epsilon, 4)}",
         ),
         ("bounds", f"branch and bound to gap {view.tol:g}, at most {view.max_boxes} boxes each"),
         ("spec SHA-256", (Code(view.spec_sha256),)),
