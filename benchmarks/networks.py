@@ -12,6 +12,11 @@ examples share show up here.
   ahead; T = 0.3, tau = 0.12.
 - ``swing5``: five generators in a line, ``theta' = omega``,
   ``omega' = -d*omega + sum k*sin(theta_j - theta)``, T = 1, with per-generator damping.
+- ``formation<R>x<C>``: a planar formation of R x C agents on a grid of spacing 1, each
+  reading its (up to four) grid neighbours with the connectivity-maintaining attraction of
+  example:formation, ``k (x_j - x) / (R2 - |x_j - x|^2)``; T = 0.5, tau = 0.25. Its
+  neighbourhoods are translates of one another (corners, edges, interior), and
+  ``offset`` moves the whole formation rigidly (the online benchmark's horizons).
 - ``lattice3d``: a 3-D network of degree 6 (a 3 x 3 x 3 torus, each agent reading its six
   lattice neighbours) with linear coupling and a common drift (each bound is a search in
   21 dimensions), T = 0.2.
@@ -27,7 +32,7 @@ from typing import Any
 
 import yaml
 
-__all__ = ["heterogeneous_ring", "lattice3d", "swing5", "write_all"]
+__all__ = ["formation", "heterogeneous_ring", "lattice3d", "swing5", "write_all"]
 
 
 def heterogeneous_ring(n_agents: int, seed: int = 0) -> dict[str, Any]:
@@ -60,6 +65,37 @@ def heterogeneous_ring(n_agents: int, seed: int = 0) -> dict[str, Any]:
         "parameters": {"k": 0.2},
         "design": {"lambda": 0.5},
         "coupling": {"pair": ["k*sin(x_j - x)", "k*sin(y_j - y)"]},
+        "agents": agents,
+    }
+
+
+def formation(rows: int, cols: int, offset: tuple[str, str] = ("0", "0")) -> dict[str, Any]:
+    """The spec mapping of the ``rows`` x ``cols`` grid formation, moved by ``offset``
+    (exact decimals: the relative positions stay exactly those of the grid)."""
+    from fractions import Fraction
+
+    def name(r: int, c: int) -> str:
+        return f"f{r}{c}" if rows < 10 and cols < 10 else f"f{r:02d}_{c:02d}"
+
+    agents = []
+    for r in range(rows):
+        for c in range(cols):
+            near = [(r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)]
+            neighbors = [name(a, b) for a, b in near if 0 <= a < rows and 0 <= b < cols]
+            x0 = [str(Fraction(c) + Fraction(offset[0])), str(Fraction(r) + Fraction(offset[1]))]
+            agents.append({"name": name(r, c), "x0": x0, "v_max": 0.2, "neighbors": neighbors})
+    return {
+        "name": f"formation{rows}x{cols}",
+        "state": ["x", "y"],
+        "horizon": {"T": 0.5, "tau": 0.25},
+        "parameters": {"k": 0.05, "R2": 4},
+        "design": {"lambda": 0.5},
+        "coupling": {
+            "pair": [
+                "k*(x_j - x)/(R2 - (x_j - x)**2 - (y_j - y)**2)",
+                "k*(y_j - y)/(R2 - (x_j - x)**2 - (y_j - y)**2)",
+            ]
+        },
         "agents": agents,
     }
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from certify.bounds.compute import BoundSettings, BoundsResult, compute_bounds
+from certify.bounds.sharing import SearchMemory
 from certify.certificate.writer import build_certificate, product_log10_states
 from certify.cluster import Executor
 from certify.design.conditions import (
@@ -62,6 +63,7 @@ def certify_network(
     progress: Callable[[str, int, int], None] | None = None,
     executor: Executor | None = None,
     margin: Fraction | float = 0,
+    memory: SearchMemory | None = None,
 ) -> Certification:
     """Bounds, then the optimal design (or the one in ``design_file``), verified exactly.
 
@@ -91,6 +93,10 @@ def certify_network(
         relative slack at least m (dt <= (1 - m) dt_max(i), d_max(i) <= (1 - m) min{B1(i),
         B2(i)}); the design is optimised under these and the certificate records m. A float
         is read as the decimal it spells (0.05 is exactly 1/20).
+    memory
+        Searches kept from an earlier run (the previous online horizon), shared where a
+        neighbourhood is congruent to one searched there; it then holds this run's
+        (:mod:`certify.bounds.sharing`).
 
     Raises
     ------
@@ -103,7 +109,7 @@ def certify_network(
     """
     m = exact_margin(margin)
     clock, cpu = time.perf_counter(), time.process_time()
-    bounds = compute_bounds(network, settings, progress, executor)
+    bounds = compute_bounds(network, settings, progress, executor, memory)
     reach = bounds.stats.get("reach_seconds", 0.0)
     reach_cpu = bounds.stats.get("reach_cpu_seconds", 0.0)
     seconds = {"reach": reach, "bounds": time.perf_counter() - clock - reach}

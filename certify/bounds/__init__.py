@@ -6,6 +6,8 @@
 - :mod:`~certify.bounds.confirmation`: the checker's verification of each cover before a
   bound is stated;
 - :mod:`~certify.bounds.domain_failure`: the refusal when f is not defined on a set;
+- :mod:`~certify.bounds.sharing`: one search for congruent neighbourhoods, kept from one
+  run (online horizon) to the next;
 - :mod:`~certify.bounds.compute`: every agent's bounds, the stage's entry point.
 """
 
@@ -18,6 +20,7 @@ from certify.bounds.compute import (
     compute_bounds,
 )
 from certify.bounds.reach import ReachSets, construct_reach_sets
+from certify.bounds.sharing import SearchMemory
 
 __all__ = [
     "AgentBounds",
@@ -25,6 +28,7 @@ __all__ = [
     "BoundSettings",
     "BoundsResult",
     "ReachSets",
+    "SearchMemory",
     "bounds_to_json",
     "compute_bounds",
     "construct_reach_sets",

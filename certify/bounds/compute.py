@@ -22,6 +22,7 @@ from certify.bounds.confirmation import CheckerConfirmation, ConfirmedCover, Cov
 from certify.bounds.domain_failure import is_domain_fault, undefined_message
 from certify.bounds.reach import ReachSets, construct_reach_sets
 from certify.bounds.search import BallDomain, SearchSettings, attained, maximise
+from certify.bounds.sharing import SearchMemory, Shape, Shared, neighbourhood_shapes, shift_of
 from certify.cluster import Executor, InProcess, SharedNetwork
 from certify.errors import NotCertifiableError
 from certify.kernel.local_problem import LocalProblem, Quantity, group_agents
@@ -63,6 +64,9 @@ class BoundSettings:
     steps_hint
         With ``steps`` None, the count to try first (a warm start: an earlier horizon's
         choice); the choice runs only when it gives no enclosure.
+    congruent
+        Agents whose neighbourhoods are congruent (:mod:`certify.bounds.sharing`) share one
+        search per bound; False searches every agent on its own.
     """
 
     tol: float = 0.01
@@ -70,6 +74,7 @@ class BoundSettings:
     steps: int | None = None
     deadline: float | None = None
     steps_hint: int | None = None
+    congruent: bool = True
 
 
 @dataclass(frozen=True)
@@ -217,10 +222,23 @@ class BoundsContext(SharedNetwork):
         network: Network,
         groups: list[LocalProblem] | None = None,
         confirm: CheckerConfirmation | None = None,
+        memory: SearchMemory | None = None,
     ) -> None:
         super().__init__(network)
         self._groups = groups
         self._confirm = confirm
+        #: Shared searches (:mod:`certify.bounds.sharing`); None searches every agent. Like
+        #: everything but the network, it stays in the process that builds the tasks.
+        self.memory = memory
+        self._shapes: list[dict[int, Shape] | None] | None = None
+
+    def shapes(self, g: int) -> dict[int, Shape] | None:
+        """The neighbourhood shapes of group ``g``'s agents (None: no sharing for it)."""
+        if self.memory is None:
+            return None
+        if self._shapes is None:
+            self._shapes = [neighbourhood_shapes(self.network, gr) for gr in self.groups]
+        return self._shapes[g]
 
     @property
     def groups(self) -> list[LocalProblem]:
@@ -268,6 +286,64 @@ def _confirm_task(context: BoundsContext, claims: list[CoverClaim]) -> list[Conf
     return context.confirm.covers(claims)
 
 
+@dataclass(frozen=True)
+class _FollowTask:
+    """Agents whose bounds come from a congruent neighbourhood's search (``sources``): each
+    witness is translated by ``shifts`` into the agent's balls and evaluated there."""
+
+    group: int
+    quantity: Quantity
+    rows: tuple[int, ...]
+    domain: BallDomain
+    radii: tuple[tuple[Fraction, ...], ...]
+    sources: tuple[Bound, ...]
+    shifts: tuple[tuple[float, ...], ...]
+    confirm: bool
+
+
+def _rows_of(domain: BallDomain, rows: list[int]) -> BallDomain:
+    """The part of ``domain`` of the given rows."""
+    p_lo, p_hi, in_lo, in_hi = domain.parameter_box()
+    return BallDomain(
+        domain.center_lo[rows],
+        domain.center_hi[rows],
+        domain.radius_lo[rows],
+        domain.radius_hi[rows],
+        p_lo[rows] if domain.param_lo is not None else None,
+        p_hi[rows] if domain.param_hi is not None else None,
+        in_lo[rows] if domain.inner_lo is not None else None,
+        in_hi[rows] if domain.inner_hi is not None else None,
+    )
+
+
+def _follow_task(context: BoundsContext, task: _FollowTask) -> list[Bound]:
+    """The bounds of agents sharing a congruent neighbourhood's search (see
+    :mod:`certify.bounds.sharing`): its upper end and tree, a lower end of their own."""
+    network = context.network
+    group = context.groups[task.group]
+    rows = list(task.rows)
+    lower = [0.0] * len(rows)
+    witness: list[tuple[float, ...]] = [()] * len(rows)
+    have = [k for k, b in enumerate(task.sources) if b.witness and b.lower > 0]
+    if have:
+        n, blocks = network.n, group.degree + 1
+        points = np.array([task.sources[k].witness for k in have], dtype=float)
+        shift = np.array([task.shifts[k] for k in have], dtype=float)
+        points[:, : n * blocks] += np.tile(shift, blocks)
+        values, moved = attained(group, task.quantity, _rows_of(task.domain, have), points)
+        found = _sqrt_down(np.maximum(values, 0.0))
+        for pos, k in enumerate(have):
+            lower[k] = min(float(found[pos]), task.sources[k].upper)
+            witness[k] = tuple(float(v) for v in moved[pos])
+    batch = [
+        Bound(lower[k], b.upper, witness[k], b.boxes, b.tree, b.fault, task.radii[k])
+        for k, b in enumerate(task.sources)
+    ]
+    if task.confirm:
+        batch = _confirmed(context.confirm, task.quantity, rows, batch)
+    return batch
+
+
 def _bound_all(
     context: BoundsContext,
     executor: Executor,
@@ -283,18 +359,23 @@ def _bound_all(
     Large groups are searched in batches of AGENT_BATCH agents (one vectorised search per
     batch keeps the open boxes of a round, which every round copies, proportional to the
     batch); the batches are the executor's tasks. They are cut the same way whatever the
-    executor, so the results do not depend on where they were computed.
+    executor, so the results do not depend on where they were computed. With the context's
+    memory, an agent whose neighbourhood is congruent to one searched before (in this call,
+    or stored by an earlier one) is not searched: its bound follows that search
+    (:mod:`certify.bounds.sharing`).
     """
     network = context.network
     out: list[Bound | None] = [None] * len(network)
+    memory = context.memory
 
     def radii_of(group: LocalProblem, index: int) -> tuple[Fraction, ...]:
-        return tuple(
-            (own[index] if own is not None and b == 0 else balls[j]).radius
-            for b, j in enumerate(group.blocks[index])
-        )
+        return tuple(b.radius for b in _blocks(group, index, balls, own))
 
     tasks: list[_SearchTask] = []
+    # Per agent following a search: (group, the key of the search, its offset).
+    following: dict[int, tuple[Any, tuple[Fraction, ...]]] = {}
+    keys: dict[int, Any] = {}
+    found: dict[Any, Shared] = {}
     for g, group in enumerate(context.groups):
         members = group.agents
         if group.is_trivial(quantity):
@@ -303,8 +384,33 @@ def _bound_all(
             if progress:
                 progress(len(members))
             continue
-        for start in range(0, len(members), AGENT_BATCH):
-            rows = members[start : start + AGENT_BATCH]
+        shapes = context.shapes(g)
+        searched = members
+        if shapes is not None:
+            searched = []
+            first: set[Any] = set()
+            for index in members:
+                shape = shapes[index]
+                key = (
+                    group.key,
+                    quantity.value,
+                    settings.tol,
+                    settings.max_boxes,
+                    settings.chunk,
+                    radii_of(group, index),
+                    shape.key,
+                )
+                hit = None if key in first or memory is None else memory.get(key)
+                if hit is not None:
+                    found[key] = hit
+                if key in first or hit is not None:
+                    following[index] = (key, shape.offset)
+                else:
+                    first.add(key)
+                    keys[index] = key
+                    searched.append(index)
+        for start in range(0, len(searched), AGENT_BATCH):
+            rows = searched[start : start + AGENT_BATCH]
             tasks.append(
                 _SearchTask(
                     g,
@@ -317,10 +423,72 @@ def _bound_all(
                 )
             )
     results = executor.map(_search_task, context, tasks, [len(t.rows) for t in tasks], progress)
+    cut = settings.deadline is not None and time.time() >= settings.deadline
+    for task, batch in zip(tasks, results, strict=True):
+        shapes = context.shapes(task.group)
+        for index, b in zip(task.rows, batch, strict=True):
+            out[index] = b
+            if shapes is not None and index in keys:
+                found[keys[index]] = shared = Shared(b, shapes[index].offset)
+                if memory is not None and not cut and math.isfinite(b.upper):
+                    memory.put(keys[index], shared)
+    if following:
+        follow = {i: (found[key], offset) for i, (key, offset) in following.items()}
+        _follow(context, executor, quantity, balls, own, follow, out, progress, confirm)
+    return out
+
+
+def _follow(
+    context: BoundsContext,
+    executor: Executor,
+    quantity: Quantity,
+    balls: list[Ball],
+    own: list[Ball] | None,
+    following: dict[int, tuple[Shared, tuple[Fraction, ...]]],
+    out: list[Bound | None],
+    progress: Callable[[int], None] | None,
+    confirm: bool,
+) -> None:
+    """Fill ``out`` for the agents following a shared search, in batches per group."""
+    if context.memory is not None:
+        context.memory.hits += len(following)
+    tasks: list[_FollowTask] = []
+    for g, group in enumerate(context.groups):
+        rows = [i for i in group.agents if i in following]
+        for start in range(0, len(rows), AGENT_BATCH):
+            part = rows[start : start + AGENT_BATCH]
+            sources = []
+            shifts = []
+            for index in part:
+                shared, offset = following[index]
+                sources.append(shared.bound)
+                shifts.append(shift_of(offset, shared.offset))
+            tasks.append(
+                _FollowTask(
+                    g,
+                    quantity,
+                    tuple(part),
+                    _domain(context.network, group, balls, own, part),
+                    tuple(tuple(b.radius for b in _blocks(group, i, balls, own)) for i in part),
+                    tuple(sources),
+                    tuple(shifts),
+                    confirm,
+                )
+            )
+    results = executor.map(_follow_task, context, tasks, [len(t.rows) for t in tasks], progress)
     for task, batch in zip(tasks, results, strict=True):
         for index, b in zip(task.rows, batch, strict=True):
             out[index] = b
-    return out
+
+
+def _blocks(
+    group: LocalProblem, index: int, balls: list[Ball], own: list[Ball] | None
+) -> list[Ball]:
+    """The balls of agent ``index``'s blocks (its own, then its neighbours')."""
+    return [
+        own[index] if own is not None and b == 0 else balls[j]
+        for b, j in enumerate(group.blocks[index])
+    ]
 
 
 def _every(bounds: list[Bound | None]) -> list[Bound]:
@@ -365,6 +533,7 @@ def compute_bounds(
     settings: BoundSettings | None = None,
     progress: Callable[[str, int, int], None] | None = None,
     executor: Executor | None = None,
+    memory: SearchMemory | None = None,
 ) -> BoundsResult:
     """Reach sets and rigorous bounds M(i), L_1(i), L_2(i) for every agent.
 
@@ -379,7 +548,10 @@ def compute_bounds(
         agent and the subexpression and says what would help.
 
     The searches of every round of the reach sets' fixed point and of L_1 and L_2 run as
-    tasks of ``executor`` (default: in this process), one per batch of agents.
+    tasks of ``executor`` (default: in this process), one per batch of agents. With
+    ``settings.congruent``, agents with congruent neighbourhoods share one search
+    (:mod:`certify.bounds.sharing`), and so do the searches found again in ``memory``
+    (an earlier run's, for example the previous online horizon's; it then holds this run's).
     """
     settings = settings or BoundSettings()
     executor = executor or InProcess()
@@ -399,7 +571,12 @@ def compute_bounds(
     centers = [a.x0 for a in network.agents]
     total = len(network)
     confirm = CheckerConfirmation(network)
-    context = BoundsContext(network, groups, confirm)
+    if settings.congruent:
+        memory = memory if memory is not None else SearchMemory()
+        memory.begin()
+    else:
+        memory = None
+    context = BoundsContext(network, groups, confirm, memory)
 
     def tick(label: str) -> Callable[[int], None]:
         done = [0]
@@ -499,6 +676,7 @@ def compute_bounds(
         "reach_cpu_seconds": cpu_reach,
         "boxes": float(sum(b.boxes for ag in agents for b in (ag.M, ag.L1, ag.L2))),
         "steps": float(reach.steps),
+        "shared_searches": float(memory.hits if memory is not None else 0),
     }
     hit = until is not None and time.time() >= until
     return BoundsResult(network, agents, reach, settings, seconds, stats, confirm, hit)

@@ -84,6 +84,7 @@ def _canonical_domain(agent: Agent) -> tuple[DomainCondition, ...]:
 _Key = tuple[sympy.ImmutableMatrix, int, int, tuple[DomainCondition, ...], int]
 _COMPILED: dict[_Key, dict[Quantity, tuple[IntervalProgram, IntervalProgram, int]]] = {}
 _FLOWS: dict[_Key, IntervalProgram] = {}
+_INVARIANT: dict[_Key, tuple[bool, ...]] = {}
 
 
 @dataclass
@@ -127,6 +128,35 @@ class LocalProblem:
     @property
     def _key(self) -> _Key:
         return (self.f, self.n, self.degree, self.domain, self.parameters)
+
+    @property
+    def key(self) -> _Key:
+        """What the problem is: its canonical f, dimensions and domain (hashable)."""
+        return self._key
+
+    @property
+    def shift_invariant(self) -> tuple[bool, ...]:
+        """Per state coordinate c, whether f and its domain conditions are unchanged when
+        coordinate c of the agent and of every neighbour is shifted by the same amount.
+
+        Decided symbolically and conservatively: with every neighbour's coordinate c
+        written as ``_o{c} + d_k``, the coordinate is invariant when ``_o{c}`` no longer
+        occurs (SymPy's automatic simplification cancels it in differences such as
+        ``sin(theta_j - theta)``). An expression that is invariant only after expansion or
+        trigonometric identities is reported as not invariant, which only forgoes sharing.
+        """
+        if self._key not in _INVARIANT:
+            _INVARIANT[self._key] = tuple(self._invariant_in(c) for c in range(self.n))
+        return _INVARIANT[self._key]
+
+    def _invariant_in(self, c: int) -> bool:
+        own = sympy.Symbol(f"_o{c}", real=True)
+        mapping = {
+            sympy.Symbol(f"_n{k}_{c}", real=True): own + sympy.Symbol(f"_d{k}", real=True)
+            for k in range(self.degree)
+        }
+        exprs = [*self.f, *(condition.expr for condition in self.domain)]
+        return all(own not in sympy.sympify(e).xreplace(mapping).free_symbols for e in exprs)
 
     def flow_program(self) -> IntervalProgram:
         """The interval program of f itself (n outputs), compiled once."""

@@ -28,6 +28,7 @@ from certify.abstraction.cells import Cell
 from certify.abstraction.simulate import closed_loop
 from certify.abstraction.transition_system import Abstraction
 from certify.bounds.compute import BoundSettings
+from certify.bounds.sharing import SearchMemory
 from certify.certificate.record import read_certificate
 from certify.check import CoverProver, check_certificate
 from certify.cluster import Executor
@@ -248,13 +249,14 @@ def _certify(
     margin: Fraction | float,
     certificate: dict[str, Any] | None,
     prover: Callable[[Any], CoverProver | None] | None,
+    memory: SearchMemory | None = None,
 ) -> tuple[dict[str, Any], Any, float, float]:
     """The horizon's certificate, checked; (certificate, check report, seconds, seconds)."""
     t0 = time.perf_counter()
     if certificate is None:
         run = certify_network(
             current, settings, objective, command=f"certify plan (horizon {k})",
-            executor=executor, margin=margin,
+            executor=executor, margin=margin, memory=memory,
         )  # fmt: skip
         cert = run.certificate
         own = prover(run) if prover is not None else _own_prover(run)
@@ -317,8 +319,9 @@ def plan(
         readiness of the next certificate is measured as a deployment would see it.
     warm
         Start each later horizon's choice of reach steps from the count the previous horizon
-        chose (the choice runs again only if that count fails); ``False`` certifies every
-        horizon from scratch.
+        chose (the choice runs again only if that count fails) and share its searches with
+        the previous horizon's where a neighbourhood is congruent to one searched there
+        (:mod:`certify.bounds.sharing`); ``False`` certifies every horizon from scratch.
 
     Raises
     ------
@@ -389,12 +392,15 @@ def _plan(
     clock = 0.0
     best = {name: float("inf") for name in task.goals}
     pending: Future[_Certified] | None = None
+    # Entries are keyed by all an outcome depends on, so a dropped certification still
+    # running beside the next one can only share outcomes that are right for it.
+    memory = SearchMemory() if warm else None
     began = time.perf_counter()  # wall clock at which the current horizon begins
     for k in range(1, task.horizons + 1):
         if pending is None:
             cert, check, t_cert, t_check, ready = _certify_at(
                 current, k, settings, objective, executor, margin,
-                certificate if k == 1 else None, prover,
+                certificate if k == 1 else None, prover, memory,
             )  # fmt: skip
         else:
             cert, check, t_cert, t_check, ready = pending.result()
@@ -465,8 +471,9 @@ def _plan(
         if pool is not None and not steps[-1].reached and k < task.horizons:
             nxt = _from_cells(current, ab, [c.cell for c in steps[-1].choices])
             pending = pool.submit(
-                _certify_at, nxt, k + 1, settings, objective, executor, margin, None, prover
-            )
+                _certify_at, nxt, k + 1, settings, objective, executor, margin, None, prover,
+                memory,
+            )  # fmt: skip
         t_run = time.perf_counter()
         states = _execute_horizon(ab, task, steps, states, horizon, result, pairs)
         if realtime:
