@@ -10,6 +10,11 @@ rounding's length, bounded above exactly, is the next horizon's ``x0_radius``, s
 certificate covers the state reached and not only its rounding. A first horizon started
 from measured states (:func:`dynamics.load_states`) carries their error radius the same way.
 
+Pipelined (``pipeline``), horizon k + 1 is certified while horizon k runs, from the states
+at the start of horizon k with each agent's ball enlarged by how far it can move in one
+horizon, (M(i) + v_max(i)) T (:func:`travel_bounds`), so its certificate exists when
+horizon k ends, wherever horizon k took the agent.
+
 Compiled work is shared between horizons: the interval programs of every canonical f_i
 (:mod:`certify.kernel.local_problem`) and the numeric f_i used for the plan are compiled once.
 """
@@ -19,7 +24,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -29,16 +35,17 @@ import numpy as np
 
 from certify.abstraction.flows import AgentFlows
 from certify.bounds.compute import BoundSettings
+from certify.bounds.sharing import SearchMemory
 from certify.certificate.record import read_certificate
 from certify.cluster import Executor
 from certify.design.conditions import exact_margin
 from certify.files import write_text_atomic
 from certify.format import certificate_json
 from certify.numbers import sqrt_above
-from certify.pipeline import certify_network
+from certify.pipeline import Certification, certify_network
 from dynamics import Network
 
-__all__ = ["Horizon", "handed_over", "run_online"]
+__all__ = ["Horizon", "handed_over", "run_online", "travel_bounds"]
 
 F0 = Fraction(0)
 
@@ -55,6 +62,17 @@ class Horizon:
     product_log10_states: float
     certificate: Path
     reach_ratio: float
+    #: Whether the certificate was made while the horizon before ran (``--pipeline``).
+    pipelined: bool = False
+    #: Seconds between the certificate being ready and its horizon beginning (negative:
+    #: late); None for the first horizon, which is certified before anything runs.
+    ready_early: float | None = None
+    #: Largest initial radius x0_radius of the horizon's agents.
+    start_radius: float = 0.0
+    #: With ``pipeline``: the largest distance of an agent's state at the end of the horizon
+    #: from the next horizon's x0, over its x0_radius (at most 1: the next certificate,
+    #: made before the state was known, covers it).
+    handover_ratio: float | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The summary entry of this horizon."""
@@ -67,6 +85,10 @@ class Horizon:
             "product_log10_states": self.product_log10_states,
             "certificate": str(self.certificate),
             "max_distance_over_reach_radius": self.reach_ratio,
+            "pipelined": self.pipelined,
+            "ready_early_seconds": None if self.ready_early is None else round(self.ready_early, 3),
+            "max_x0_radius": self.start_radius,
+            "max_distance_over_next_x0_radius": self.handover_ratio,
         }
 
 
@@ -97,19 +119,47 @@ def _plan(
     return out
 
 
-def handed_over(network: Network, states: np.ndarray) -> Network:
+def handed_over(
+    network: Network, states: np.ndarray, travel: Sequence[Fraction] | None = None
+) -> Network:
     """The network started from ``states`` (binary64), rounded to multiples of 10^-6.
 
     Each agent's x0 is its state rounded, and its ``x0_radius`` an exact upper bound of the
-    rounding's length, so the closed ball B(x0; x0_radius) contains the state itself.
+    rounding's length, so the closed ball B(x0; x0_radius) contains the state itself. With
+    ``travel``, each agent's radius is larger by its ``travel``: the ball then contains every
+    point within that distance of the state (where the agent can be a horizon later).
     """
     agents = []
-    for a, s in zip(network.agents, states, strict=True):
+    for i, (a, s) in enumerate(zip(network.agents, states, strict=True)):
         exact = [Fraction(float(v)) for v in s]
         x0 = tuple(Fraction(round(v * 10**6), 10**6) for v in exact)
         radius = sqrt_above(sum(((v - c) ** 2 for v, c in zip(exact, x0, strict=True)), F0))
+        if travel is not None:
+            radius += travel[i]
         agents.append(dataclasses.replace(a, x0=x0, x0_radius=radius))
     return dataclasses.replace(network, agents=tuple(agents))
+
+
+def _handover_ratio(network: Network, states: np.ndarray) -> float:
+    """max over agents of |state - x0| / x0_radius (binary64, for the summary; the claim
+    that the state lies in the ball is the argument of :func:`travel_bounds`)."""
+    centers = np.array([[float(v) for v in a.x0] for a in network.agents])
+    radii = np.array([float(a.x0_radius) for a in network.agents])
+    distance = np.linalg.norm(states - centers, axis=1)
+    return float(np.max(np.where(radii > 0, distance / np.maximum(radii, 1e-300), np.inf)))
+
+
+def travel_bounds(network: Network, run: Certification) -> list[Fraction]:
+    """(M(i) + v_max(i)) T per agent: how far agent i can move during the certified horizon.
+
+    Every trajectory of the horizon stays in the certified reach sets, where |f_i| <= M(i),
+    and |v_i| <= v_max(i), so |x_i(T) - x_i(0)| <= integral of |f_i + v_i| <= (M(i) +
+    v_max(i)) T, exactly (M(i) is the certificate's binary64 upper bound, read exactly).
+    """
+    return [
+        (Fraction(b.M.upper) + a.v_max) * network.T
+        for a, b in zip(network.agents, run.bounds.agents, strict=True)
+    ]
 
 
 def run_online(
@@ -123,6 +173,8 @@ def run_online(
     executor: Executor | None = None,
     margin: Fraction | float = 0,
     warm: bool = True,
+    pipeline: bool = False,
+    realtime: bool = False,
 ) -> list[Horizon]:
     """Run ``horizons`` consecutive horizons; write one certificate per horizon and a summary.
 
@@ -131,7 +183,14 @@ def run_online(
     horizon's design keeps the safety ``margin`` (see
     :func:`certify.pipeline.certify_network`). With ``warm`` each later horizon's choice of
     reach steps starts from the count the previous horizon chose (and runs again only if
-    that count fails).
+    that count fails), and its searches are shared with the previous horizon's wherever a
+    neighbourhood is congruent to one searched there (:mod:`certify.bounds.sharing`).
+
+    With ``pipeline``, horizon k + 1 is certified while horizon k runs (in a second thread):
+    from the states at the start of horizon k, each with ``x0_radius`` enlarged by how far
+    the agent can move during horizon k (:func:`travel_bounds`), so the certificate covers
+    wherever horizon k ends. With ``realtime`` each horizon lasts T seconds of wall-clock
+    time, and each horizon records whether its certificate was ready before it began.
 
     Raises
     ------
@@ -139,6 +198,27 @@ def run_online(
         When ``margin`` is not a number in [0, 1) (before the first horizon).
     """
     m = exact_margin(margin)
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="next-horizon") as pool:
+        return _run(
+            network, horizons, out_dir, seed, settings, objective, report, executor, m, warm,
+            pool if pipeline else None, realtime,
+        )  # fmt: skip
+
+
+def _run(
+    network: Network,
+    horizons: int,
+    out_dir: Path,
+    seed: int,
+    settings: BoundSettings | None,
+    objective: str,
+    report: Callable[[Horizon], None] | None,
+    executor: Executor | None,
+    m: Fraction,
+    warm: bool,
+    pool: ThreadPoolExecutor | None,
+    realtime: bool,
+) -> list[Horizon]:
     rng = np.random.default_rng(seed)
     out_dir.mkdir(parents=True, exist_ok=True)
     # With parameter ranges every horizon is certified for the whole family, and the plan
@@ -158,38 +238,61 @@ def run_online(
     current = network
     states = np.array([[float(v) for v in a.x0] for a in network.agents])
     v_max = np.array([float(a.v_max) for a in network.agents])
-    for k in range(1, horizons + 1):
+    memory = SearchMemory() if warm else None
+    # Entries are keyed by all an outcome depends on, so two certifications sharing the
+    # memory (a pipelined one beside the loop) only ever share outcomes right for both.
+    hint: list[int | None] = [None]
+
+    def certify(net: Network, k: int) -> tuple[Certification, float, float]:
         start = time.perf_counter()
+        use = settings
+        if hint[0] is not None:
+            use = dataclasses.replace(settings or BoundSettings(), steps_hint=hint[0])
         run = certify_network(
-            current,
-            settings,
-            objective,
-            command=f"certify online (horizon {k})",
-            executor=executor,
-            margin=m,
-        )
+            net, use, objective, command=f"certify online (horizon {k})",
+            executor=executor, margin=m, memory=memory,
+        )  # fmt: skip
+        now = time.perf_counter()
+        return run, now - start, now
+
+    pending: Future[tuple[Certification, float, float]] | None = None
+    began = time.perf_counter()
+    for k in range(1, horizons + 1):
+        run, seconds, ready = certify(current, k) if pending is None else pending.result()
+        pending = None
         folder = out_dir / f"horizon-{k:03d}"
         folder.mkdir(exist_ok=True)
         path = write_text_atomic(folder / "certificate.json", certificate_json(run.certificate))
         record = read_certificate(run.certificate)
         if warm and (settings is None or settings.steps is None):
-            settings = dataclasses.replace(
-                settings or BoundSettings(), steps_hint=run.bounds.reach.steps
-            )
+            hint[0] = run.bounds.reach.steps
+        nxt = None
+        if pool is not None and k < horizons and record.verdict == "certified":
+            # Horizon k + 1 from where horizon k starts, wherever horizon k takes it.
+            nxt = handed_over(current, states, travel_bounds(current, run))
+            pending = pool.submit(certify, nxt, k + 1)
+        t_run = time.perf_counter()
         states = _plan(states, v_max, flows, float(current.T), run.point.ell, rng)
+        if realtime:
+            time.sleep(max(0.0, t_run + float(current.T) - time.perf_counter()))
         centers = np.array([[float(v) for v in a.x0] for a in current.agents])
         radii = np.array([float(a.reach.radius) for a in run.bounds.agents])
         ratio = float(np.max(np.linalg.norm(states - centers, axis=1) / radii))
         horizon = Horizon(
             k,
-            time.perf_counter() - start,
+            seconds,
             record.verdict,
             run.point.ell,
             run.point.dt,
             record.product_log10_states,
             path,
             ratio,
+            pipelined=pool is not None and k > 1,
+            ready_early=None if k == 1 else began - ready,
+            start_radius=max(float(a.x0_radius) for a in current.agents),
+            handover_ratio=None if nxt is None else _handover_ratio(nxt, states),
         )
+        began = time.perf_counter()
         done.append(horizon)
         if report is not None:
             report(horizon)
@@ -197,9 +300,14 @@ def run_online(
             "network": network.name,
             "horizons": [h.to_json() for h in done],
             "seed": seed,
+            "pipeline": pool is not None,
+            "realtime": realtime,
         }
         (out_dir / "summary.json").write_text(json.dumps(summary, indent=1) + "\n", "utf-8")
-        if horizon.verdict != "certified" or ratio >= 1:
+        late_ball = horizon.handover_ratio is not None and horizon.handover_ratio > 1
+        if horizon.verdict != "certified" or ratio >= 1 or late_ball:
+            if pending is not None:
+                pending.cancel()
             break
-        current = handed_over(current, states)
+        current = nxt if nxt is not None else handed_over(current, states)
     return done

@@ -565,7 +565,7 @@ def _cmd_online(args: argparse.Namespace) -> int:
         console.print(
             f"horizon {h.index}: {h.verdict}, dt = T/{h.ell}, product states ~ "
             f"10^{h.product_log10_states:.1f}, plan stayed within {100 * h.reach_ratio:.0f}% "
-            f"of the reach radii, {h.seconds:.2f} s  ({h.certificate})"
+            f"of the reach radii, {h.seconds:.2f} s{_readiness(h)}  ({h.certificate})"
         )
 
     with _executor(args) as executor:
@@ -580,6 +580,8 @@ def _cmd_online(args: argparse.Namespace) -> int:
             executor,
             args.margin,
             not args.cold,
+            args.pipeline,
+            args.realtime,
         )
     console.print(
         f"{online_summary(network.name, len(network), [h.seconds for h in done])}; "

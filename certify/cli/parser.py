@@ -347,6 +347,19 @@ def _add_pipeline(parser: Any) -> None:
     )  # fmt: skip
 
 
+def _add_online_pipeline(parser: Any) -> None:
+    """``--pipeline``, ``--realtime`` of ``online``."""
+    parser.add_argument(
+        "--pipeline", action="store_true",
+        help="certify the next horizon while the current one runs, from the current "
+        "horizon's start with each ball enlarged by (M + v_max) T",
+    )  # fmt: skip
+    parser.add_argument(
+        "--realtime", action="store_true",
+        help="let each horizon last T seconds of wall-clock time",
+    )  # fmt: skip
+
+
 def _add_online(sub: Any, handlers: Mapping[str, Handler]) -> None:
     online = sub.add_parser(
         "online", help="re-certify over consecutive horizons along a simulated trajectory"
@@ -374,6 +387,7 @@ def _add_online(sub: Any, handlers: Mapping[str, Handler]) -> None:
     _add_states(online)
     _add_cold(online)
     _add_deadline(online)
+    _add_online_pipeline(online)
     _add_margin(online)
     _add_cluster(online)
     online.set_defaults(run=handlers["online"])

@@ -1,0 +1,64 @@
+"""Pipelined online horizons: the next certificate is made before the state it starts from."""
+
+from __future__ import annotations
+
+import json
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import dynamics
+from certify.bounds.compute import BoundSettings
+from certify.check import check_certificate
+from certify.cli import main
+from certify.online import handed_over, run_online, travel_bounds
+from certify.pipeline import certify_network
+
+SETTINGS = BoundSettings(tol=0.05, max_boxes=4000)
+
+
+def test_the_handed_over_ball_holds_every_point_the_agent_can_reach() -> None:
+    net = dynamics.load_network("example:swap4")
+    run = certify_network(net, SETTINGS)
+    travel = travel_bounds(net, run)
+    for a, b, t in zip(net.agents, run.bounds.agents, travel, strict=True):
+        assert t == (Fraction(b.M.upper) + a.v_max) * net.T
+    states = np.array([[float(v) + 1e-7 for v in a.x0] for a in net.agents])
+    nxt = handed_over(net, states, travel)
+    rng = np.random.default_rng(1)
+    for a, s, t in zip(nxt.agents, states, travel, strict=True):
+        state = [Fraction(float(v)) for v in s]
+        for _ in range(20):
+            step = [Fraction(float(x)) for x in rng.normal(size=2)]
+            # |step|_2 <= |step|_1, so the point is at most t away from the state.
+            scale = t / (abs(step[0]) + abs(step[1]))
+            point = [v + scale * d for v, d in zip(state, step, strict=True)]
+            assert sum((p - c) ** 2 for p, c in zip(point, a.x0, strict=True)) <= a.x0_radius**2
+
+
+def test_pipelined_horizons_cover_where_the_previous_one_ends(tmp_path: Path) -> None:
+    net = dynamics.load_network("example:swap4")
+    done = run_online(net, 3, tmp_path, settings=SETTINGS, pipeline=True)
+    assert [h.verdict for h in done] == ["certified"] * 3
+    assert [h.pipelined for h in done] == [False, True, True]
+    assert done[0].ready_early is None
+    assert all(h.handover_ratio is not None and h.handover_ratio <= 1 for h in done[:-1])
+    for h in done[1:]:
+        cert = json.loads(h.certificate.read_text())
+        assert check_certificate(cert).ok
+        radii = [Fraction(a.get("x0_radius", 0)) for a in cert["spec"]["agents"]]
+        assert min(radii) > 0
+
+
+def test_cli_online_pipeline(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "online"
+    args = ["online", "example:swap4", "--horizons", "2", "--pipeline", "-o", str(out)]
+    assert main([*args, "--tol", "0.05"]) == 0
+    text = capsys.readouterr().out
+    assert "(pipelined)" in text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["pipeline"] is True
+    assert summary["horizons"][1]["pipelined"] is True
+    assert summary["horizons"][0]["max_distance_over_next_x0_radius"] <= 1
