@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 import re
 import sys
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
@@ -33,6 +33,7 @@ import ival
 import numpy as np
 
 from certify.check import interval_batch as ib
+from certify.check.congruence import congruence_key
 from certify.check.enclosures import FORMS, BoxBatch, form_upper
 from certify.check.quantities import AgentPrograms, QuantityPrograms
 from dynamics import Network
@@ -98,6 +99,9 @@ class CoverOutcome:
     problem: str | None = None
     bad_leaves: list[int] = field(default_factory=list)
     unproven: list[tuple[int, flint.arb]] = field(default_factory=list)
+    #: Proven by the replay of a congruent neighbourhood's identical cover for a claim at
+    #: most this one (:mod:`certify.check.congruence`), not by a replay of its own.
+    shared: bool = False
 
     @property
     def ok(self) -> bool:
@@ -319,9 +323,56 @@ def prove_covers(
         flint.ctx.prec = saved
 
 
-def _prove(
+def _followers(
     network: Network, tasks: Sequence[CoverTask], compiled: AgentPrograms
+) -> dict[int, int]:
+    """Tasks that need no replay of their own: each maps to the task of a congruent
+    neighbourhood with the same tree and the smallest claim (:mod:`certify.check.congruence`)."""
+    classes: dict[Hashable, list[int]] = {}
+    for t, task in enumerate(tasks):
+        if task.only is not None:
+            continue
+        agent = network.agents[task.agent]
+        blocks = [task.agent, *(network.index(j) for j in agent.neighbors)]
+        if len(task.radii) != len(blocks) or any(r < 0 for r in task.radii):
+            continue
+        key = congruence_key(
+            network,
+            task.agent,
+            blocks,
+            compiled.invariance(task.agent),
+            task.radii,
+            compiled.parameter_box(task.agent),
+        )
+        if key is not None:
+            classes.setdefault((compiled.key(task.agent), task.kind, task.tree, key), []).append(t)
+    out: dict[int, int] = {}
+    for members in classes.values():
+        if len(members) > 1:
+            first = min(members, key=lambda t: tasks[t].claim)
+            out.update((t, first) for t in members if t != first)
+    return out
+
+
+def _prove(
+    network: Network, tasks: Sequence[CoverTask], compiled: AgentPrograms, share: bool = True
 ) -> list[CoverOutcome]:
+    follow = _followers(network, tasks, compiled) if share else {}
+    if follow:
+        own = [t for t in range(len(tasks)) if t not in follow]
+        outcomes: list[CoverOutcome] = [CoverOutcome() for _ in tasks]
+        mine = _prove(network, [tasks[t] for t in own], compiled, False)
+        for t, outcome in zip(own, mine, strict=True):
+            outcomes[t] = outcome
+        again = [t for t, first in follow.items() if not outcomes[first].ok]
+        for t, first in follow.items():
+            if outcomes[first].ok:
+                outcomes[t] = CoverOutcome(shared=True)
+        if again:
+            redone = _prove(network, [tasks[t] for t in again], compiled, False)
+            for t, outcome in zip(again, redone, strict=True):
+                outcomes[t] = outcome
+        return outcomes
     outcomes = [CoverOutcome() for _ in tasks]
     groups: dict[tuple[object, ...], list[_Leaves]] = {}
     programs: dict[tuple[object, ...], QuantityPrograms] = {}

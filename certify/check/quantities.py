@@ -24,6 +24,7 @@ from functools import lru_cache
 import sympy
 
 from certify.check.arb_program import ArbProgram
+from certify.check.congruence import shift_invariance
 from dynamics import Agent, DomainCondition, Network, PairwiseCoupling, real_diff, real_jacobian
 
 __all__ = [
@@ -209,6 +210,13 @@ class AgentPrograms:
         f, domain = self._canonical(index)
         agent = self.network.agents[index]
         return (f, domain, len(agent.neighbors), len(agent.parameter_names))
+
+    def invariance(self, index: int) -> tuple[bool, ...]:
+        """Per state coordinate, whether agent ``index``'s f and domain are unchanged by a
+        common shift of that coordinate of all its blocks (:mod:`certify.check.congruence`)."""
+        f, domain = self._canonical(index)
+        blocks = len(self.network.agents[index].neighbors) + 1
+        return shift_invariance(f, domain, self.network.n, blocks)
 
     def programs(self, index: int, kind: str) -> QuantityPrograms:
         """The compiled programs of agent ``index``'s quantity ``kind``."""

@@ -30,6 +30,8 @@ class CheckReport:
 
     failures: list[Failure] = field(default_factory=list)
     boxes: int = 0
+    #: Covers proven by a congruent neighbourhood's replay (:mod:`certify.check.congruence`).
+    shared_covers: int = 0
     seconds: float = 0.0
     #: What was verified: the embedded spec's network name, agent count and SHA-256.
     network: str = ""

@@ -163,6 +163,7 @@ class _Covers:
             outcomes = self.prover(network, tasks)
         for key, outcome in zip(keys, outcomes, strict=True):
             report.boxes += outcome.boxes
+            report.shared_covers += outcome.shared
             for c in self.claims[key]:
                 if outcome.problem is not None:
                     report.fail(c.agent, c.label, outcome.problem)

@@ -252,7 +252,12 @@ def print_check(console: Console, report: CheckReport, name: str) -> None:
         console.print(
             f"[bold green]VALID[/bold green]: {name} re-verified independently in "
             f"{report.seconds:.1f} s: network {report.network!r}, {report.agents} agents, "
-            f"spec sha256 {report.spec_sha256}{against} ({report.boxes} boxes)",
+            f"spec sha256 {report.spec_sha256}{against} ({report.boxes} boxes"
+            + (
+                f"; {report.shared_covers} covers proven by congruent neighbourhoods' replays)"
+                if report.shared_covers
+                else ")"
+            ),
             markup=True,
             highlight=False,
         )
