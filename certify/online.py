@@ -73,6 +73,8 @@ class Horizon:
     #: from the next horizon's x0, over its x0_radius (at most 1: the next certificate,
     #: made before the state was known, covers it).
     handover_ratio: float | None = None
+    #: Seconds per stage of the horizon's certification (reach, bounds, design, ...).
+    stages: dict[str, float] = dataclasses.field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         """The summary entry of this horizon."""
@@ -291,6 +293,7 @@ def _run(
             ready_early=None if k == 1 else began - ready,
             start_radius=max(float(a.x0_radius) for a in current.agents),
             handover_ratio=None if nxt is None else _handover_ratio(nxt, states),
+            stages=dict(run.seconds),
         )
         began = time.perf_counter()
         done.append(horizon)

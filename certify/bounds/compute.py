@@ -643,6 +643,7 @@ def compute_bounds(
             ),
             until=until,
             hint=settings.steps_hint,
+            hint_guesses=memory.reach_guesses if memory is not None else (),
         )
     except NotCertifiableError as exc:
         if "no reach-set enclosure" in str(exc) and settings.max_boxes < 1000:
@@ -652,6 +653,8 @@ def compute_bounds(
                 f"{settings.max_boxes} boxes, and a larger --max-boxes may help."
             ) from None
         raise
+    if memory is not None:
+        memory.reach_guesses = reach.guesses
     t_reach = time.perf_counter() - start
     cpu_reach = time.process_time() - start_cpu
     balls = [reach.over(i, network.T) for i in range(total)]

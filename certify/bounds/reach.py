@@ -87,6 +87,8 @@ class ReachSets:
     epsilon: Fraction = EPSILON
     #: Why this number of steps (one line, for the run's output and the certificate).
     choice: str = ""
+    #: guesses[k][i]: the rate of agent i that step k's search started from (empty: none).
+    guesses: tuple[tuple[Fraction, ...], ...] = ()
 
     @property
     def steps(self) -> int:
@@ -665,6 +667,7 @@ def construct_reach_sets(
     settle: float = 0.0,
     until: float | None = None,
     hint: int | None = None,
+    hint_guesses: tuple[tuple[Fraction, ...], ...] = (),
 ) -> ReachSets:
     """Growth-ball reach sets with verified post-fixed points over ``steps`` steps of [0, T].
 
@@ -697,6 +700,11 @@ def construct_reach_sets(
     hint
         With ``steps`` None, a count to try first without the choice (a warm start from an
         earlier horizon); the choice runs only if it gives no enclosure.
+    hint_guesses
+        The rates each step of the ``hint`` count starts from (the earlier horizon's
+        :attr:`ReachSets.guesses`; ignored unless there is one per step). A network that
+        moved rigidly then repeats the earlier construction round for round, so every
+        search is one a memory of congruent neighbourhoods already holds.
 
     Raises
     ------
@@ -721,17 +729,20 @@ def construct_reach_sets(
         return radii, rates, proof_radii, proofs
 
     built = None
+    guesses: tuple[tuple[Fraction, ...], ...] = ()
     if steps is None and hint is not None:
         # A warm start: the count an earlier horizon chose, without the choice's attempts;
         # if it no longer gives an enclosure, the choice runs as usual.
         try:
             s, reason = hint, f"{_plural(hint)} (the previous horizon's choice, kept)"
-            built = build(hint, ())
+            fits = len(hint_guesses) == hint and all(len(g) == len(network) for g in hint_guesses)
+            guesses = hint_guesses if fits else ()
+            built = build(hint, guesses)
         except NotCertifiableError as exc:
             if _incurable(exc):
                 raise
     if built is None:
-        guesses: tuple[tuple[Fraction, ...], ...] = ()
+        guesses = ()
         if steps is None:
             budget = STEP_BUDGET if until is None else min(STEP_BUDGET, until - time.time())
             choice = choose_steps(network, bound, announce, budget)
@@ -759,4 +770,5 @@ def construct_reach_sets(
         proofs=tuple(tuple(p) for p in proofs),
         epsilon=EPSILON,
         choice=reason,
+        guesses=guesses,
     )

@@ -165,3 +165,18 @@ def test_a_moved_network_that_is_not_congruent_is_searched(
     second = certify_network(dynamics.network_from_mapping(spec, "chain"), SETTINGS, memory=memory)
     assert searched[0] > 0
     assert check_certificate(second.certificate).ok
+
+
+def test_a_warm_start_repeats_a_rigidly_moved_construction(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """With the previous count and the guesses it started from, no search runs again."""
+    memory = SearchMemory()
+    first = certify_network(_chain(SINE), SETTINGS, memory=memory)
+    assert memory.reach_guesses == first.bounds.reach.guesses
+    searched = _count_searches(monkeypatch)
+    warm = BoundSettings(tol=0.05, max_boxes=4000, steps_hint=first.bounds.reach.steps)
+    second = certify_network(_chain(SINE, shift=("-1.5", "2")), warm, memory=memory)
+    assert searched[0] == 0
+    assert "kept" in second.bounds.reach.choice
+    assert check_certificate(second.certificate).ok
