@@ -64,6 +64,10 @@ class BoundSettings:
     steps_hint
         With ``steps`` None, the count to try first (a warm start: an earlier horizon's
         choice); the choice runs only when it gives no enclosure.
+    rates_hint
+        With ``steps_hint``, the rates each of its steps starts from (the earlier horizon's
+        :attr:`certify.bounds.reach.ReachSets.guesses`); without them each step's search
+        starts from the cheap bound over the step's first balls.
     congruent
         Agents whose neighbourhoods are congruent (:mod:`certify.bounds.sharing`) share one
         search per bound; False searches every agent on its own.
@@ -74,6 +78,7 @@ class BoundSettings:
     steps: int | None = None
     deadline: float | None = None
     steps_hint: int | None = None
+    rates_hint: tuple[tuple[Fraction, ...], ...] = ()
     congruent: bool = True
 
 
@@ -643,7 +648,7 @@ def compute_bounds(
             ),
             until=until,
             hint=settings.steps_hint,
-            hint_guesses=memory.reach_guesses if memory is not None else (),
+            hint_guesses=settings.rates_hint,
         )
     except NotCertifiableError as exc:
         if "no reach-set enclosure" in str(exc) and settings.max_boxes < 1000:
@@ -653,8 +658,6 @@ def compute_bounds(
                 f"{settings.max_boxes} boxes, and a larger --max-boxes may help."
             ) from None
         raise
-    if memory is not None:
-        memory.reach_guesses = reach.guesses
     t_reach = time.perf_counter() - start
     cpu_reach = time.process_time() - start_cpu
     balls = [reach.over(i, network.T) for i in range(total)]

@@ -702,9 +702,10 @@ def construct_reach_sets(
         earlier horizon); the choice runs only if it gives no enclosure.
     hint_guesses
         The rates each step of the ``hint`` count starts from (the earlier horizon's
-        :attr:`ReachSets.guesses`; ignored unless there is one per step). A network that
-        moved rigidly then repeats the earlier construction round for round, so every
-        search is one a memory of congruent neighbourhoods already holds.
+        :attr:`ReachSets.guesses`; ignored unless there is one per step and agent). They
+        spare the search for a first post-fixed point that the choice's guesses would
+        have spared, and a network that moved rigidly then repeats the earlier
+        construction round for round (every search one a memory already holds).
 
     Raises
     ------

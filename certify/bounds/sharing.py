@@ -102,10 +102,6 @@ class SearchMemory:
         self._previous: dict[Hashable, Shared] = {}
         #: Outcomes found here rather than searched, since the last :meth:`begin`.
         self.hits = 0
-        #: The rates the last run's reach construction started each step from, per step
-        #: and agent (:attr:`certify.bounds.reach.ReachSets.guesses`): a warm start that
-        #: begins from them repeats a rigidly moved network's construction exactly.
-        self.reach_guesses: tuple[tuple[Fraction, ...], ...] = ()
 
     def begin(self) -> None:
         """Start a new run: the last run's outcomes become the previous ones."""

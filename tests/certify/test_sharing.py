@@ -173,9 +173,9 @@ def test_a_warm_start_repeats_a_rigidly_moved_construction(
     """With the previous count and the guesses it started from, no search runs again."""
     memory = SearchMemory()
     first = certify_network(_chain(SINE), SETTINGS, memory=memory)
-    assert memory.reach_guesses == first.bounds.reach.guesses
+    reach = first.bounds.reach
     searched = _count_searches(monkeypatch)
-    warm = BoundSettings(tol=0.05, max_boxes=4000, steps_hint=first.bounds.reach.steps)
+    warm = BoundSettings(tol=0.05, max_boxes=4000, steps_hint=reach.steps, rates_hint=reach.guesses)
     second = certify_network(_chain(SINE, shift=("-1.5", "2")), warm, memory=memory)
     assert searched[0] == 0
     assert "kept" in second.bounds.reach.choice
