@@ -334,29 +334,16 @@ def _add_states(parser: Any) -> None:
     )  # fmt: skip
 
 
-def _add_pipeline(parser: Any) -> None:
-    """``--pipeline``, ``--realtime`` of ``plan``."""
+def _add_pipeline(parser: Any, start: str, duration: str) -> None:
+    """``--pipeline``, ``--realtime`` of ``plan`` and ``online``: where the next horizon is
+    certified from (``start``) and how long a horizon lasts (``duration``)."""
     parser.add_argument(
         "--pipeline", action="store_true",
-        help="certify the next horizon while the current one runs, from the cells the "
-        "current horizon's plan ends in",
+        help=f"certify the next horizon while the current one runs, from {start}",
     )  # fmt: skip
     parser.add_argument(
         "--realtime", action="store_true",
-        help="let each horizon last its duration in wall-clock seconds",
-    )  # fmt: skip
-
-
-def _add_online_pipeline(parser: Any) -> None:
-    """``--pipeline``, ``--realtime`` of ``online``."""
-    parser.add_argument(
-        "--pipeline", action="store_true",
-        help="certify the next horizon while the current one runs, from the current "
-        "horizon's start with each ball enlarged by (M + v_max) T",
-    )  # fmt: skip
-    parser.add_argument(
-        "--realtime", action="store_true",
-        help="let each horizon last T seconds of wall-clock time",
+        help=f"let each horizon last {duration} of wall-clock time",
     )  # fmt: skip
 
 
@@ -387,7 +374,11 @@ def _add_online(sub: Any, handlers: Mapping[str, Handler]) -> None:
     _add_states(online)
     _add_cold(online)
     _add_deadline(online)
-    _add_online_pipeline(online)
+    _add_pipeline(
+        online,
+        "the current horizon's start with each ball enlarged by (M + v_max) T",
+        "T seconds",
+    )
     _add_margin(online)
     _add_cluster(online)
     online.set_defaults(run=handlers["online"])
@@ -425,7 +416,7 @@ def _add_plan(sub: Any, handlers: Mapping[str, Handler]) -> None:
     _add_states(plan)
     _add_cold(plan)
     _add_deadline(plan)
-    _add_pipeline(plan)
+    _add_pipeline(plan, "the cells the current horizon's plan ends in", "its duration in seconds")
     _add_margin(plan)
     _add_cluster(plan)
     plan.set_defaults(run=handlers["plan"])
