@@ -7,7 +7,7 @@ Modes (every horizon certified and, for the formation and the plans, checked):
 - ``cold``: every horizon from scratch, each agent searched on its own
   (``BoundSettings(congruent=False)``, no warm start);
 - ``warm``: a later horizon builds its reach sets with the previous horizon's count of
-  steps, each step's search starting from the rates the previous horizon's started from;
+  steps (the choice's attempts beyond it are not made);
 - ``warm+congruent``: warm, and agents whose neighbourhoods are congruent share one search,
   within a horizon and with the previous horizon's (``certify.bounds.sharing``);
 - ``pipelined`` (plans only): warm + congruent, horizon k + 1 certified while horizon k runs,
@@ -126,9 +126,7 @@ def rigid_formation(mode: str, horizons: int) -> Row:
         row.states.append(run.certificate["product_log10_states"])
         if settings.steps is None and mode != "cold":
             reach = run.bounds.reach
-            settings = BoundSettings(
-                congruent=settings.congruent, steps_hint=reach.steps, rates_hint=reach.guesses
-            )
+            settings = BoundSettings(congruent=settings.congruent, steps_hint=reach.steps)
     return row
 
 

@@ -35,7 +35,6 @@ import numpy as np
 
 from certify.abstraction.flows import AgentFlows
 from certify.bounds.compute import BoundSettings
-from certify.bounds.reach import ReachSets
 from certify.bounds.sharing import SearchMemory
 from certify.certificate.record import read_certificate
 from certify.cluster import Executor
@@ -186,8 +185,7 @@ def run_online(
     horizon's design keeps the safety ``margin`` (see
     :func:`certify.pipeline.certify_network`). With ``warm`` each later horizon's choice of
     reach steps starts from the count the previous horizon chose (and runs again only if
-    that count fails), each step's search from the rates that horizon's started from, and
-    its searches are shared with the previous horizon's wherever a
+    that count fails), and its searches are shared with the previous horizon's wherever a
     neighbourhood is congruent to one searched there (:mod:`certify.bounds.sharing`).
 
     With ``pipeline``, horizon k + 1 is certified while horizon k runs (in a second thread):
@@ -245,17 +243,13 @@ def _run(
     memory = SearchMemory() if warm else None
     # Entries are keyed by all an outcome depends on, so two certifications sharing the
     # memory (a pipelined one beside the loop) only ever share outcomes right for both.
-    hint: list[ReachSets | None] = [None]
+    hint: list[int | None] = [None]
 
     def certify(net: Network, k: int) -> tuple[Certification, float, float]:
         start = time.perf_counter()
         use = settings
         if hint[0] is not None:
-            use = dataclasses.replace(
-                settings or BoundSettings(),
-                steps_hint=hint[0].steps,
-                rates_hint=hint[0].guesses,
-            )
+            use = dataclasses.replace(settings or BoundSettings(), steps_hint=hint[0])
         run = certify_network(
             net, use, objective, command=f"certify online (horizon {k})",
             executor=executor, margin=m, memory=memory,
@@ -273,7 +267,7 @@ def _run(
         path = write_text_atomic(folder / "certificate.json", certificate_json(run.certificate))
         record = read_certificate(run.certificate)
         if warm and (settings is None or settings.steps is None):
-            hint[0] = run.bounds.reach
+            hint[0] = run.bounds.reach.steps
         nxt = None
         if pool is not None and k < horizons and record.verdict == "certified":
             # Horizon k + 1 from where horizon k starts, wherever horizon k takes it.

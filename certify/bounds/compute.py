@@ -64,10 +64,6 @@ class BoundSettings:
     steps_hint
         With ``steps`` None, the count to try first (a warm start: an earlier horizon's
         choice); the choice runs only when it gives no enclosure.
-    rates_hint
-        With ``steps_hint``, the rates each of its steps starts from (the earlier horizon's
-        :attr:`certify.bounds.reach.ReachSets.guesses`); without them each step's search
-        starts from the cheap bound over the step's first balls.
     congruent
         Agents whose neighbourhoods are congruent (:mod:`certify.bounds.sharing`) share one
         search per bound; False searches every agent on its own.
@@ -78,7 +74,6 @@ class BoundSettings:
     steps: int | None = None
     deadline: float | None = None
     steps_hint: int | None = None
-    rates_hint: tuple[tuple[Fraction, ...], ...] = ()
     congruent: bool = True
 
 
@@ -648,7 +643,6 @@ def compute_bounds(
             ),
             until=until,
             hint=settings.steps_hint,
-            hint_guesses=settings.rates_hint,
         )
     except NotCertifiableError as exc:
         if "no reach-set enclosure" in str(exc) and settings.max_boxes < 1000:

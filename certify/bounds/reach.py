@@ -87,8 +87,6 @@ class ReachSets:
     epsilon: Fraction = EPSILON
     #: Why this number of steps (one line, for the run's output and the certificate).
     choice: str = ""
-    #: guesses[k][i]: the rate of agent i that step k's search started from (empty: none).
-    guesses: tuple[tuple[Fraction, ...], ...] = ()
 
     @property
     def steps(self) -> int:
@@ -527,6 +525,49 @@ def _plural(s: int) -> str:
     return f"{s} step" if s == 1 else f"{s} steps"
 
 
+def _attempt(
+    network: Network, bound: RadiusBound, s: int, known: list[list[Fraction]] | None
+) -> tuple[list[list[Fraction]], list[list[Fraction]]]:
+    """Radii and rates of the choice's attempt with ``s`` steps (cheap bound, first round
+    that holds), seeded by ``known``, the rates of the attempt with s / 2 steps."""
+    v = [a.v_max for a in network.agents]
+
+    def cheap(
+        r: list[Fraction], h: Fraction, k: int
+    ) -> tuple[list[Fraction], list[Fraction], list[Any]]:
+        # Step k of s lies inside step k // 2 of s / 2, whose rates were proven over
+        # larger sets: they are the guess.
+        guess = None if known is None else [row[k // 2] for row in known]
+        return _step(r, v, h, bound, network, guess=guess, quick=True)
+
+    return _grow(network, s, cheap)[:2]
+
+
+def _chain_guesses(
+    network: Network, bound: RadiusBound, s: int
+) -> tuple[tuple[Fraction, ...], ...]:
+    """The guesses the choice gives the construction when it chooses ``s`` steps: the rates
+    of its attempts 1, 2, 4, ..., s (each seeded by the one before where that one found an
+    enclosure; from the largest odd divisor of s when s is not a power of 2).
+
+    Raises
+    ------
+    NotCertifiableError
+        When the attempt with ``s`` steps finds no enclosure.
+    """
+    counts = [s]
+    while counts[-1] % 2 == 0:
+        counts.append(counts[-1] // 2)
+    known: list[list[Fraction]] | None = None
+    for t in reversed(counts[1:]):
+        try:
+            known = _attempt(network, bound, t, known)[1]
+        except NotCertifiableError:
+            known = None  # as in the choice, the next attempt starts unseeded
+    found = _attempt(network, bound, s, known)[1]
+    return tuple(tuple(row[k] for row in found) for k in range(s))
+
+
 def choose_steps(
     network: Network,
     bound: RadiusBound,
@@ -549,7 +590,6 @@ def choose_steps(
     NotCertifiableError
         When no count up to ``most`` (or within the budget) gives an enclosure.
     """
-    v = [a.v_max for a in network.agents]
     # Where f is undefined or unbounded on the initial balls themselves, no number of steps
     # helps: say so at once.
     initial = [EPSILON + a.x0_radius for a in network.agents]
@@ -568,20 +608,7 @@ def choose_steps(
             announce(s)
         started = time.perf_counter()
         try:
-            known = rates
-
-            def cheap(
-                r: list[Fraction],
-                h: Fraction,
-                k: int,
-                known: list[list[Fraction]] | None = known,
-            ) -> tuple[list[Fraction], list[Fraction], list[Any]]:
-                # Step k of s lies inside step k // 2 of s / 2, whose rates were proven over
-                # larger sets: they are the guess.
-                guess = None if known is None else [row[k // 2] for row in known]
-                return _step(r, v, h, bound, network, guess=guess, quick=True)
-
-            radii, found = _grow(network, s, cheap)[:2]
+            radii, found = _attempt(network, bound, s, rates)
         except NotCertifiableError as exc:
             # f is defined and bounded on the initial balls (checked above), so a failure is
             # a search for a fixed point that ran the rates up to where f is not: finer steps
@@ -667,7 +694,6 @@ def construct_reach_sets(
     settle: float = 0.0,
     until: float | None = None,
     hint: int | None = None,
-    hint_guesses: tuple[tuple[Fraction, ...], ...] = (),
 ) -> ReachSets:
     """Growth-ball reach sets with verified post-fixed points over ``steps`` steps of [0, T].
 
@@ -699,14 +725,10 @@ def construct_reach_sets(
         A deadline (``time.time()``): the choice of steps tries no finer count after it.
     hint
         With ``steps`` None, a count to try first without the choice (a warm start from an
-        earlier horizon); the choice runs only if it gives no enclosure.
-    hint_guesses
-        The rates each step of the ``hint`` count starts from (the earlier horizon's
-        :attr:`ReachSets.guesses`; ignored unless there is one per step and agent). They
-        spare the search for a first post-fixed point that the choice's guesses would
-        have spared, and a network that moved rigidly then repeats the earlier
-        construction round for round (every search one a memory already holds).
-
+        earlier horizon): its guesses come from the choice's own attempts up to it (1, 2,
+        4, ..., ``hint`` steps, each seeded by the one before), so the sets are the ones
+        the choice would build if it chose that count, without the attempts beyond it; the
+        choice runs only if it gives no enclosure.
     Raises
     ------
     NotCertifiableError
@@ -730,20 +752,17 @@ def construct_reach_sets(
         return radii, rates, proof_radii, proofs
 
     built = None
-    guesses: tuple[tuple[Fraction, ...], ...] = ()
     if steps is None and hint is not None:
-        # A warm start: the count an earlier horizon chose, without the choice's attempts;
-        # if it no longer gives an enclosure, the choice runs as usual.
+        # A warm start: the count an earlier horizon chose, without the choice's attempts
+        # beyond it; if it no longer gives an enclosure, the choice runs as usual.
         try:
             s, reason = hint, f"{_plural(hint)} (the previous horizon's choice, kept)"
-            fits = len(hint_guesses) == hint and all(len(g) == len(network) for g in hint_guesses)
-            guesses = hint_guesses if fits else ()
-            built = build(hint, guesses)
+            built = build(hint, _chain_guesses(network, bound, hint))
         except NotCertifiableError as exc:
             if _incurable(exc):
                 raise
     if built is None:
-        guesses = ()
+        guesses: tuple[tuple[Fraction, ...], ...] = ()
         if steps is None:
             budget = STEP_BUDGET if until is None else min(STEP_BUDGET, until - time.time())
             choice = choose_steps(network, bound, announce, budget)
@@ -771,5 +790,4 @@ def construct_reach_sets(
         proofs=tuple(tuple(p) for p in proofs),
         epsilon=EPSILON,
         choice=reason,
-        guesses=guesses,
     )

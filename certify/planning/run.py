@@ -250,25 +250,22 @@ def _certify(
     certificate: dict[str, Any] | None,
     prover: Callable[[Any], CoverProver | None] | None,
     memory: SearchMemory | None = None,
-) -> tuple[dict[str, Any], Any, float, float, tuple[tuple[Fraction, ...], ...]]:
-    """The horizon's certificate, checked; (certificate, check report, seconds, seconds,
-    the rates its reach steps started from)."""
+) -> tuple[dict[str, Any], Any, float, float]:
+    """The horizon's certificate, checked; (certificate, check report, seconds, seconds)."""
     t0 = time.perf_counter()
-    guesses: tuple[tuple[Fraction, ...], ...] = ()
     if certificate is None:
         run = certify_network(
             current, settings, objective, command=f"certify plan (horizon {k})",
             executor=executor, margin=margin, memory=memory,
         )  # fmt: skip
         cert = run.certificate
-        guesses = run.bounds.reach.guesses
         own = prover(run) if prover is not None else _own_prover(run)
     else:
         cert, own = certificate, None
     t1 = time.perf_counter()
     # A given certificate is checked in full, and against this spec.
     report = check_certificate(cert, own, spec=current if certificate is not None else None)
-    return cert, report, t1 - t0, time.perf_counter() - t1, guesses
+    return cert, report, t1 - t0, time.perf_counter() - t1
 
 
 def _own_prover(run: Any) -> CoverProver | None:
@@ -341,7 +338,7 @@ def plan(
         )  # fmt: skip
 
 
-_Certified = tuple[dict[str, Any], Any, float, float, tuple[tuple[Fraction, ...], ...], float]
+_Certified = tuple[dict[str, Any], Any, float, float, float]
 
 
 def _certify_at(*args: Any) -> _Certified:
@@ -401,12 +398,12 @@ def _plan(
     began = time.perf_counter()  # wall clock at which the current horizon begins
     for k in range(1, task.horizons + 1):
         if pending is None:
-            cert, check, t_cert, t_check, guesses, ready = _certify_at(
+            cert, check, t_cert, t_check, ready = _certify_at(
                 current, k, settings, objective, executor, margin,
                 certificate if k == 1 else None, prover, memory,
             )  # fmt: skip
         else:
-            cert, check, t_cert, t_check, guesses, ready = pending.result()
+            cert, check, t_cert, t_check, ready = pending.result()
             pending = None
         if not check.ok:
             first = check.failures[0]
@@ -420,9 +417,7 @@ def _plan(
         record = read_certificate(cert)
         if warm and (settings is None or settings.steps is None):
             hint = int(cert["reach_construction"]["steps"])
-            settings = dataclasses.replace(
-                settings or BoundSettings(), steps_hint=hint, rates_hint=guesses
-            )
+            settings = dataclasses.replace(settings or BoundSettings(), steps_hint=hint)
         path = None
         if out_dir is not None:
             folder = out_dir / f"horizon-{k:03d}"

@@ -170,13 +170,25 @@ def test_a_moved_network_that_is_not_congruent_is_searched(
 def test_a_warm_start_repeats_a_rigidly_moved_construction(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """With the previous count and the guesses it started from, no search runs again."""
+    """With the previous count, a rigidly moved network needs no search at all."""
     memory = SearchMemory()
     first = certify_network(_chain(SINE), SETTINGS, memory=memory)
     reach = first.bounds.reach
     searched = _count_searches(monkeypatch)
-    warm = BoundSettings(tol=0.05, max_boxes=4000, steps_hint=reach.steps, rates_hint=reach.guesses)
+    warm = BoundSettings(tol=0.05, max_boxes=4000, steps_hint=reach.steps)
     second = certify_network(_chain(SINE, shift=("-1.5", "2")), warm, memory=memory)
     assert searched[0] == 0
     assert "kept" in second.bounds.reach.choice
     assert check_certificate(second.certificate).ok
+
+
+def test_a_warm_start_builds_the_sets_the_choice_builds() -> None:
+    """With the count the choice chose, the hinted construction is the chosen one."""
+    net = _chain(SINE)
+    alone = BoundSettings(tol=0.05, max_boxes=4000, congruent=False)
+    chosen = certify_network(net, alone).bounds.reach
+    warm = BoundSettings(tol=0.05, max_boxes=4000, congruent=False, steps_hint=chosen.steps)
+    kept = certify_network(net, warm).bounds.reach
+    assert "kept" in kept.choice
+    assert kept.radii == chosen.radii
+    assert kept.rates == chosen.rates
