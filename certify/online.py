@@ -75,6 +75,8 @@ class Horizon:
     handover_ratio: float | None = None
     #: Seconds per stage of the horizon's certification (reach, bounds, design, ...).
     stages: dict[str, float] = dataclasses.field(default_factory=dict)
+    #: CPU seconds of the certification (of the whole process while it ran).
+    cpu_seconds: float = 0.0
 
     def to_json(self) -> dict[str, Any]:
         """The summary entry of this horizon."""
@@ -294,6 +296,7 @@ def _run(
             start_radius=max(float(a.x0_radius) for a in current.agents),
             handover_ratio=None if nxt is None else _handover_ratio(nxt, states),
             stages=dict(run.seconds),
+            cpu_seconds=sum(run.cpu_seconds.values()),
         )
         began = time.perf_counter()
         done.append(horizon)

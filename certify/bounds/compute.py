@@ -372,7 +372,7 @@ def _bound_all(
         return tuple(b.radius for b in _blocks(group, index, balls, own))
 
     tasks: list[_SearchTask] = []
-    # Per agent following a search: (group, the key of the search, its offset).
+    # Per agent following a search: (the key of the search, the agent's offset).
     following: dict[int, tuple[Any, tuple[Fraction, ...]]] = {}
     keys: dict[int, Any] = {}
     found: dict[Any, Shared] = {}
