@@ -39,6 +39,7 @@ from certify.bounds.sharing import SearchMemory
 from certify.certificate.record import read_certificate
 from certify.cluster import Executor
 from certify.design.conditions import exact_margin
+from certify.errors import NotCertifiableError
 from certify.files import write_text_atomic
 from certify.format import certificate_json
 from certify.numbers import sqrt_above
@@ -262,7 +263,19 @@ def _run(
     pending: Future[tuple[Certification, float, float]] | None = None
     began = time.perf_counter()
     for k in range(1, horizons + 1):
-        run, seconds, ready = certify(current, k) if pending is None else pending.result()
+        if pending is None:
+            run, seconds, ready = certify(current, k)
+        else:
+            try:
+                run, seconds, ready = pending.result()
+            except NotCertifiableError as exc:
+                reach = max(float(a.x0_radius) for a in current.agents)
+                raise NotCertifiableError(
+                    f"Horizon {k}, certified while horizon {k - 1} ran, from initial balls of "
+                    f"radius up to {reach:.4g} (how far an agent can move in one horizon): "
+                    f"{str(exc).rstrip('.')}. Without pipelining every horizon starts from "
+                    "the state reached, with a much smaller initial ball."
+                ) from None
         pending = None
         folder = out_dir / f"horizon-{k:03d}"
         folder.mkdir(exist_ok=True)
