@@ -156,7 +156,7 @@ class LocalProblem:
             for k in range(self.degree)
         }
         exprs = [*self.f, *(condition.expr for condition in self.domain)]
-        return all(own not in sympy.sympify(e).xreplace(mapping).free_symbols for e in exprs)
+        return all(own not in e.xreplace(mapping).free_symbols for e in exprs)
 
     def flow_program(self) -> IntervalProgram:
         """The interval program of f itself (n outputs), compiled once."""
