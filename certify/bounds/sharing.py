@@ -40,10 +40,11 @@ __all__ = ["SearchMemory", "neighbourhood_shapes"]
 class Shape:
     """The exact data of one agent's neighbourhood that its bounds depend on, besides radii.
 
-    ``relative`` holds, per block (the agent, then its neighbours) and coordinate, the
-    centre minus the agent's own centre where the group's f is shift-invariant in that
-    coordinate and the absolute centre elsewhere; ``offset`` is the agent's own centre in
-    the invariant coordinates (0 elsewhere), by which a shared witness is translated.
+    ``key`` holds, per block (the agent, then its neighbours) and coordinate, the centre
+    minus the agent's own centre where the group's f is shift-invariant in that coordinate
+    and the absolute centre elsewhere, then the agent's parameter ranges; ``offset`` is the
+    agent's own centre in the invariant coordinates (0 elsewhere), by which a shared witness
+    is translated.
     """
 
     key: Hashable
@@ -120,9 +121,6 @@ class SearchMemory:
     def put(self, key: Hashable, shared: Shared) -> None:
         """Store an outcome of the current run."""
         self._current[key] = shared
-
-    def __len__(self) -> int:
-        return len(self._current) + len(self._previous)
 
 
 def shift_of(target: Sequence[Fraction], source: Sequence[Fraction]) -> tuple[float, ...]:
