@@ -34,6 +34,13 @@ from dynamics.symbols import symbol_name
 #: Most agents searched in one vectorised branch and bound.
 AGENT_BATCH = 1024
 
+#: A reach step's rate is stated this factor above the bound its search found, so that the
+#: checker's confirmation proves it as claimed: its enclosures of the cover's boxes differ
+#: from the search's by roundings (by an ulp or so, and differently for a translated
+#: neighbourhood), which would otherwise raise the rate by an ulp here and there, make
+#: congruent agents' rates differ and their later searches no longer shared.
+RATE_SLACK = 1 + Fraction(1, 2**40)
+
 __all__ = [
     "AgentBounds",
     "Bound",
@@ -611,7 +618,7 @@ def compute_bounds(
         agents: list[int], proofs: list[Any], rates: list[Fraction]
     ) -> list[tuple[float, Any]]:
         claims = [
-            CoverClaim(i, "M", p.radii, p.tree, float(binary64_above(r)))
+            CoverClaim(i, "M", p.radii, p.tree, float(binary64_above(r * RATE_SLACK)))
             for i, p, r in zip(agents, proofs, rates, strict=True)
         ]
         batches = [claims[k : k + AGENT_BATCH] for k in range(0, len(claims), AGENT_BATCH)]
@@ -643,6 +650,7 @@ def compute_bounds(
             ),
             until=until,
             hint=settings.steps_hint,
+            settled=_SettledM(network, groups, settings.tol, final.max_boxes),
         )
     except NotCertifiableError as exc:
         if "no reach-set enclosure" in str(exc) and settings.max_boxes < 1000:
@@ -720,6 +728,41 @@ def _m_bounds(
                 p.radii,
             )
     return [b for b in out if b is not None]
+
+
+@dataclass(frozen=True)
+class _SettledM:
+    """Whether the last reach step's bounds are M's bounds within tol as they stand (see
+    :class:`certify.bounds.reach.Settled`): each upper end against the value attained at
+    its witness moved into the sets the step builds, as :func:`_m_bounds` states M."""
+
+    network: Network
+    groups: list[LocalProblem]
+    tol: float
+    max_boxes: int
+
+    #: A bound counts as within tol only this far inside it: the checker's lower end at
+    #: the moved witness may differ from this enclosure's by roundings.
+    MARGIN = 1e-6
+
+    def reached(self, proof: Any) -> bool:
+        return isinstance(proof, Bound) and proof.boxes < self.max_boxes
+
+    def __call__(self, final_radii: list[Fraction], proofs: list[Any]) -> bool:
+        balls = [Ball(a.x0, r) for a, r in zip(self.network.agents, final_radii, strict=True)]
+        limit = (1 + self.tol) * (1 - self.MARGIN)
+        for group in self.groups:
+            rows = [i for i in group.agents if self.reached(proofs[i]) and proofs[i].witness]
+            if group.is_trivial(Quantity.M) or not rows:
+                continue
+            domain = _domain(self.network, group, balls, None, rows)
+            points = np.array([proofs[i].witness for i in rows], dtype=float)
+            values, _ = attained(group, Quantity.M, domain, points)
+            lower = _sqrt_down(np.maximum(values, 0.0))
+            for i, low in zip(rows, lower, strict=True):
+                if not proofs[i].upper <= float(low) * limit:
+                    return False
+        return True
 
 
 def _check_finite(network: Network, label: str, bounds: list[Bound]) -> None:

@@ -17,7 +17,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -32,6 +32,7 @@ __all__ = [
     "MAX_STEPS",
     "STEP_GAIN",
     "ReachSets",
+    "Settled",
     "StepChoice",
     "choose_steps",
     "construct_reach_sets",
@@ -49,6 +50,20 @@ RadiusBound = Callable[[list[Fraction]], tuple[np.ndarray, list[str | None], lis
 #: confirm(agents, proofs, rates) -> per agent the rate the proof is confirmed to prove (at
 #: least the given one; inf if none) and the proof object to state with it.
 RadiusConfirm = Callable[[list[int], list[Any], list[Fraction]], list[tuple[float, Any]]]
+
+
+class Settled(Protocol):
+    """Whether the last step's proofs can be stated as they are (its polish rounds stop)."""
+
+    def __call__(self, final_radii: list[Fraction], proofs: list[Any]) -> bool:
+        """Whether every bound these proofs state, with the sets of ``final_radii`` they
+        build, is within tol against a lower end attained inside those sets (or could not
+        be searched to tol: its budget ran out)."""
+        ...
+
+    def reached(self, proof: Any) -> bool:
+        """Whether the search behind ``proof`` stopped at its tolerance (not its budget)."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -360,6 +375,7 @@ def _step(
     polish: RadiusBound | None = None,
     settle: float = 0.0,
     quick: bool = False,
+    settled: Settled | None = None,
 ) -> tuple[list[Fraction], list[Fraction], list[Any]]:
     """:func:`_step_once`, then, with ``polish`` (a tight bound), rounds that bring the proof
     balls onto the step's own sets.
@@ -367,10 +383,11 @@ def _step(
     Each round bounds |f| with ``polish`` over the balls the current rates R end with; the
     round is kept when every new rate is at most R, which makes it a post-fixed point proven
     over balls just containing the sets. Rounds stop when no rate falls by more than the
-    fraction ``settle`` (at most :data:`POLISH_ROUNDS`). Only the round that is stated is
-    confirmed.
-    The step whose rate is M(i) needs this: M's lower end is attained inside the final sets,
-    and a cover over wider balls leaves its gap above tol.
+    fraction ``settle`` (at most :data:`POLISH_ROUNDS`), or, with ``settled``, as soon as
+    the round's proofs would be stated within tol against the sets it builds. Only the
+    round that is stated is confirmed. The step whose rate is M(i) needs this: M's lower
+    end is attained inside the final sets, and a cover over wider balls leaves its gap
+    above tol.
     """
     if polish is None:
         return _step_once(
@@ -390,6 +407,7 @@ def _step(
         radii, v, h, bound, network, refine, 1.0, None, estimate, guess
     )
     rounds = [(rates, proof_radii, proofs)]
+    done = settled is not None and settled(ends(rates), proofs)
 
     def below(values: Any, found: list[Any]) -> list[tuple[Fraction, Any] | None]:
         out: list[tuple[Fraction, Any] | None] = []
@@ -398,7 +416,7 @@ def _step(
             out.append((b, p) if b is not None and b <= r else None)
         return out
 
-    for _ in range(POLISH_ROUNDS):
+    for _ in range(0 if done else POLISH_ROUNDS):
         values, _, found = polish(ends(rates))
         picked = below(values, list(found))
         if any(x is None for x in picked) and refine is not None:
@@ -411,10 +429,19 @@ def _step(
             break
         new = [x[0] for x in picked if x is not None]
         found = [x[1] for x in picked if x is not None]
-        fell = max((float(1 - b / r) for b, r in zip(new, rates, strict=True) if r), default=0)
+        # Only the rates whose search reached its tolerance tell whether the balls still
+        # move: one stopped by its box budget moves by the search's noise, round after round.
+        fell = max(
+            (
+                float(1 - b / r)
+                for b, r, p in zip(new, rates, found, strict=True)
+                if r and (settled is None or settled.reached(p))
+            ),
+            default=0,
+        )
         rounds.append((new, ends(rates), list(found)))
         rates = new
-        if fell <= settle:
+        if fell <= settle or (settled is not None and settled(ends(rates), found)):
             break
     for rates, proof_radii, proofs in reversed(rounds):
         confirmed = stated(list(range(len(rates))), list(proofs), list(rates))
@@ -694,6 +721,7 @@ def construct_reach_sets(
     settle: float = 0.0,
     until: float | None = None,
     hint: int | None = None,
+    settled: Settled | None = None,
 ) -> ReachSets:
     """Growth-ball reach sets with verified post-fixed points over ``steps`` steps of [0, T].
 
@@ -721,6 +749,10 @@ def construct_reach_sets(
     polish, settle
         A tight bound whose rounds bring the last step's proof balls onto the final sets
         (see :func:`_step`), and the relative fall of the rates below which they stop.
+    settled
+        Stops the polish rounds as soon as the last step's bounds are within tol against
+        its own sets (see :class:`Settled`); the fall measured for ``settle`` is then only
+        that of the rates whose search reached its tolerance.
     until
         A deadline (``time.time()``): the choice of steps tries no finer count after it.
     hint
@@ -745,7 +777,19 @@ def construct_reach_sets(
             guess = list(guesses[k]) if guesses else None
             last = polish if k == s - 1 else None
             return _step(
-                r, v, h, bound, network, refine, close, confirm, estimate, guess, last, settle
+                r,
+                v,
+                h,
+                bound,
+                network,
+                refine,
+                close,
+                confirm,
+                estimate,
+                guess,
+                last,
+                settle,
+                settled=settled,
             )
 
         radii, rates, proof_radii, proofs = _grow(network, s, tight)

@@ -125,3 +125,91 @@ def test_every_step_rate_is_close_to_the_bound_over_its_own_set(rate: int) -> No
         exact = rate * (1 + radii[k + 1])
         assert m >= exact
         assert m <= Fraction(103, 100) * exact
+
+
+class _Proof:
+    """A stand-in for a search's result: its bound and whether the search hit its budget."""
+
+    def __init__(self, upper: float, budget: bool = False) -> None:
+        self.upper, self.budget = upper, budget
+
+
+class _SettledAfter:
+    """Settled once ``calls`` rounds have been asked about; budget-bound proofs never count."""
+
+    def __init__(self, calls: int) -> None:
+        self.asked, self.calls = 0, calls
+
+    def __call__(self, final_radii: list[Fraction], proofs: list[object]) -> bool:
+        self.asked += 1
+        return self.asked > self.calls
+
+    def reached(self, proof: object) -> bool:
+        return not getattr(proof, "budget", False)
+
+
+def _polish_rounds(settled: _SettledAfter | None, noisy: bool) -> int:
+    """How many polish rounds the last step of x' = x (with a second agent whose bound
+    falls by 1% every round, as a budget-bound search's noise does) runs."""
+    from certify.bounds.reach import _step
+
+    spec = {
+        "name": "two",
+        "state": ["x"],
+        "horizon": {"T": 0.8, "tau": 0.2},
+        "agents": [
+            {"name": "a", "x0": [1], "v_max": 1, "neighbors": [], "f": ["x"]},
+            {"name": "b", "x0": [5], "v_max": 1, "neighbors": [], "f": ["x"]},
+        ],
+    }
+    network = dynamics.network_from_mapping(spec, "two")
+    calls = [0]
+    noise = [1.0]
+
+    def loose(
+        radii: list[Fraction], above: float = 1.03
+    ) -> tuple[object, list[str | None], list[object]]:
+        # sup |x| over B(x0; r), rounded up as a search to some tolerance would.
+        values = [
+            (float(a.x0[0]) + float(r)) * above for a, r in zip(network.agents, radii, strict=True)
+        ]
+        return values, [None, None], [_Proof(v) for v in values]
+
+    def polish(radii: list[Fraction]) -> tuple[object, list[str | None], list[object]]:
+        calls[0] += 1
+        values, faults, _ = loose(radii, 1.001)
+        if noisy:
+            noise[0] *= 0.99
+            values = [values[0], values[1] * noise[0]]
+        return values, faults, [_Proof(values[0]), _Proof(values[1], budget=noisy)]
+
+    v = [Fraction(1), Fraction(1)]
+    radii = [Fraction(1, 10), Fraction(1, 10)]
+    rates, _, _ = _step(
+        radii,
+        v,
+        Fraction(1, 10),
+        loose,
+        network,
+        refine=loose,
+        polish=polish,
+        settle=0.001,
+        settled=settled,
+    )
+    assert all(rate > 0 for rate in rates)
+    return calls[0]
+
+
+def test_polish_rounds_stop_once_the_bounds_are_within_tol() -> None:
+    assert _polish_rounds(_SettledAfter(0), noisy=False) == 0  # within tol as refined
+    assert _polish_rounds(_SettledAfter(1), noisy=False) == 1
+    assert _polish_rounds(None, noisy=False) > 1  # without the test: until the rates settle
+
+
+def test_a_budget_bound_search_does_not_keep_the_polish_rounds_going() -> None:
+    # Agent b's bound falls 1% a round (noise of a search cut by its budget): it alone does
+    # not make the rounds go on; without knowing which searches reached tol, it does.
+    assert _polish_rounds(_SettledAfter(99), noisy=True) <= 3
+    from certify.bounds.reach import POLISH_ROUNDS
+
+    assert _polish_rounds(None, noisy=True) == POLISH_ROUNDS
