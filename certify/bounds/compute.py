@@ -34,12 +34,12 @@ from dynamics.symbols import symbol_name
 #: Most agents searched in one vectorised branch and bound.
 AGENT_BATCH = 1024
 
-#: A reach step's rate is stated this factor above the bound its search found, so that the
-#: checker's confirmation proves it as claimed: its enclosures of the cover's boxes differ
-#: from the search's by roundings (by an ulp or so, and differently for a translated
-#: neighbourhood), which would otherwise raise the rate by an ulp here and there, make
-#: congruent agents' rates differ and their later searches no longer shared.
-RATE_SLACK = 1 + Fraction(1, 2**40)
+#: A reach step's rate is taken this factor above the bound its search found (rounded up),
+#: so that the checker's confirmation proves it as claimed: its enclosures of the cover's
+#: boxes differ from the search's by roundings (by an ulp or so, and differently for a
+#: translated neighbourhood), which would otherwise raise the rate by an ulp here and there,
+#: make congruent agents' rates differ and their later searches no longer shared.
+RATE_SLACK = 1 + 2.0**-40
 
 __all__ = [
     "AgentBounds",
@@ -612,13 +612,14 @@ def compute_bounds(
                 tick(label) if label else None,
             )
         )
-        return np.array([b.upper for b in bounds]), [b.fault for b in bounds], list(bounds)
+        rates = np.nextafter(np.array([b.upper for b in bounds]) * RATE_SLACK, np.inf)
+        return rates, [b.fault for b in bounds], list(bounds)
 
     def confirm_rates(
         agents: list[int], proofs: list[Any], rates: list[Fraction]
     ) -> list[tuple[float, Any]]:
         claims = [
-            CoverClaim(i, "M", p.radii, p.tree, float(binary64_above(r * RATE_SLACK)))
+            CoverClaim(i, "M", p.radii, p.tree, float(binary64_above(r)))
             for i, p, r in zip(agents, proofs, rates, strict=True)
         ]
         batches = [claims[k : k + AGENT_BATCH] for k in range(0, len(claims), AGENT_BATCH)]
