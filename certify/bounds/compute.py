@@ -41,6 +41,12 @@ AGENT_BATCH = 1024
 #: make congruent agents' rates differ and their later searches no longer shared.
 RATE_SLACK = 1 + 2.0**-40
 
+#: The last reach step's search runs to this fraction of tol: M's stated gap adds to the
+#: search's the change of |f_i| between the balls a round is proven over and the sets it
+#: builds (about 0.05-0.1 tol), so at 0.7 tol one round usually states M within tol and
+#: within 0.8 tol at the median; at 0.8 tol more networks needed a second, costlier round.
+POLISH_TOL = 0.7
+
 __all__ = [
     "AgentBounds",
     "Bound",
@@ -572,9 +578,11 @@ def compute_bounds(
     step = SearchSettings(tol=2 * settings.tol, max_boxes=settings.max_boxes, deadline=until)
     fine = SearchSettings(tol=settings.tol, max_boxes=settings.max_boxes, deadline=until)
     # M(i) is the largest step rate, proven over balls containing the final sets, and its
-    # lower end is attained inside them: the last step is searched a little tighter, over
-    # balls brought onto the final sets, so that M's stated gap stays within tol.
-    final = SearchSettings(tol=0.8 * settings.tol, max_boxes=settings.max_boxes, deadline=until)
+    # lower end is attained inside them: the last step is searched tighter, over balls
+    # brought onto the final sets, so that M's stated gap stays within tol.
+    final = SearchSettings(
+        tol=POLISH_TOL * settings.tol, max_boxes=settings.max_boxes, deadline=until
+    )
     centers = [a.x0 for a in network.agents]
     total = len(network)
     confirm = CheckerConfirmation(network)
