@@ -20,7 +20,7 @@ import numpy as np
 
 from certify.bounds.confirmation import CheckerConfirmation, ConfirmedCover, CoverClaim
 from certify.bounds.domain_failure import is_domain_fault, undefined_message
-from certify.bounds.reach import ReachSets, construct_reach_sets
+from certify.bounds.reach import ReachSets, SubsetBound, construct_reach_sets
 from certify.bounds.search import BallDomain, SearchSettings, attained, maximise
 from certify.bounds.sharing import SearchMemory, Shape, Shared, neighbourhood_shapes, shift_of
 from certify.cluster import Executor, InProcess, SharedNetwork
@@ -366,8 +366,10 @@ def _bound_all(
     settings: SearchSettings,
     progress: Callable[[int], None] | None = None,
     confirm: bool = False,
+    only: set[int] | None = None,
 ) -> list[Bound | None]:
-    """Every agent's bound of ``quantity``; with ``confirm``, as the checker confirms it.
+    """Every agent's bound of ``quantity`` (with ``only``, those agents' alone; the others
+    are None); with ``confirm``, as the checker confirms it.
 
     Large groups are searched in batches of AGENT_BATCH agents (one vectorised search per
     batch keeps the open boxes of a round, which every round copies, proportional to the
@@ -390,7 +392,9 @@ def _bound_all(
     keys: dict[int, Any] = {}
     found: dict[Any, Shared] = {}
     for g, group in enumerate(context.groups):
-        members = group.agents
+        members = [i for i in group.agents if only is None or i in only]
+        if not members:
+            continue
         if group.is_trivial(quantity):
             for index in members:
                 out[index] = Bound(0.0, 0.0, (), 0, "", None, radii_of(group, index))
@@ -606,22 +610,26 @@ def compute_bounds(
         return step
 
     def m_over(
-        radii: list[Fraction], search: SearchSettings, label: str | None = None
+        radii: list[Fraction],
+        search: SearchSettings,
+        label: str | None = None,
+        agents: list[int] | None = None,
     ) -> tuple[np.ndarray, list[str | None], list[Any]]:
         balls = [Ball(c, r) for c, r in zip(centers, radii, strict=True)]
-        bounds = _every(
-            _bound_all(
-                context,
-                executor,
-                Quantity.M,
-                balls,
-                None,
-                search,
-                tick(label) if label else None,
-            )
+        found = _bound_all(
+            context,
+            executor,
+            Quantity.M,
+            balls,
+            None,
+            search,
+            tick(label) if label else None,
+            only=None if agents is None else set(agents),
         )
-        rates = np.nextafter(np.array([b.upper for b in bounds]) * RATE_SLACK, np.inf)
-        return rates, [b.fault for b in bounds], list(bounds)
+        bounds = _every(found) if agents is None else found
+        upper = np.array([math.inf if b is None else b.upper for b in bounds])
+        rates = np.nextafter(upper * RATE_SLACK, np.inf)
+        return rates, [None if b is None else b.fault for b in bounds], list(bounds)
 
     def confirm_rates(
         agents: list[int], proofs: list[Any], rates: list[Fraction]
@@ -649,7 +657,9 @@ def compute_bounds(
             network,
             lambda radii: m_over(radii, coarse),
             settings.steps,
-            refine=lambda radii: m_over(radii, step, "M (reach steps)"),
+            refine=SubsetBound(
+                lambda radii, agents: m_over(radii, step, "M (reach steps)", agents)
+            ),
             close=0.05,
             polish=lambda radii: m_over(radii, final, "M (last step, polished)"),
             settle=settings.tol / 10,

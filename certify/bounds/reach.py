@@ -34,6 +34,7 @@ __all__ = [
     "ReachSets",
     "Settled",
     "StepChoice",
+    "SubsetBound",
     "choose_steps",
     "construct_reach_sets",
 ]
@@ -50,6 +51,24 @@ RadiusBound = Callable[[list[Fraction]], tuple[np.ndarray, list[str | None], lis
 #: confirm(agents, proofs, rates) -> per agent the rate the proof is confirmed to prove (at
 #: least the given one; inf if none) and the proof object to state with it.
 RadiusConfirm = Callable[[list[int], list[Any], list[Fraction]], list[tuple[float, Any]]]
+
+
+class SubsetBound:
+    """A :data:`RadiusBound` that can also search only some agents: ``bound(radii,
+    agents)`` gives the others infinite values and no proof."""
+
+    def __init__(
+        self,
+        search: Callable[
+            [list[Fraction], list[int] | None], tuple[np.ndarray, list[str | None], list[Any]]
+        ],
+    ) -> None:
+        self.search = search
+
+    def __call__(
+        self, radii: list[Fraction], agents: list[int] | None = None
+    ) -> tuple[np.ndarray, list[str | None], list[Any]]:
+        return self.search(radii, agents)
 
 
 class Settled(Protocol):
@@ -416,15 +435,21 @@ def _step(
             out.append((b, p) if b is not None and b <= r else None)
         return out
 
+    # Agents whose tight search could not bound them below their rate in some round (its
+    # budget ran out first): their bound is the steps' own looser one, which no round
+    # brings within tol, so they take no part in deciding whether the rounds go on.
+    stuck: set[int] = set()
     for _ in range(0 if done else POLISH_ROUNDS):
         values, _, found = polish(ends(rates))
         picked = below(values, list(found))
-        if any(x is None for x in picked) and refine is not None:
+        missing = [i for i, x in enumerate(picked) if x is None]
+        if missing and refine is not None:
             # An agent whose tight search ran out of boxes over these balls may still be
             # bounded below its rate by the steps' own (looser) search over them.
-            values, _, found = refine(ends(rates))
+            values, _, found = _only(refine, ends(rates), missing)
             again = below(values, list(found))
             picked = [x if x is not None else y for x, y in zip(picked, again, strict=True)]
+            stuck.update(missing)
         if any(x is None for x in picked):
             break
         new = [x[0] for x in picked if x is not None]
@@ -434,15 +459,19 @@ def _step(
         fell = max(
             (
                 float(1 - b / r)
-                for b, r, p in zip(new, rates, found, strict=True)
-                if r and (settled is None or settled.reached(p))
+                for i, (b, r, p) in enumerate(zip(new, rates, found, strict=True))
+                if r and i not in stuck and (settled is None or settled.reached(p))
             ),
             default=0,
         )
         rounds.append((new, ends(rates), list(found)))
         rates = new
-        if fell <= settle or (settled is not None and settled(ends(rates), found)):
+        if fell <= settle:
             break
+        if settled is not None:
+            counted = [None if i in stuck else p for i, p in enumerate(found)]
+            if settled(ends(rates), counted):
+                break
     for rates, proof_radii, proofs in reversed(rounds):
         confirmed = stated(list(range(len(rates))), list(proofs), list(rates))
         held = [Fraction(c) if math.isfinite(c) else None for c, _ in confirmed]
@@ -452,6 +481,16 @@ def _step(
                 return final, proof_radii, [p for _, p in confirmed]
     # No round confirms as it stands: the step as it is built without polishing.
     return _step_once(radii, v, h, bound, network, refine, close, confirm, estimate, guess)
+
+
+def _only(
+    bound: RadiusBound, radii: list[Fraction], agents: list[int]
+) -> tuple[np.ndarray, list[str | None], list[Any]]:
+    """``bound`` over ``radii`` for ``agents`` only where it can search a subset (a
+    :class:`SubsetBound`), else for every agent; the others' values are infinite."""
+    if isinstance(bound, SubsetBound):
+        return bound(radii, agents)
+    return bound(radii)
 
 
 def _confirm_coarse(

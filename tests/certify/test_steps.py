@@ -213,3 +213,63 @@ def test_a_budget_bound_search_does_not_keep_the_polish_rounds_going() -> None:
     from certify.bounds.reach import POLISH_ROUNDS
 
     assert _polish_rounds(None, noisy=True) == POLISH_ROUNDS
+
+
+def test_an_agent_the_tight_search_cannot_bound_is_refined_alone_and_does_not_hold_the_rounds() -> (
+    None
+):
+    """Agent b's tight search never gets below its rate (its budget runs out first): the
+    steps' own search is run again for b alone, and b takes no part in the stop test."""
+    from certify.bounds.reach import SubsetBound, _step
+
+    spec = {
+        "name": "two",
+        "state": ["x"],
+        "horizon": {"T": 0.8, "tau": 0.2},
+        "agents": [
+            {"name": "a", "x0": [1], "v_max": 1, "neighbors": [], "f": ["x"]},
+            {"name": "b", "x0": [5], "v_max": 1, "neighbors": [], "f": ["x"]},
+        ],
+    }
+    network = dynamics.network_from_mapping(spec, "two")
+    asked: list[list[int] | None] = []
+    polished = [0]
+
+    def loose(
+        radii: list[Fraction], agents: list[int] | None = None
+    ) -> tuple[object, list[str | None], list[object]]:
+        asked.append(agents)
+        values = [
+            (float(a.x0[0]) + float(r)) * 1.03 if agents is None or i in agents else float("inf")
+            for i, (a, r) in enumerate(zip(network.agents, radii, strict=True))
+        ]
+        return values, [None, None], [_Proof(v) for v in values]
+
+    def polish(radii: list[Fraction]) -> tuple[object, list[str | None], list[object]]:
+        polished[0] += 1
+        values = [(float(a.x0[0]) + float(r)) for a, r in zip(network.agents, radii, strict=True)]
+        values[1] *= 2.0  # far above b's rate: b's tight search does not hold
+        return values, [None, None], [_Proof(v) for v in values]
+
+    class BExcluded:
+        def __call__(self, final_radii: list[Fraction], proofs: list[object]) -> bool:
+            return proofs[1] is None
+
+        def reached(self, proof: object) -> bool:
+            return True
+
+    refine = SubsetBound(loose)
+    rates, _, _ = _step(
+        [Fraction(1, 10), Fraction(1, 10)],
+        [Fraction(1), Fraction(1)],
+        Fraction(1, 10),
+        loose,
+        network,
+        refine=refine,
+        polish=polish,
+        settle=0.0,
+        settled=BExcluded(),
+    )
+    assert polished[0] == 1
+    assert [1] in asked  # the fallback searched b alone
+    assert rates[1] > rates[0]
