@@ -148,11 +148,8 @@ class _SettledAfter:
         return not getattr(proof, "budget", False)
 
 
-def _polish_rounds(settled: _SettledAfter | None, noisy: bool) -> int:
-    """How many polish rounds the last step of x' = x (with a second agent whose bound
-    falls by 1% every round, as a budget-bound search's noise does) runs."""
-    from certify.bounds.reach import _step
-
+def _two_growing() -> dynamics.Network:
+    """Two agents driving themselves away (x' = x), from x0 = 1 and x0 = 5."""
     spec = {
         "name": "two",
         "state": ["x"],
@@ -162,7 +159,15 @@ def _polish_rounds(settled: _SettledAfter | None, noisy: bool) -> int:
             {"name": "b", "x0": [5], "v_max": 1, "neighbors": [], "f": ["x"]},
         ],
     }
-    network = dynamics.network_from_mapping(spec, "two")
+    return dynamics.network_from_mapping(spec, "two")
+
+
+def _polish_rounds(settled: _SettledAfter | None, noisy: bool) -> int:
+    """How many polish rounds the last step of x' = x (with a second agent whose bound
+    falls by 1% every round, as a budget-bound search's noise does) runs."""
+    from certify.bounds.reach import _step
+
+    network = _two_growing()
     calls = [0]
     noise = [1.0]
 
@@ -222,16 +227,7 @@ def test_an_agent_the_tight_search_cannot_bound_is_refined_alone_and_does_not_ho
     steps' own search is run again for b alone, and b takes no part in the stop test."""
     from certify.bounds.reach import SubsetBound, _step
 
-    spec = {
-        "name": "two",
-        "state": ["x"],
-        "horizon": {"T": 0.8, "tau": 0.2},
-        "agents": [
-            {"name": "a", "x0": [1], "v_max": 1, "neighbors": [], "f": ["x"]},
-            {"name": "b", "x0": [5], "v_max": 1, "neighbors": [], "f": ["x"]},
-        ],
-    }
-    network = dynamics.network_from_mapping(spec, "two")
+    network = _two_growing()
     asked: list[list[int] | None] = []
     polished = [0]
 
