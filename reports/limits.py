@@ -95,10 +95,16 @@ def design_limits(view: CertificateRecord) -> DesignLimits | None:
         f"a smaller λ({a.name}) (now {float(a.lam):g}): a wider time-step interval, at the cost "
         "of reaching fewer cells per step",
     ]
-    worst_gap = max(a.M.gap, a.L1.gap, a.L2.gap)
-    if worst_gap > view.tol or worst_gap > 0.01:
+    worst = max((a.M, a.L1, a.L2), key=lambda b: b.gap)
+    if worst.stopped == "budget":
+        # More boxes, not a smaller tol: this search stopped at its budget above tol.
         options.append(
-            f"a tighter --tol (its largest gap is {100 * worst_gap:.2g}%): tighter M, L₁, L₂"
+            f"a larger --max-boxes (a bound of this agent stopped at its budget of boxes at "
+            f"gap {100 * worst.gap:.3g}%): tighter M, L₁, L₂"
+        )
+    elif worst.gap > view.tol or worst.gap > 0.01:
+        options.append(
+            f"a tighter --tol (its largest gap is {100 * worst.gap:.2g}%): tighter M, L₁, L₂"
         )
     return DesignLimits(
         a.name,

@@ -327,6 +327,24 @@ def test_the_report_and_the_run_say_what_limits_the_design(
     assert f"Agent {lim.agent} has the most cells" in md
 
 
+def test_a_bound_stopped_by_its_budget_suggests_more_boxes_not_a_tighter_tol(
+    certified: dict[str, Any],
+) -> None:
+    from reports.limits import design_limits
+
+    lim = design_limits(read_certificate(certified))
+    assert lim is not None
+    cert = copy.deepcopy(certified)
+    agent = next(a for a in cert["agents"] if a["name"] == lim.agent)
+    agent["L1"].update(gap=1.9, stopped="budget")
+    options = design_limits(read_certificate(cert)).options  # type: ignore[union-attr]
+    assert any("--max-boxes" in o and "190%" in o for o in options)
+    assert not any("--tol" in o for o in options)
+    agent["L1"].update(gap=0.05, stopped="tol")
+    options = design_limits(read_certificate(cert)).options  # type: ignore[union-attr]
+    assert any("--tol" in o for o in options)
+
+
 def test_a_rejected_report_has_no_limits_section(rejected: dict[str, Any], tmp_path: Path) -> None:
     from reports.limits import design_limits
 
