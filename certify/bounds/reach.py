@@ -76,8 +76,8 @@ class Settled(Protocol):
 
     def __call__(self, final_radii: list[Fraction], proofs: list[Any]) -> bool:
         """Whether every bound these proofs state, with the sets of ``final_radii`` they
-        build, is within tol against a lower end attained inside those sets (or could not
-        be searched to tol: its budget ran out)."""
+        build, is within tol against a lower end attained inside those sets; a proof whose
+        search ran out of boxes, and a None in place of one, take no part."""
         ...
 
     def reached(self, proof: Any) -> bool:
