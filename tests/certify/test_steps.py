@@ -10,6 +10,7 @@ import pytest
 import dynamics
 from certify.bounds.compute import BoundSettings, compute_bounds
 from certify.bounds.confirmation import ProvenCovers
+from certify.bounds.reach import POLISH_ROUNDS, SubsetBound, _step
 from certify.check import check_certificate
 from certify.cli import main
 from certify.format import certificate_json
@@ -165,8 +166,6 @@ def _two_growing() -> dynamics.Network:
 def _polish_rounds(settled: _SettledAfter | None, noisy: bool) -> int:
     """How many polish rounds the last step of x' = x (with a second agent whose bound
     falls by 1% every round, as a budget-bound search's noise does) runs."""
-    from certify.bounds.reach import _step
-
     network = _two_growing()
     calls = [0]
     noise = [1.0]
@@ -215,8 +214,6 @@ def test_a_budget_bound_search_does_not_keep_the_polish_rounds_going() -> None:
     # Agent b's bound falls 1% a round (noise of a search cut by its budget): it alone does
     # not make the rounds go on; without knowing which searches reached tol, it does.
     assert _polish_rounds(_SettledAfter(99), noisy=True) <= 3
-    from certify.bounds.reach import POLISH_ROUNDS
-
     assert _polish_rounds(None, noisy=True) == POLISH_ROUNDS
 
 
@@ -225,8 +222,6 @@ def test_an_agent_the_tight_search_cannot_bound_is_refined_alone_and_does_not_ho
 ):
     """Agent b's tight search never gets below its rate (its budget runs out first): the
     steps' own search is run again for b alone, and b takes no part in the stop test."""
-    from certify.bounds.reach import SubsetBound, _step
-
     network = _two_growing()
     asked: list[list[int] | None] = []
     polished = [0]
