@@ -23,7 +23,9 @@ Cases:
 
 Per case and mode it prints the certification seconds of every horizon (stages split for
 the later horizons: reach / bounds / design+certificate / check), the mean over the later
-horizons, its speed-up against cold and the mean log10 state count against cold; for
+horizons, its speed-up against cold, the mean log10 state count against cold and the reach
+steps of every horizon (a warm start keeps the previous horizon's count, where the choice
+run cold may take fewer steps, more states and less time); for
 plans, how many certificates were ready before their horizon began. Targets (printed with
 PASS or MISS, exit code 1 on a miss): warm + congruent at least 5x faster than cold on the
 formation and 2x on the ring, with no more states than cold; every pipelined horizon of
@@ -33,6 +35,7 @@ example:swap4 ready before it begins (with realtime).
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import tempfile
 import time
@@ -63,6 +66,8 @@ class Row:
     cpu: list[float] = field(default_factory=list)
     stages: list[dict[str, float]] = field(default_factory=list)
     states: list[float] = field(default_factory=list)
+    #: Reach steps of each horizon (the choice's, or the count a warm start kept).
+    steps: list[int] = field(default_factory=list)
     extra: str = ""
     #: Plans: seconds each later certificate was ready before its horizon (negative: late).
     ready: list[float] = field(default_factory=list)
@@ -105,6 +110,9 @@ def hetring(mode: str, horizons: int) -> Row:
         done = run_online(
             network, horizons, Path(tmp), settings=_settings(mode), warm=mode != "cold"
         )
+        for h in done:
+            certificate = json.loads(Path(h.certificate).read_text())
+            row.steps.append(int(certificate["reach_construction"]["steps"]))
     for h in done:
         row.seconds.append(h.seconds)
         row.cpu.append(h.cpu_seconds)
@@ -133,6 +141,7 @@ def rigid_formation(mode: str, horizons: int) -> Row:
         row.cpu.append(time.process_time() - c0)
         row.stages.append(stages)
         row.states.append(run.certificate["product_log10_states"])
+        row.steps.append(run.bounds.reach.steps)
         if settings.steps is None and mode != "cold":
             reach = run.bounds.reach
             settings = BoundSettings(congruent=settings.congruent, steps_hint=reach.steps)
@@ -177,6 +186,8 @@ def _print(case: str, mode: str, row: Row, cold: Row | None) -> None:
         "" if cold is None else f" ({row.mean_states - cold.mean_states:+.2f})"
     )
     extra = f"  {row.extra}" if row.extra else ""
+    if row.steps:
+        extra += "  steps " + " ".join(str(k) for k in row.steps)
     print(
         f"{case:<11} {mode:<15} {per}  later {row.later:6.2f}{speed}{split}  states {states}"
         f"{extra}",
