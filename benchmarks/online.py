@@ -25,10 +25,10 @@ Per case and mode it prints the certification seconds of every horizon (stages s
 the later horizons: reach / bounds / design+certificate / check), the mean over the later
 horizons, its speed-up against cold, the mean log10 state count against cold and the reach
 steps of every horizon (a warm start keeps the previous horizon's count, where the choice
-run cold may take fewer steps, more states and less time); for
-plans, how many certificates were ready before their horizon began. Targets (printed with
-PASS or MISS, exit code 1 on a miss): warm + congruent at least 5x faster than cold on the
-formation and 2x on the ring, with no more states than cold; every pipelined horizon of
+run cold may take fewer steps, more states and less time); for plans, how many
+certificates were ready before their horizon began. Targets (printed with PASS or MISS,
+exit code 1 on a miss): warm + congruent at least 5x faster than cold on the formation and
+2x on the ring, with no more states than cold (to 0.001 orders); every pipelined horizon of
 example:swap4 ready before it begins (with realtime).
 """
 
@@ -55,6 +55,13 @@ sys.path.insert(0, str(Path(__file__).parent))
 from networks import formation, heterogeneous_ring
 
 MODES = ("cold", "warm", "warm+congruent")
+
+#: State counts (log10) are compared to this many orders, as in ``regression.py``: the
+#: searches of a network and of its translate enclose the same suprema from different
+#: binary64 coordinates, so their bounds (and designs) agree only within the search's
+#: tolerance. The rigid formation's second horizon, searched cold, has 10^48.47988 states
+#: against its first horizon's 10^48.48029, which warm + congruent reuses exactly.
+STATES_RESOLVED = 1e-3
 PLANS = ("swap4", "maze", "lattice100")
 
 
@@ -222,12 +229,12 @@ def main() -> int:
             # CPU time: what the certification costs, apart from what the machine lends
             # to other work while it runs (wall-clock figures are printed above).
             speed = cold.later_cpu / best.later_cpu
-            fewer = best.mean_states <= cold.mean_states + 1e-9
+            fewer = best.mean_states <= cold.mean_states + STATES_RESOLVED
             ok = speed >= target and fewer
             print(
                 f"{'PASS' if ok else 'MISS'}: {case} warm+congruent x{speed:.2f} in CPU time "
                 f"against cold (target x{target:g}), "
-                f"states {best.mean_states - cold.mean_states:+.3f}"
+                f"states {best.mean_states - cold.mean_states:+.4f} orders"
             )
             if not ok:
                 misses.append(case)
