@@ -565,7 +565,8 @@ def _cmd_online(args: argparse.Namespace) -> int:
         console.print(
             f"horizon {h.index}: {h.verdict}, dt = T/{h.ell}, product states ~ "
             f"10^{h.product_log10_states:.1f}, plan stayed within {100 * h.reach_ratio:.0f}% "
-            f"of the reach radii, {h.seconds:.2f} s{_readiness(h)}  ({h.certificate})"
+            f"of the reach radii, {h.seconds:.2f} s{_readiness(h, args.realtime)}  "
+            f"({h.certificate})"
         )
 
     with _executor(args) as executor:
@@ -627,7 +628,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
                 f"horizon {h.index}: t = {h.start:g}, T/{h.ell}, {len(h.steps)} steps, "
                 f"10^{h.log10_states:.1f} states, {len(h.arrived)}/{len(task.goals)} arrived | "
                 f"certify {s['certify']:.1f} s, check {s['check']:.1f} s, "
-                f"plan {s['plan']:.1f} s, execute {s['execute']:.1f} s{_readiness(h)}"
+                f"plan {s['plan']:.1f} s, execute {s['execute']:.1f} s"
+                f"{_readiness(h, args.realtime)}"
             )
             bar.update(job, completed=h.index, description=f"horizon {h.index + 1}: certifying")
 
@@ -644,12 +646,17 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     for line in result.stuck:
         console.print(f"stuck: {line}")
     later = [h.ready_early for h in result.horizons if h.ready_early is not None]
-    if later and (args.pipeline or args.realtime):
+    if later and args.realtime:
         on_time = sum(1 for x in later if x >= 0)
         console.print(
             f"certificates ready before their horizon began: {on_time}/{len(later)} "
-            f"(earliest {max(later):+.2f} s, latest {min(later):+.2f} s"
-            f"{', wall-clock horizons' if args.realtime else ''})"
+            f"(earliest {max(later):+.2f} s, latest {min(later):+.2f} s, wall-clock horizons)"
+        )
+    elif later and args.pipeline:
+        console.print(
+            "horizons ran as fast as they were simulated; with --realtime each lasts T "
+            "seconds of wall-clock time and the summary says whether every certificate was "
+            "ready before its horizon began"
         )
     shown = ", ".join(str(p) for p in [out / "plan.json", *written] if p.suffix)
     console.print(
@@ -672,11 +679,18 @@ def online_summary(name: str, agents: int, times: Sequence[float]) -> str:
     )
 
 
-def _readiness(h: Any) -> str:
-    """', ready 1.2 s early (pipelined)' for a horizon's certificate; '' for the first."""
+def _readiness(h: Any, realtime: bool) -> str:
+    """', ready 1.2 s early (pipelined)' for a horizon's certificate; '' for the first.
+
+    Without ``realtime`` a horizon lasts only as long as its simulation, so how early a
+    certificate was says nothing about keeping up with the network: only the pipelining is
+    shown (``summary.json`` keeps the seconds).
+    """
     if h.ready_early is None:
         return ""
     how = " (pipelined)" if h.pipelined else ""
+    if not realtime:
+        return ", certified while the horizon before ran (pipelined)" if h.pipelined else ""
     if h.ready_early >= 0:
         return f", ready {h.ready_early:.2f} s early{how}"
     return f", ready {-h.ready_early:.2f} s late{how}"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from fractions import Fraction
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ import dynamics
 from certify.bounds.compute import BoundSettings
 from certify.check import check_certificate
 from certify.cli import main
+from certify.cli.commands import _readiness
 from certify.online import handed_over, run_online, travel_bounds
 from certify.pipeline import certify_network
 
@@ -56,9 +58,23 @@ def test_cli_online_pipeline(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     out = tmp_path / "online"
     args = ["online", "example:swap4", "--horizons", "2", "--pipeline", "-o", str(out)]
     assert main([*args, "--tol", "0.05"]) == 0
-    text = capsys.readouterr().out
-    assert "(pipelined)" in text
+    text = " ".join(capsys.readouterr().out.split())  # the console wraps its lines
+    # Without --realtime a horizon lasts only its simulation: no "early" or "late" is claimed.
+    assert "certified while the horizon before ran (pipelined)" in text
+    assert "s late" not in text
+    assert "s early" not in text
     summary = json.loads((out / "summary.json").read_text())
     assert summary["pipeline"] is True
     assert summary["horizons"][1]["pipelined"] is True
     assert summary["horizons"][0]["max_distance_over_next_x0_radius"] <= 1
+
+
+def test_readiness_is_told_only_for_wall_clock_horizons() -> None:
+    piped = SimpleNamespace(ready_early=-1.25, pipelined=True)
+    plain = SimpleNamespace(ready_early=0.5, pipelined=False)
+    first = SimpleNamespace(ready_early=None, pipelined=False)
+    assert _readiness(piped, True) == ", ready 1.25 s late (pipelined)"
+    assert _readiness(plain, True) == ", ready 0.50 s early"
+    assert _readiness(piped, False) == ", certified while the horizon before ran (pipelined)"
+    assert _readiness(plain, False) == ""
+    assert _readiness(first, True) == ""
