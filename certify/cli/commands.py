@@ -654,9 +654,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         )
     elif later and args.pipeline:
         console.print(
-            "horizons ran as fast as they were simulated; with --realtime each lasts T "
-            "seconds of wall-clock time and the summary says whether every certificate was "
-            "ready before its horizon began"
+            "horizons ran as fast as they were simulated; --realtime lets each last T "
+            "seconds of wall-clock time and tells whether every certificate was ready before "
+            "its horizon began"
         )
     shown = ", ".join(str(p) for p in [out / "plan.json", *written] if p.suffix)
     console.print(

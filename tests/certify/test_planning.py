@@ -276,3 +276,15 @@ def test_a_warm_horizon_keeps_the_previous_step_count_and_checks(
     assert "kept" in second["bounds_settings"]["steps_choice"]
     assert second["reach_construction"]["steps"] == first["reach_construction"]["steps"]
     assert check_certificate(second).ok
+
+
+def test_cli_plan_pipeline_without_realtime_claims_no_readiness(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "plan"
+    args = ["plan", "example:swap4", "example:swap4", "--pipeline", "-o", str(out)]
+    assert main([*args, "--tol", "0.05"]) == 0
+    text = " ".join(capsys.readouterr().out.split())  # the console wraps its lines
+    assert "certified while the horizon before ran (pipelined)" in text
+    assert "certificates ready before their horizon began" not in text
+    assert "--realtime lets each last T seconds" in text
