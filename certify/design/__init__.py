@@ -1,7 +1,8 @@
 """Stage 2: the discretization: cell diameters d_max(i), time step dt and ratios mu(j, i).
 
 - :mod:`~certify.design.conditions`: the paper's conditions, verified exactly;
-- :mod:`~certify.design.program`: the convex program (cvxpy + Clarabel) over ell = T/dt;
+- :mod:`~certify.design.cone`: the conic program at one time step (Clarabel);
+- :mod:`~certify.design.program`: the search over ell = T/dt, its rounding and verification;
 - :mod:`~certify.design.file`: a user's own design read from a file.
 """
 

@@ -18,6 +18,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
+from typing import Any
 
 import flint
 
@@ -182,26 +183,33 @@ class DesignCheck:
         return {c.name: c for c in self.conditions if c.agent == name}
 
 
-def sum_sqrt_less(x: Fraction, A: Fraction, y: Fraction, B: Fraction, C: Fraction) -> bool:
-    """Exactly decide x sqrt(A) + y sqrt(B) < C for x, y, A, B >= 0."""
+def _exact(q: Fraction) -> flint.fmpq:
+    """``q`` as python-flint's exact rational (its arithmetic is several times faster than
+    :class:`~fractions.Fraction`'s on the long binary64 denominators of a design)."""
+    return flint.fmpq(q.numerator, q.denominator)
+
+
+def sum_sqrt_less(x: Any, A: Any, y: Any, B: Any, C: Any) -> bool:
+    """Exactly decide x sqrt(A) + y sqrt(B) < C for rationals x, y, A, B >= 0
+    (:class:`~fractions.Fraction` or ``flint.fmpq``)."""
     if C <= 0:
         return False
     u, w = x * x * A, y * y * B
     rest = C * C - u - w
     if rest <= 0:
         return False
-    return 4 * u * w < rest * rest
+    return bool(4 * u * w < rest * rest)
 
 
-def sum_sqrt_at_most(x: Fraction, A: Fraction, y: Fraction, B: Fraction, C: Fraction) -> bool:
-    """Exactly decide x sqrt(A) + y sqrt(B) <= C for x, y, A, B >= 0."""
+def sum_sqrt_at_most(x: Any, A: Any, y: Any, B: Any, C: Any) -> bool:
+    """Exactly decide x sqrt(A) + y sqrt(B) <= C for rationals x, y, A, B >= 0."""
     if C < 0:
         return False
     u, w = x * x * A, y * y * B
     rest = C * C - u - w
     if rest < 0:
         return False
-    return 4 * u * w <= rest * rest
+    return bool(4 * u * w <= rest * rest)
 
 
 def verify_design(
@@ -226,43 +234,40 @@ def verify_design(
         When ``margin`` is not in [0, 1).
     """
     margin = exact_margin(margin)
-    dt = point.dt
+    dt = _exact(point.dt)
     # value <= (1 - m) limit  iff  value / (1 - m) <= limit: every condition is checked at the
     # scaled value, strictly when there is no margin.
-    keep = 1 - margin
-    decide: Callable[[Fraction, Fraction, Fraction, Fraction, Fraction], bool] = (
+    keep = _exact(1 - margin)
+    decide: Callable[[Any, Any, Any, Any, Any], bool] = (
         sum_sqrt_at_most if margin else sum_sqrt_less
     )
     checks: list[ConditionCheck] = []
     edges_ok = all(
         point.d_max[j] <= mu * point.d_max[i] for (j, i), mu in point.mu.items()
     ) and all((j, i) in point.mu for i, a in enumerate(data) for j in a.neighbors)
+    speed = [_exact(a.M + a.v_max) for a in data]
+    zero = flint.fmpq(0)
     for i, a in enumerate(data):
-        lam, v, l1, l2 = point.lam[i], a.v_max, a.L1, a.L2
-        d = point.d_max[i]
+        lam, v, l1, l2 = _exact(point.lam[i]), _exact(a.v_max), _exact(a.L1), _exact(a.L2)
+        d = _exact(point.d_max[i])
         ds, dts = d / keep, dt / keep
-        mb2 = sum(((data[j].M + data[j].v_max) ** 2 for j in a.neighbors), Fraction(0))
-        mub2 = sum((point.mu.get((j, i), Fraction(0)) ** 2 for j in a.neighbors), Fraction(0))
-        mb, mub = to_arb(mb2).sqrt(), to_arb(mub2).sqrt()
+        mb2 = sum((speed[j] ** 2 for j in a.neighbors), zero)
+        mub2 = sum((_exact(point.mu.get((j, i), Fraction(0))) ** 2 for j in a.neighbors), zero)
+        mb, mub = flint.arb(mb2).sqrt(), flint.arb(mub2).sqrt()
         # (deltat:interval): dt (L1 Mb + L2 lam v) < (1 - lam) v
-        holds = 0 < lam < 1 and decide(
-            l1 * dts, mb2, Fraction(0), Fraction(0), (1 - lam) * v - l2 * lam * v * dts
-        )
-        den = to_arb(l1) * mb + to_arb(l2 * lam * v)
-        bound = to_arb((1 - lam) * v) / den if den > 0 else flint.arb("inf")
+        limit = (1 - lam) * v - l2 * lam * v * dts
+        holds = 0 < lam < 1 and decide(l1 * dts, mb2, zero, zero, limit)
+        den = flint.arb(l1) * mb + flint.arb(l2 * lam * v)
+        bound = flint.arb((1 - lam) * v) / den if den > 0 else flint.arb("inf")
         checks.append(
-            ConditionCheck(a.name, DT_INTERVAL, holds and dt > 0, to_arb(dt), bound, margin)
+            ConditionCheck(a.name, DT_INTERVAL, holds and dt > 0, flint.arb(dt), bound, margin)
         )
         # (dmax:interval) B1: d (1 + L2 dt) + L1 dt mub d < 2 (1 - lam) v dt
-        holds = decide(
-            l1 * dt * ds,
-            mub2,
-            Fraction(0),
-            Fraction(0),
-            2 * (1 - lam) * v * dt - ds * (1 + l2 * dt),
+        holds = decide(l1 * dt * ds, mub2, zero, zero, 2 * (1 - lam) * v * dt - ds * (1 + l2 * dt))
+        b1 = flint.arb(2 * (1 - lam) * v * dt) / (
+            1 + (flint.arb(l1) * mub + flint.arb(l2)) * flint.arb(dt)
         )
-        b1 = to_arb(2 * (1 - lam) * v * dt) / (1 + (to_arb(l1) * mub + to_arb(l2)) * to_arb(dt))
-        checks.append(ConditionCheck(a.name, D_MAX_B1, holds and d > 0, to_arb(d), b1, margin))
+        checks.append(ConditionCheck(a.name, D_MAX_B1, holds and d > 0, flint.arb(d), b1, margin))
         # (dmax:interval) B2: d + L1 dt mub d + 2 L1 Mb dt^2 < 2 (1 - lam) v dt - 2 L2 lam v dt^2
         holds = decide(
             l1 * dt * ds,
@@ -271,9 +276,9 @@ def verify_design(
             mb2,
             2 * (1 - lam) * v * dt - 2 * l2 * lam * v * dt * dt - ds,
         )
-        rate = to_arb(l1) * mb + to_arb(l2 * lam * v)
-        num = to_arb(2 * (1 - lam) * v * dt) - 2 * rate * to_arb(dt * dt)
-        b2 = num / (1 + to_arb(l1 * dt) * mub)
-        checks.append(ConditionCheck(a.name, D_MAX_B2, holds and d > 0, to_arb(d), b2, margin))
-    dt_ok = dt > 0 and (tau is None or dt < tau)
+        rate = flint.arb(l1) * mb + flint.arb(l2 * lam * v)
+        num = flint.arb(2 * (1 - lam) * v * dt) - 2 * rate * flint.arb(dt * dt)
+        b2 = num / (1 + flint.arb(l1 * dt) * mub)
+        checks.append(ConditionCheck(a.name, D_MAX_B2, holds and d > 0, flint.arb(d), b2, margin))
+    dt_ok = point.dt > 0 and (tau is None or point.dt < tau)
     return DesignCheck(checks, edges_ok, dt_ok, margin)
