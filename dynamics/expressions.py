@@ -13,6 +13,7 @@ simplification (``x/x`` to ``1``) cannot drop a condition.
 from __future__ import annotations
 
 import ast
+import functools
 from collections.abc import Callable, Mapping
 from fractions import Fraction
 
@@ -317,15 +318,33 @@ def parse_expression(
     >>> parse_expression("2*sin(x)/3", {"x": x})
     2*sin(x)/3
     """
-    tree, stripped = _syntax_tree(text, field)
-    parser = _Parser(stripped, names, field, explain_unknown)
-    try:
-        expr = _stable(parser.build(tree, 0), field, parser.conditions)
-    except RecursionError:
-        raise ExpressionError(field, "the expression is too deeply nested to parse.") from None
+    key = (text, tuple(names.items())) if isinstance(text, str) else None
+    found = _PARSED.get(key) if key is not None else None
+    if found is None:
+        tree, stripped = _syntax_tree(text, field)
+        parser = _Parser(stripped, names, field, explain_unknown)
+        try:
+            expr = _stable(parser.build(tree, 0), field, parser.conditions)
+        except RecursionError:
+            raise ExpressionError(field, "the expression is too deeply nested to parse.") from None
+        found = (expr, tuple(parser.conditions))
+        if key is not None:
+            if len(_PARSED) >= _PARSED_MOST:
+                _PARSED.clear()
+            _PARSED[key] = found
     if domain is not None:
-        domain.extend(parser.conditions)
-    return expr
+        domain.extend(found[1])
+    return found[0]
+
+
+#: Successful parses by (text, names): the same spec read again (the next online horizon's,
+#: or the checker's reading of the spec a certificate embeds) is not parsed again. A parse
+#: depends on nothing else (the field and the explainer only shape error messages, and a
+#: failed parse is never kept).
+_PARSED: dict[
+    tuple[str, tuple[tuple[str, sympy.Expr], ...]], tuple[sympy.Expr, tuple[DomainCondition, ...]]
+] = {}
+_PARSED_MOST = 1 << 15
 
 
 def _syntax_tree(text: object, field: str) -> tuple[ast.Expression, str]:
@@ -432,6 +451,7 @@ class _SpecPrinter(StrPrinter):  # type: ignore[misc]
         return "(4*atan(1))"
 
 
+@functools.lru_cache(maxsize=1 << 14)
 def expression_text(expr: sympy.Expr) -> str:
     """Spell ``expr`` in the spec-file grammar; :func:`parse_expression` reads it back."""
     return str(_SpecPrinter({"order": "lex"}).doprint(expr))
