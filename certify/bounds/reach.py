@@ -22,6 +22,14 @@ from typing import Any, Protocol
 import numpy as np
 
 from certify.bounds.domain_failure import is_domain_fault, undefined_message
+from certify.bounds.steps import (
+    MAX_STEPS,
+    STEP_BUDGET,
+    StepChoice,
+    choose_count,
+    incurable,
+    plural,
+)
 from certify.errors import NotCertifiableError
 from certify.kernel.sets import Ball
 from certify.numbers import fraction_above
@@ -29,8 +37,7 @@ from dynamics import Network
 
 __all__ = [
     "EPSILON",
-    "MAX_STEPS",
-    "STEP_GAIN",
+    "POLISH_ROUNDS",
     "ReachSets",
     "Settled",
     "StepChoice",
@@ -525,36 +532,6 @@ def _confirm_coarse(
 #: loose one, from a count whose sets are much larger, up to this many).
 POLISH_ROUNDS = 8
 
-#: A doubling of the steps is taken while it shrinks some agent's reach radius by more
-#: than this factor: finer steps track the growth ODE r' = M(r) + v_max more closely, and the
-#: radii converge as the steps double; beyond this the gain no longer pays for the cost.
-STEP_GAIN = 1.05
-
-#: A doubling whose smaller balls hold fewer than 10^STEP_ORDERS_NEGLIGIBLE times fewer
-#: cells is not taken; one that gains less than 10^STEP_ORDERS is the last one taken.
-STEP_ORDERS_NEGLIGIBLE = 0.1
-STEP_ORDERS = 1.0
-
-#: The most steps the automatic choice tries.
-MAX_STEPS = 64
-
-#: Wall-clock seconds the automatic choice may spend trying step counts (the chosen count is
-#: then built with the tight bound, which is not counted here).
-STEP_BUDGET = 60.0
-
-
-@dataclass(frozen=True)
-class StepChoice:
-    """The number of steps chosen for the reach sets, and why, in one line."""
-
-    steps: int
-    reason: str
-    #: (steps, largest final radius) of every count tried that worked.
-    tried: tuple[tuple[int, float], ...] = ()
-    #: guesses[k][i]: the cheap bound's rate of agent i on step k of the chosen count, which
-    #: starts the construction's search for that step.
-    guesses: tuple[tuple[Fraction, ...], ...] = ()
-
 
 def _grow(
     network: Network,
@@ -580,15 +557,6 @@ def _grow(
             proof_radii[i].append(pr[i])
             proofs[i].append(pf[i])
     return radii, rates, proof_radii, proofs
-
-
-def _incurable(exc: NotCertifiableError) -> bool:
-    """A failure more steps cannot cure: f undefined or unbounded on the sets."""
-    return "unbounded" in str(exc) or "not defined" in str(exc)
-
-
-def _plural(s: int) -> str:
-    return f"{s} step" if s == 1 else f"{s} steps"
 
 
 def _attempt(
@@ -643,13 +611,11 @@ def choose_steps(
 ) -> StepChoice:
     """The number of steps whose reach sets are as small as doubling still makes them.
 
-    Tries 1, 2, 4, ... ``most`` steps with the cheap bound ``bound`` alone (no tight round,
-    no confirmation: only the radii are compared) and keeps doubling while some agent's final
-    radius shrinks by more than :data:`STEP_GAIN`, within ``budget`` seconds once a count
-    works (the search for a first one is not cut short). Where f is
-    undefined or unbounded on the initial balls the search stops at once (no number of steps
-    helps); a count that fails is followed by twice as many. ``announce(s)`` is called
-    before each attempt.
+    Tries 1, 2, 4, ... ``most`` steps (:func:`certify.bounds.steps.choose_count`) with the
+    cheap bound ``bound`` alone (no tight round, no confirmation: only the radii are
+    compared), each count's guesses the rates of the best count before it. Where f is
+    undefined or unbounded on the initial balls the search stops at once (no number of
+    steps helps).
 
     Raises
     ------
@@ -661,90 +627,14 @@ def choose_steps(
     initial = [EPSILON + a.x0_radius for a in network.agents]
     values, faults, _ = bound(initial)
     _require_finite(values, faults, network, initial)
-    clock = time.perf_counter()
-    best: tuple[int, list[Fraction]] | None = None
-    rates: list[list[Fraction]] | None = None  # per agent, per step, of the best count
-    tried: list[tuple[int, float]] = []
-    last: NotCertifiableError | None = None
-    gain_before: float | None = None
-    s = 1
-    reason = ""
-    while True:
-        if announce is not None:
-            announce(s)
-        started = time.perf_counter()
-        try:
-            radii, found = _attempt(network, bound, s, rates)
-        except NotCertifiableError as exc:
-            # f is defined and bounded on the initial balls (checked above), so a failure is
-            # a search for a fixed point that ran the rates up to where f is not: finer steps
-            # may cure it.
-            if best is not None:
-                reason = f"{_plural(best[0])}; {_plural(s)} found no enclosure"
-                break
-            last = exc
-        else:
-            final = [r[-1] for r in radii]
-            tried.append((s, float(max(final))))
-            if best is not None:
-                ratios = [float(p / f) for p, f in zip(best[1], final, strict=True) if f > 0]
-                gain = max(ratios, default=1.0)
-                # log10 of how many times fewer cells the smaller balls hold (at equal cells)
-                orders = network.n * sum(math.log10(r) for r in ratios if r > 0)
-                if gain <= STEP_GAIN or orders < STEP_ORDERS_NEGLIGIBLE:
-                    reason = (
-                        f"{_plural(best[0])}; {_plural(s)} shrink the radii by only {gain:.3g}x"
-                    )
-                    if gain_before is not None:
-                        reason += f", {_plural(best[0] // 2)} gave radii {gain_before:.3g}x larger"
-                    break
-                best, rates = (s, final), found
-                if gain < 1 + 2 * (STEP_GAIN - 1):
-                    # The excess over the limit roughly halves with each doubling, so the
-                    # next one would shrink the radii by less than STEP_GAIN.
-                    reason = (
-                        f"{_plural(s)}; {_plural(s // 2)} gave radii {gain:.3g}x larger; "
-                        "another doubling would gain about half that"
-                    )
-                    break
-                if orders < STEP_ORDERS:
-                    # The radii converge geometrically (each doubling gains about half the
-                    # last), so more doublings together gain less than this one did.
-                    reason = (
-                        f"{_plural(s)}; {_plural(s // 2)} gave radii {gain:.3g}x larger "
-                        f"(10^{orders:.2g} times the states); more steps would gain less"
-                    )
-                    break
-                gain_before = gain
-            else:
-                best, rates = (s, final), found
-        spent = time.perf_counter() - clock
-        over = best is not None and spent + 2 * (time.perf_counter() - started) > budget
-        if 2 * s > most or over:
-            # The time budget bounds the refinement of a count that works, never the search
-            # for one (which, as before the choice existed, tries up to ``most`` steps).
-            if best is None:
-                break
-            limit = (
-                "the most tried" if 2 * s > most else f"the {budget:.3g} s budget for the choice"
-            )
-            reason = f"{_plural(best[0])} ({limit})"
-            if gain_before is not None:
-                reason += f"; {_plural(best[0] // 2)} gave radii {gain_before:.3g}x larger"
-            break
-        s *= 2
-    if best is None:
-        assert last is not None  # noqa: S101 - no success means some attempt failed
-        if _incurable(last):
-            raise last
-        raise NotCertifiableError(
-            f"{str(last).rstrip('.')} even with {_plural(s)}: the coupling grows faster than "
-            "the reach sets can contain; shorten the horizon T, lower v_max or weaken the "
-            "coupling (or pass --steps to try more steps)."
-        )
-    assert rates is not None  # noqa: S101 - set with best
-    guesses = tuple(tuple(row[k] for row in rates) for k in range(best[0]))
-    return StepChoice(best[0], reason, tuple(tried), guesses)
+
+    def attempt(
+        s: int, known: list[list[Fraction]] | None
+    ) -> tuple[list[Fraction], list[list[Fraction]]]:
+        radii, rates = _attempt(network, bound, s, known)
+        return [r[-1] for r in radii], rates
+
+    return choose_count(network, attempt, announce, budget, most)
 
 
 def construct_reach_sets(
@@ -839,10 +729,10 @@ def construct_reach_sets(
         # A warm start: the count an earlier horizon chose, without the choice's attempts
         # beyond it; if it no longer gives an enclosure, the choice runs as usual.
         try:
-            s, reason = hint, f"{_plural(hint)} (the previous horizon's choice, kept)"
+            s, reason = hint, f"{plural(hint)} (the previous horizon's choice, kept)"
             built = build(hint, _chain_guesses(network, bound, hint))
         except NotCertifiableError as exc:
-            if _incurable(exc):
+            if incurable(exc):
                 raise
     if built is None:
         guesses: tuple[tuple[Fraction, ...], ...] = ()
@@ -851,14 +741,14 @@ def construct_reach_sets(
             choice = choose_steps(network, bound, announce, budget)
             s, reason, guesses = choice.steps, choice.reason, choice.guesses
         else:
-            s, reason = steps, f"{_plural(steps)} (given)"
+            s, reason = steps, f"{plural(steps)} (given)"
         try:
             built = build(s, guesses)
         except NotCertifiableError as exc:
-            if steps is None or _incurable(exc):
+            if steps is None or incurable(exc):
                 raise
             raise NotCertifiableError(
-                f"{str(exc).rstrip('.')} with {_plural(s)}: the coupling grows faster than the "
+                f"{str(exc).rstrip('.')} with {plural(s)}: the coupling grows faster than the "
                 "reach sets can contain; try more --steps (or leave it out to let the tool "
                 "choose), shorten the horizon T, lower v_max or weaken the coupling."
             ) from None

@@ -11,7 +11,15 @@ entry e of phi (:mod:`certify.check.quantities`) over X meet the balls:
   the linear term over block b is the smaller of its maxima over the box (sum |g_v| rad_v)
   and over the ball (g_b.(C_b - c_b) + R_b |g_b|); likewise from below;
 - **Taylor** (M only): phi(x) <= phi(c) + max grad phi(c).(x - c) + 1/2 (x - c)^T H(X) (x - c),
-  the linear term as above and the quadratic one from |x_v - c_v| <= rad_v.
+  the linear term as above and the quadratic one from |x_v - c_v| <= rad_v;
+- **norm** (M only, without parameters): |f(x)| <= |f(c)| + sum_b s_b rho_b, with s_b an
+  upper bound of the spectral norm of the block J_b = D_{x_b} f over the box (from the
+  entries of J_b J_b^T) and rho_b an upper bound of |x_b - c_b| over box_b meet ball_b (the
+  smaller of the box's half-diagonal and |C_b - c_b| + R_b). For x in the box,
+  f(x) - f(c) = integral over t in [0, 1] of sum_b J_b(c + t (x - c)) (x_b - c_b) dt, the
+  segment lies in the box, and |J_b(z) u| <= s_b |u|. For an affine f with blocks that are
+  multiples of the identity (consensus couplings) it is the exact supremum over the balls
+  on a box around them, so such covers are one leaf.
 
 Uncertain parameters are variables after the states with no ball: their part of the linear
 term is taken over the box alone.
@@ -39,7 +47,7 @@ from certify.check.spectral import lambda_max_upper
 __all__ = ["FORMS", "BoxBatch", "form_upper"]
 
 #: The forms, cheapest first; a box is proven by the first one that bounds it low enough.
-FORMS = ("natural", "mean_value", "taylor")
+FORMS = ("natural", "mean_value", "taylor", "norm")
 
 
 @dataclass
@@ -174,9 +182,40 @@ def _taylor_upper(q: QuantityPrograms, batch: BoxBatch) -> np.ndarray:
     return np.where(bad, np.nan, np.asarray(total.hi))
 
 
+def _norm_upper(q: QuantityPrograms, batch: BoxBatch) -> np.ndarray:
+    if q.values is None or q.block_grams is None:  # pragma: no cover - M only
+        raise ValueError("The norm form applies to M only.")
+    n, blocks = q.n, q.blocks
+    at_c = q.values.evaluate_intervals(batch.point)
+    total = ival.sqrt(ib.total([ival.sqr(v) for v in at_c]))
+    grams = q.block_grams.evaluate_intervals(batch.box)
+    bad = ~ib.finite(total)
+    width = n * (n + 1) // 2
+    for b in range(blocks):
+        entries = grams[b * width : (b + 1) * width]
+        for v in entries:
+            bad |= ~ib.finite(v)
+        lam = lambda_max_upper(
+            n, [np.asarray(v.lo) for v in entries], [np.asarray(v.hi) for v in entries]
+        )
+        scale = ival.sqrt(ib.point(np.where(np.isfinite(lam), np.maximum(lam, 0.0), 0.0)))
+        bad |= ~np.isfinite(lam)
+        idx = range(b * n, (b + 1) * n)
+        half_diagonal = ival.sqrt(ib.total([ival.sqr(batch.dx_mag[v]) for v in idx]))
+        to_ball = ival.sqrt(ib.total([ival.sqr(batch.offset[v]) for v in idx])) + batch.radius[b]
+        reach = ib.point(np.fmin(np.asarray(half_diagonal.hi), np.asarray(to_ball.hi)))
+        total = total + scale * reach
+    out = np.asarray(ival.sqr(total).hi)
+    return np.where(bad, np.nan, out)
+
+
 def form_upper(q: QuantityPrograms, form: str, batch: BoxBatch) -> np.ndarray:
     """Upper bounds of phi on each box (float64, rounded up; NaN where the form gives none)."""
-    if form == "taylor":
+    if form == "norm":
+        if q.values is None or q.parameters:
+            return np.full(batch.lo.shape[0], np.nan)
+        out = _norm_upper(q, batch)
+    elif form == "taylor":
         if q.hessian is None:
             return np.full(batch.lo.shape[0], np.nan)
         out = _taylor_upper(q, batch)

@@ -102,6 +102,11 @@ class QuantityPrograms:
         M only: phi and its gradient (1 + m outputs), for the Taylor form's centre.
     domain
         The domain conditions of f (none when f is defined everywhere).
+    values
+        M only: the n components of f (for the norm form's centre).
+    block_grams
+        M only: per variable block b, the upper triangle of J_b J_b^T with J_b = D_{x_b} f
+        (blocks * n (n + 1) / 2 outputs, block by block), for the norm form.
     trivial
         phi is identically zero (L_1 without neighbours, or f constant in the block) and f
         has no domain condition: no cover is needed.
@@ -117,6 +122,8 @@ class QuantityPrograms:
     domain: DomainPrograms | None
     trivial: bool
     parameters: int = 0
+    values: ArbProgram | None = None
+    block_grams: ArbProgram | None = None
 
     @property
     def m(self) -> int:
@@ -150,13 +157,20 @@ def quantity_programs(
             G = A * A.T
             entries = [G[a, b] for a in range(n) for b in range(a, n)]
     grads = [real_diff(e, s) for e in entries for s in syms]
-    hessian = phi_grad = None
+    hessian = phi_grad = values = block_grams = None
     if kind == "M":
         m = len(syms)
         hessian = ArbProgram(
             [real_diff(grads[u], syms[v]) for u in range(m) for v in range(u, m)], syms
         )
         phi_grad = ArbProgram([entries[0], *grads], syms)
+        values = ArbProgram(list(f), syms)
+        grams: list[sympy.Expr] = []
+        for b in range(degree + 1):
+            J = real_jacobian(f, list(syms[b * n : (b + 1) * n]))
+            G = J * J.T
+            grams.extend(G[a, c] for a in range(n) for c in range(a, n))
+        block_grams = ArbProgram(grams, syms)
     return QuantityPrograms(
         kind=kind,
         n=n,
@@ -171,6 +185,8 @@ def quantity_programs(
         # A domain condition is proven on the boxes of a cover even where phi vanishes.
         trivial=not domain and all(e == 0 for e in entries),
         parameters=parameters,
+        values=values,
+        block_grams=block_grams,
     )
 
 

@@ -162,7 +162,7 @@ def test_every_form_bounds_phi_where_the_domain_is_proven(
     batch = _batch(box)
     defined = _domain_holds(q, batch)[0] < 0
     phi = expr**2 if kind == "M" else real_diff(expr, NBR if kind == "L1" else OWN) ** 2
-    forms = ["natural", "mean_value"] + (["taylor"] if kind == "M" else [])
+    forms = ["natural", "mean_value"] + (["taylor", "norm"] if kind == "M" else [])
     bounds = {form: float(form_upper(q, form, batch)[0]) for form in forms}
     lo0, hi0, lo1, hi1 = box[2], box[3], box[6], box[7]
     for u, v in samples:
@@ -199,6 +199,59 @@ def test_every_form_bounds_phi_where_the_domain_is_proven(
                     true,
                     bound,
                 )
+
+
+@given(
+    gains=st.lists(st.fractions(-2, 2, max_denominator=16), min_size=3, max_size=3),
+    centres=st.lists(st.fractions(-4, 4, max_denominator=16), min_size=4, max_size=4),
+    radii=st.lists(st.fractions(Fraction(1, 16), 2, max_denominator=16), min_size=2, max_size=2),
+)
+def test_the_norm_form_is_the_supremum_of_a_consensus_term_over_its_balls(
+    gains: list[Fraction], centres: list[Fraction], radii: list[Fraction]
+) -> None:
+    # f = a (y - x) + b x + c in the plane (blocks multiples of the identity): its supremum
+    # over the two balls is |f(C)| + |b - a| R_own + |a| R_nbr, attained where both balls
+    # reach out along f(C). One leaf over the box around the balls states it.
+    a, b, c = gains
+    syms = canonical_symbols(2, 1)
+    own, nbr = syms[:2], syms[2:]
+    f = sympy.ImmutableMatrix(
+        [
+            sympy.Rational(a) * (nbr - own) + sympy.Rational(b) * own + sympy.Rational(c)
+            for own, nbr in zip(own, nbr, strict=True)
+        ]
+    )
+    q = quantity_programs(f, 2, 1, "M", ())
+    cx = [float(v) for v in centres]
+    lo = np.array(
+        [
+            [
+                cx[0] - float(radii[0]),
+                cx[1] - float(radii[0]),
+                cx[2] - float(radii[1]),
+                cx[3] - float(radii[1]),
+            ]
+        ]
+    )
+    hi = np.array(
+        [
+            [
+                cx[0] + float(radii[0]),
+                cx[1] + float(radii[0]),
+                cx[2] + float(radii[1]),
+                cx[3] + float(radii[1]),
+            ]
+        ]
+    )
+    lo, hi = np.nextafter(lo, -np.inf), np.nextafter(hi, np.inf)
+    r = np.array([[float(radii[0]), float(radii[1])]])
+    centre = np.array([cx])
+    bound = float(form_upper(q, "norm", BoxBatch(lo, hi, centre, centre, r, r))[0])
+    fc = [a * (centres[2 + k] - centres[k]) + b * centres[k] + c for k in range(2)]
+    length = mpmath.sqrt(_mp(fc[0] ** 2 + fc[1] ** 2))
+    supremum = length + abs(_mp(b - a)) * _mp(radii[0]) + abs(_mp(a)) * _mp(radii[1])
+    assert supremum**2 <= _mp(bound)
+    assert _mp(bound) <= supremum**2 * (1 + mpmath.mpf(2) ** -40) + mpmath.mpf(2) ** -60
 
 
 # -- the pruning test --------------------------------------------------------------------
