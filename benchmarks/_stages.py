@@ -24,17 +24,16 @@ __all__ = ["MAJOR", "Stages", "install"]
 #: stage label -> the functions that make it up (under every name they have had).
 WRAPPED: dict[str, tuple[str, ...]] = {
     "bounds": ("certify.bounds.compute:compute_bounds",),
-    "reach": ("certify.bounds.reach:construct_reach_sets",),
+    "reach": (
+        "certify.bounds.reach:construct_reach_sets",
+        "certify.bounds.affine:affine_reach_sets",
+    ),
     "choice": (
         "certify.bounds.reach:choose_steps",
         "certify.bounds.reach:_chain_guesses",
-        "certify.bounds.steps:choose_steps",
-        "certify.bounds.steps:chain_guesses",
+        "certify.bounds.steps:choose_count",
     ),
-    "search": (
-        "certify.bounds.search:maximise",
-        "certify.bounds.closed_form:affine_rates",
-    ),
+    "search": ("certify.bounds.search:maximise",),
     "confirm": (
         "certify.bounds.confirmation:CheckerConfirmation.covers",
         "certify.bounds.confirmation:CheckerConfirmation.lower",

@@ -18,6 +18,8 @@ from typing import Any
 import ival
 import numpy as np
 
+from certify.bounds.affine import affine_network, affine_reach_sets
+from certify.bounds.bound import Bound
 from certify.bounds.confirmation import CheckerConfirmation, ConfirmedCover, CoverClaim
 from certify.bounds.domain_failure import is_domain_fault, undefined_message
 from certify.bounds.reach import ReachSets, SubsetBound, construct_reach_sets
@@ -88,39 +90,6 @@ class BoundSettings:
     deadline: float | None = None
     steps_hint: int | None = None
     congruent: bool = True
-
-
-@dataclass(frozen=True)
-class Bound:
-    """A rigorous upper bound with an attained lower value.
-
-    ``lower <= sup <= upper``; ``witness`` is a point of the set where the quantity is at
-    least ``lower``; ``tree`` is the bisection tree of the cover that proves ``upper``, built
-    over the product of the balls around X_0 of the agent and its neighbours (in order) with
-    the given ``radii`` (a superset of the set the bound is claimed over).
-    """
-
-    lower: float
-    upper: float
-    witness: tuple[float, ...]
-    boxes: int
-    tree: str
-    fault: str | None = None
-    radii: tuple[Fraction, ...] = ()
-    #: Why the search stopped: ``"tol"`` (the gap is at most the target tol), ``"budget"``
-    #: (the box budget ran out first) or ``"widened"`` (the upper end is above the target
-    #: because the checker's confirmation raised it or, for M, because it is proven over
-    #: balls a little larger than the final sets).
-    stopped: str = "tol"
-
-    @property
-    def gap(self) -> float:
-        """upper / lower - 1 (0 when both are 0, inf when only lower is 0)."""
-        if self.upper == self.lower:
-            return 0.0
-        if self.lower <= 0:
-            return math.inf
-        return self.upper / self.lower - 1.0
 
 
 @dataclass(frozen=True)
@@ -652,8 +621,17 @@ def compute_bounds(
             for p, c in zip(proofs, confirmed, strict=True)
         ]
 
+    model = affine_network(network, groups)
+
+    def announce(s: int) -> None:
+        if progress:
+            progress(f"reach sets: trying {s} step(s)", 0, 0)
+
+    reach = None
+    if model is not None:
+        reach = affine_reach_sets(network, model, confirm_rates, settings.steps, announce)
     try:
-        reach = construct_reach_sets(
+        reach = reach or construct_reach_sets(
             network,
             lambda radii: m_over(radii, coarse),
             settings.steps,
@@ -664,9 +642,7 @@ def compute_bounds(
             polish=lambda radii: m_over(radii, final, "M (last step, polished)"),
             settle=settings.tol / 10,
             confirm=confirm_rates,
-            announce=lambda s: (
-                progress(f"reach sets: trying {s} step(s)", 0, 0) if progress else None
-            ),
+            announce=announce,
             until=until,
             hint=settings.steps_hint,
             settled=_SettledM(network, groups, settings.tol, final.max_boxes),

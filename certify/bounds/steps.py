@@ -81,6 +81,10 @@ class _Doubling:
     """The state of the choice: the best count so far and the gain of the last doubling."""
 
     network: Network
+    #: Take every doubling that gains 10^STEP_ORDERS_NEGLIGIBLE in states (a closed form,
+    #: whose counts cost microseconds), not only those that also shrink a radius by
+    #: STEP_GAIN and are not predicted to be nearly the last.
+    patient: bool = False
     best: tuple[int, list[Fraction]] | None = None
     rates: list[list[Fraction]] | None = None
     gain_before: float | None = None
@@ -95,6 +99,14 @@ class _Doubling:
         gain = max(ratios, default=1.0)
         # log10 of how many times fewer cells the smaller balls hold (at equal cells)
         orders = self.network.n * sum(math.log10(r) for r in ratios if r > 0)
+        if self.patient:
+            if orders < STEP_ORDERS_NEGLIGIBLE:
+                return (
+                    f"{plural(self.best[0])}; {plural(s)} would gain only 10^{orders:.2g} "
+                    "times fewer states"
+                )
+            self.best, self.rates = (s, final), found
+            return None
         if gain <= STEP_GAIN or orders < STEP_ORDERS_NEGLIGIBLE:
             reason = f"{plural(self.best[0])}; {plural(s)} shrink the radii by only {gain:.3g}x"
             if self.gain_before is not None:
@@ -135,13 +147,15 @@ def choose_count(
     announce: Callable[[int], None] | None = None,
     budget: float = STEP_BUDGET,
     most: int = MAX_STEPS,
+    patient: bool = False,
 ) -> StepChoice:
     """The number of steps whose reach sets are as small as doubling still makes them.
 
     Tries 1, 2, 4, ... ``most`` steps and keeps doubling while some agent's final radius
     shrinks by more than :data:`STEP_GAIN`, within ``budget`` seconds once a count works
-    (the search for a first one is not cut short). A count that fails is followed by twice
-    as many. ``announce(s)`` is called before each attempt.
+    (the search for a first one is not cut short). With ``patient``, every doubling that
+    makes the states 10^STEP_ORDERS_NEGLIGIBLE times fewer is taken. A count that fails is
+    followed by twice as many. ``announce(s)`` is called before each attempt.
 
     Raises
     ------
@@ -149,7 +163,7 @@ def choose_count(
         When no count up to ``most`` (or within the budget) gives an enclosure.
     """
     clock = time.perf_counter()
-    state = _Doubling(network)
+    state = _Doubling(network, patient)
     tried: list[tuple[int, float]] = []
     last: NotCertifiableError | None = None
     s = 1

@@ -32,7 +32,7 @@ import sympy
 
 from dynamics import DomainCondition, Network
 
-__all__ = ["congruence_key", "shift_invariance"]
+__all__ = ["congruence_key", "neighbourhood_shape", "shift_invariance"]
 
 #: Differences longer than this (SymPy operations) are not expanded: they count as nonzero.
 EXPAND_LIMIT = 400
@@ -69,17 +69,28 @@ def congruence_key(
     invariant: Sequence[bool],
     radii: Sequence[Fraction],
     parameters: Sequence[tuple[Fraction, Fraction]],
+    shape: Hashable | None = None,
 ) -> Hashable | None:
     """What sup phi over agent ``index``'s cover domain depends on besides f and the
-    quantity (exactly), or None when no coordinate is invariant (nothing to share)."""
+    quantity (exactly), or None when no coordinate is invariant (nothing to share).
+    ``shape`` is :func:`neighbourhood_shape` of the agent when the caller has it."""
     if not any(invariant):
         return None
+    if shape is None:
+        shape = neighbourhood_shape(network, index, blocks, invariant)
+    return (shape, tuple(radii), tuple(parameters))
+
+
+def neighbourhood_shape(
+    network: Network, index: int, blocks: Sequence[int], invariant: Sequence[bool]
+) -> Hashable:
+    """The blocks' centres, relative to the agent's own in the invariant coordinates and
+    absolute in the others (exactly)."""
     own = network.agents[index].x0
-    shape = tuple(
+    return tuple(
         tuple(
             (x - o) if inv else x
             for x, o, inv in zip(network.agents[b].x0, own, invariant, strict=True)
         )
         for b in blocks
     )
-    return (shape, tuple(radii), tuple(parameters))

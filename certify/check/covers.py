@@ -20,6 +20,7 @@ the smallest binary64 claim the same cover does prove.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import sys
@@ -33,7 +34,7 @@ import ival
 import numpy as np
 
 from certify.check import interval_batch as ib
-from certify.check.congruence import congruence_key
+from certify.check.congruence import congruence_key, neighbourhood_shape
 from certify.check.enclosures import FORMS, BoxBatch, form_upper
 from certify.check.quantities import AgentPrograms, QuantityPrograms
 from dynamics import Network
@@ -119,12 +120,34 @@ def root_box(
     lo, hi = [], []
     for c, r in zip(centers, radii, strict=True):
         for x in c:
-            lo.append(math.nextafter(float(x - r), -math.inf))
-            hi.append(math.nextafter(float(x + r), math.inf))
+            down, up = _outward(x, r)
+            lo.append(down)
+            hi.append(up)
     for p_lo, p_hi in parameters:
         lo.append(math.nextafter(float(p_lo), -math.inf))
         hi.append(math.nextafter(float(p_hi), math.inf))
     return lo, hi
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _outward(x: Fraction, r: Fraction) -> tuple[float, float]:
+    """The ends of [x - r, x + r], each rounded outward (kept: the covers of one horizon
+    share their balls, and a certificate's check meets the confirmation's)."""
+    return math.nextafter(float(x - r), -math.inf), math.nextafter(float(x + r), math.inf)
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _enclosure(q: Fraction) -> tuple[float, float]:
+    """The binary64 numbers just below and above q (both float(q) when it is one):
+    ``float`` of a Fraction divides two integers, correctly rounded."""
+    try:
+        f = float(q)
+    except OverflowError:
+        return (sys.float_info.max, math.inf) if q > 0 else (-math.inf, -sys.float_info.max)
+    exact = Fraction(f)
+    if exact == q:
+        return f, f
+    return (f, math.nextafter(f, math.inf)) if exact < q else (math.nextafter(f, -math.inf), f)
 
 
 def leaves_of(
@@ -300,10 +323,10 @@ class _Leaves:
 
 
 def _ends(values: Sequence[Fraction]) -> tuple[np.ndarray, np.ndarray]:
-    pairs = [ival.Interval(v) for v in values]
+    pairs = [_enclosure(v) for v in values]
     return (
-        np.array([p.lo for p in pairs], dtype=float),
-        np.array([p.hi for p in pairs], dtype=float),
+        np.array([p[0] for p in pairs], dtype=float),
+        np.array([p[1] for p in pairs], dtype=float),
     )
 
 
@@ -329,6 +352,7 @@ def _followers(
     """Tasks that need no replay of their own: each maps to the task of a congruent
     neighbourhood with the same tree and the smallest claim (:mod:`certify.check.congruence`)."""
     classes: dict[Hashable, list[int]] = {}
+    shapes: dict[int, Hashable] = {}  # per agent: its neighbourhood's shape, found once
     for t, task in enumerate(tasks):
         if task.only is not None:
             continue
@@ -336,13 +360,17 @@ def _followers(
         blocks = [task.agent, *(network.index(j) for j in agent.neighbors)]
         if len(task.radii) != len(blocks) or any(r < 0 for r in task.radii):
             continue
+        invariant = compiled.invariance(task.agent)
+        if any(invariant) and task.agent not in shapes:
+            shapes[task.agent] = neighbourhood_shape(network, task.agent, blocks, invariant)
         key = congruence_key(
             network,
             task.agent,
             blocks,
-            compiled.invariance(task.agent),
+            invariant,
             task.radii,
             compiled.parameter_box(task.agent),
+            shapes.get(task.agent),
         )
         if key is not None:
             classes.setdefault((compiled.key(task.agent), task.kind, task.tree, key), []).append(t)

@@ -77,7 +77,28 @@ def parse_certificate_text(text: str, source: str) -> Any:
 def _validator() -> jsonschema.protocols.Validator:
     path = resources.files("certify").joinpath(*_SCHEMA)
     schema = json.loads(path.read_text("utf-8"))
-    return jsonschema.Draft202012Validator(schema)
+    jsonschema.Draft202012Validator.check_schema(schema)
+    return jsonschema.Draft202012Validator(_inlined(schema, schema.get("$defs", {})))
+
+
+def _inlined(node: Any, defs: dict[str, Any], depth: int = 0) -> Any:
+    """The schema with every reference to its own ``$defs`` replaced by the definition.
+
+    The same schema, validated the same way (a ``$ref`` alone in its object means its
+    target), without the reference resolution that cost jsonschema twice the rest of the
+    work on a certificate of a few thousand numbers. A reference nested deeper than the
+    definitions can go (a recursive one) is left as it is.
+    """
+    if isinstance(node, list):
+        return [_inlined(v, defs, depth) for v in node]
+    if not isinstance(node, dict):
+        return node
+    ref = node.get("$ref")
+    if isinstance(ref, str) and ref.startswith("#/$defs/") and len(node) == 1 and depth < 16:
+        target = defs.get(ref[len("#/$defs/") :])
+        if target is not None:
+            return _inlined(target, defs, depth + 1)
+    return {k: _inlined(v, defs, depth) for k, v in node.items()}
 
 
 def _where(path: Any) -> str:
