@@ -44,6 +44,7 @@ from certify.files import write_text_atomic
 from certify.format import certificate_json
 from certify.numbers import sqrt_above
 from certify.pipeline import Certification, certify_network
+from certify.readiness import readiness
 from dynamics import Network
 
 __all__ = ["Horizon", "handed_over", "run_online", "travel_bounds"]
@@ -321,6 +322,7 @@ def _run(
             "seed": seed,
             "pipeline": pool is not None,
             "realtime": realtime,
+            "readiness": readiness(done, realtime).to_json(),
         }
         (out_dir / "summary.json").write_text(json.dumps(summary, indent=1) + "\n", "utf-8")
         late_ball = horizon.handover_ratio is not None and horizon.handover_ratio > 1

@@ -43,7 +43,7 @@ from certify.kernel.local_problem import LocalProblem
 from certify.numbers import sqrt_above
 from dynamics import Network
 
-__all__ = ["AffineNetwork", "affine_network", "affine_reach_sets"]
+__all__ = ["AffineNetwork", "affine_network", "affine_reach_sets", "lipschitz_bounds"]
 
 #: The rates stated are the least post-fixed point raised by this relative amount (then by
 #: the larger ones, when the checker cannot prove the first: far from the origin the
@@ -87,6 +87,8 @@ class AffineNetwork:
     S: sparse.csr_matrix
     v: np.ndarray
     trivial: tuple[bool, ...]
+    #: Per agent, a_ib per block, exactly.
+    exact_gains: tuple[tuple[Fraction, ...], ...] = ()
 
     def rates(self, r: np.ndarray, h: float) -> np.ndarray | None:
         """The least post-fixed point m = a + S (r + (m + v) h) (binary64), or None where
@@ -184,8 +186,16 @@ def affine_network(network: Network, groups: list[LocalProblem]) -> AffineNetwor
             vals.append(abs(float(k)))
     S = sparse.csr_matrix((vals, (rows, cols)), shape=(count, count))
     v = np.array([float(ag.v_max) for ag in network.agents])
+    exact_gains = tuple(tuple(entry[1]) for entry in per if entry is not None)
     return AffineNetwork(
-        tuple(blocks), tuple(gains), tuple(at_centre), np.array(a), S, v, tuple(trivial)
+        tuple(blocks),
+        tuple(gains),
+        tuple(at_centre),
+        np.array(a),
+        S,
+        v,
+        tuple(trivial),
+        exact_gains,
     )
 
 
@@ -206,6 +216,15 @@ def _attempt(
             rates[i].append(Fraction(float(x)))
         r = r + (m + model.v) * h
     return [Fraction(float(x)) for x in r], rates
+
+
+def _works(network: Network, model: AffineNetwork, s: int) -> bool:
+    """Whether ``s`` steps give an enclosure."""
+    try:
+        _attempt(network, model, s)
+    except NotCertifiableError:
+        return False
+    return True
 
 
 def _build(
@@ -271,10 +290,12 @@ def affine_reach_sets(
     confirm: Confirm,
     steps: int | None = None,
     announce: Callable[[int], None] | None = None,
+    hint: int | None = None,
 ) -> ReachSets | None:
     """Growth-ball reach sets whose step rates are the closed form's (see the module doc).
 
-    ``steps`` None chooses the count by :func:`certify.bounds.steps.choose_count`; every
+    ``steps`` None chooses the count by :func:`certify.bounds.steps.choose_count`, or
+    keeps ``hint`` (an earlier horizon's choice) where it gives an enclosure; every
     rate is confirmed by ``confirm`` (the checker's pass) in one batch. Returns None when
     the checker does not prove the rates as built (the search then builds the sets).
 
@@ -283,7 +304,9 @@ def affine_reach_sets(
     NotCertifiableError
         When no count of steps (or not the given one) gives an enclosure.
     """
-    if steps is None:
+    if steps is None and hint is not None and _works(network, model, hint):
+        choice = StepChoice(hint, f"{plural(hint)} (the previous horizon's choice, kept)")
+    elif steps is None:
         most = max(1, 1 << (max(1, MOST_ROWS // len(network)).bit_length() - 1))
         choice = choose_count(
             network,
@@ -319,3 +342,42 @@ def affine_reach_sets(
                 choice=f"{choice.reason}; every rate in closed form (f is affine)",
             )
     return None
+
+
+def _norm_ends(square: Fraction) -> tuple[float, float]:
+    """The binary64 numbers next to sqrt(square) below and above it (equal when exact)."""
+    if square <= 0:
+        return 0.0, 0.0
+    low = math.sqrt(float(square))
+    while low > 0 and Fraction(low) ** 2 > square:
+        low = math.nextafter(low, -math.inf)
+    while Fraction(math.nextafter(low, math.inf)) ** 2 <= square:
+        low = math.nextafter(low, math.inf)
+    high = low if Fraction(low) ** 2 == square else math.nextafter(low, math.inf)
+    return low, high
+
+
+def lipschitz_bounds(
+    network: Network, model: AffineNetwork, own: list[Fraction], reach: list[Fraction]
+) -> tuple[list[Bound], list[Bound]]:
+    """L_1 and L_2 of every agent: the spectral norms of its constant Jacobian blocks.
+
+    [a_i1 I, ..., a_ik I] has norm sqrt(sum_b a_ib^2) and a_i0 I has |a_i0|, attained at
+    every point (the witness is the centre of the sets). ``own`` are the radii of the
+    agents' own sets (the inflated ones) and ``reach`` those of their neighbours'; each
+    cover is the one leaf over them, which the checker proves with its natural form.
+    """
+    out: tuple[list[Bound], list[Bound]] = ([], [])
+    for i, blocks in enumerate(model.blocks):
+        radii = tuple(own[i] if b == 0 else reach[j] for b, j in enumerate(blocks))
+        centre = tuple(float(x) for j in blocks for x in network.agents[j].x0)
+        gains = model.exact_gains[i]
+        for quantity, square in enumerate(
+            (sum((k * k for k in gains[1:]), Fraction(0)), gains[0] * gains[0])
+        ):
+            if square == 0:
+                out[quantity].append(Bound(0.0, 0.0, (), 0, "", None, radii))
+                continue
+            low, high = _norm_ends(square)
+            out[quantity].append(Bound(low, high, centre, 1, "L", None, radii))
+    return out

@@ -18,7 +18,7 @@ from typing import Any
 import ival
 import numpy as np
 
-from certify.bounds.affine import affine_network, affine_reach_sets
+from certify.bounds.affine import affine_network, affine_reach_sets, lipschitz_bounds
 from certify.bounds.bound import Bound
 from certify.bounds.confirmation import CheckerConfirmation, ConfirmedCover, CoverClaim
 from certify.bounds.domain_failure import is_domain_fault, undefined_message
@@ -629,7 +629,9 @@ def compute_bounds(
 
     reach = None
     if model is not None:
-        reach = affine_reach_sets(network, model, confirm_rates, settings.steps, announce)
+        reach = affine_reach_sets(
+            network, model, confirm_rates, settings.steps, announce, settings.steps_hint
+        )
     try:
         reach = reach or construct_reach_sets(
             network,
@@ -663,9 +665,20 @@ def compute_bounds(
     _check_finite(network, "M", m_bounds)
     m_bounds = [_with_status(b, settings.tol, settings.max_boxes, until) for b in m_bounds]
     inflated = [reach.inflated(i, network.tau, Fraction(m_bounds[i].upper)) for i in range(total)]
-    l1 = _every(_bound_all(context, executor, Quantity.L1, balls, inflated, fine, tick("L1"), True))
+    if model is not None:
+        own = [b.radius for b in inflated]
+        closed = lipschitz_bounds(network, model, own, [b.radius for b in balls])
+        rows = list(range(total))
+        l1 = _confirmed(confirm, Quantity.L1, rows, closed[0])
+        l2 = _confirmed(confirm, Quantity.L2, rows, closed[1])
+    else:
+        l1 = _every(
+            _bound_all(context, executor, Quantity.L1, balls, inflated, fine, tick("L1"), True)
+        )
+        l2 = _every(
+            _bound_all(context, executor, Quantity.L2, balls, inflated, fine, tick("L2"), True)
+        )
     _check_finite(network, "L_1", l1)
-    l2 = _every(_bound_all(context, executor, Quantity.L2, balls, inflated, fine, tick("L2"), True))
     _check_finite(network, "L_2", l2)
     l1 = [_with_status(b, settings.tol, settings.max_boxes, until) for b in l1]
     l2 = [_with_status(b, settings.tol, settings.max_boxes, until) for b in l2]

@@ -40,6 +40,7 @@ from reports import network_summary
 if TYPE_CHECKING:  # the producer is imported only by the commands that run it
     from certify.bounds.compute import BoundSettings
     from certify.check import CoverProver
+    from certify.readiness import Readiness
 
 __all__ = ["HANDLERS", "main", "main_exit"]
 
@@ -551,6 +552,7 @@ def _cmd_abstraction(args: argparse.Namespace) -> int:
 def _cmd_online(args: argparse.Namespace) -> int:
     from certify.bounds.compute import BoundSettings
     from certify.online import Horizon, run_online
+    from certify.readiness import readiness
 
     _check_objective(args.objective)
     network = _load(args.spec, args.states)
@@ -589,7 +591,8 @@ def _cmd_online(args: argparse.Namespace) -> int:
         f"summary in {out / 'summary.json'}"
     )
     ok = len(done) == args.horizons and all(h.verdict == "certified" for h in done)
-    return ExitCode.OK if ok else ExitCode.NOT_CERTIFIED
+    late = _print_readiness(console, readiness(done, args.realtime), args.allow_late)
+    return ExitCode.OK if ok and not late else ExitCode.NOT_CERTIFIED
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
@@ -597,6 +600,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     from certify.bounds.compute import BoundSettings
     from certify.planning import HorizonRecord, PlanResult, load_task, plan
+    from certify.readiness import readiness
     from reports.plan_report import write_plan_report
 
     _check_objective(args.objective)
@@ -645,25 +649,35 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             console.print(f"[red]violation[/red]: {v.text()}")
     for line in result.stuck:
         console.print(f"stuck: {line}")
-    later = [h.ready_early for h in result.horizons if h.ready_early is not None]
-    if later and args.realtime:
-        on_time = sum(1 for x in later if x >= 0)
-        console.print(
-            f"certificates ready before their horizon began: {on_time}/{len(later)} "
-            f"(earliest {max(later):+.2f} s, latest {min(later):+.2f} s, wall-clock horizons)"
-        )
-    elif later and args.pipeline:
-        console.print(
-            "horizons ran as fast as they were simulated; --realtime lets each last T "
-            "seconds of wall-clock time and tells whether every certificate was ready before "
-            "its horizon began"
-        )
+    late = _print_readiness(console, readiness(result.horizons, args.realtime), args.allow_late)
     shown = ", ".join(str(p) for p in [out / "plan.json", *written] if p.suffix)
     console.print(
         f"[bold]{result.verdict}[/bold]: {len(result.horizons)} horizon(s), "
         f"{result.seconds:.1f} s; wrote {shown}"
     )
-    return ExitCode.OK if result.ok else ExitCode.NOT_CERTIFIED
+    return ExitCode.OK if result.ok and not late else ExitCode.NOT_CERTIFIED
+
+
+def _print_readiness(console: Any, ready: Readiness, allow_late: bool) -> bool:
+    """Print whether every certificate was ready before its horizon; whether the run fails
+    for it (a late certificate under wall-clock horizons, unless ``allow_late``)."""
+    line = ready.line()
+    if line:
+        console.print(line)
+    if not ready.failed:
+        return False
+    count = len(ready.late)
+    what = "certificate was" if count == 1 else "certificates were"
+    if allow_late:
+        whose = "its" if count == 1 else "their"
+        console.print(f"late: {count} {what} ready only after {whose} horizon began (--allow-late)")
+        return False
+    console.print(
+        f"[red]late[/red]: {count} of {ready.later} {what} ready only after the horizon began; "
+        "the agents would have moved without one. Pass --pipeline to certify each horizon while "
+        "the one before runs, or --allow-late to accept late certificates."
+    )
+    return True
 
 
 def online_summary(name: str, agents: int, times: Sequence[float]) -> str:

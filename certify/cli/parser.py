@@ -343,7 +343,12 @@ def _add_pipeline(parser: Any, start: str, duration: str) -> None:
     )  # fmt: skip
     parser.add_argument(
         "--realtime", action="store_true",
-        help=f"let each horizon last {duration} of wall-clock time",
+        help=f"let each horizon last {duration} of wall-clock time; a certificate ready only "
+        "after its horizon began fails the run (exit code 1)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--allow-late", action="store_true",
+        help="with --realtime, report late certificates without failing the run",
     )  # fmt: skip
 
 

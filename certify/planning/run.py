@@ -40,6 +40,7 @@ from certify.pipeline import certify_network
 from certify.planning.field import DistanceField, distance_fields
 from certify.planning.planner import Choice, StepPlanner
 from certify.planning.task import Region, Task, neighbour_pairs
+from certify.readiness import readiness
 from dynamics import Network
 
 __all__ = ["HorizonRecord", "PlanResult", "StepRecord", "Violation", "plan"]
@@ -115,6 +116,7 @@ class HorizonRecord:
 
     def to_json(self) -> dict[str, Any]:
         """The horizon's entry of ``plan.json``."""
+        early = None if self.ready_early is None else round(self.ready_early, 3)
         return {
             "horizon": self.index,
             "start_time": self.start,
@@ -137,7 +139,9 @@ class HorizonRecord:
             "arrived": self.arrived,
             "seconds": {k: round(v, 3) for k, v in self.seconds.items()},
             "pipelined": self.pipelined,
-            "ready_early_s": None if self.ready_early is None else round(self.ready_early, 3),
+            "ready_early_seconds": early,
+            # The name of earlier versions, kept for the scripts that read it.
+            "ready_early_s": early,
         }
 
 
@@ -161,6 +165,8 @@ class PlanResult:
     #: Per agent, the boxes (lo, hi) of the cells it passed through.
     cells: list[list[tuple[list[float], list[float]]]]
     seconds: float = 0.0
+    #: Whether each horizon lasted its duration of wall-clock time (``--realtime``).
+    realtime: bool = False
 
     @property
     def ok(self) -> bool:
@@ -187,6 +193,7 @@ class PlanResult:
             "violations": [dataclasses.asdict(v) for v in self.violations],
             "stuck": self.stuck,
             "seconds": round(self.seconds, 3),
+            "readiness": readiness(self.horizons, self.realtime).to_json(),
         }
 
 
@@ -378,7 +385,7 @@ def _plan(
     starts = np.array([[float(x) for x in a.x0] for a in network.agents])
     result = PlanResult(
         network, task, [], False, [], [], seed,
-        [starts[i][None] for i in range(N)], [[] for _ in range(N)],
+        [starts[i][None] for i in range(N)], [[] for _ in range(N)], realtime=realtime,
     )  # fmt: skip
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)

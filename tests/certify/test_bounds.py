@@ -216,7 +216,7 @@ def test_a_reach_refusal_at_a_small_budget_suggests_a_larger_one(
         raise NotCertifiableError("Agent 'a1': no reach-set enclosure exists on a step.")
 
     monkeypatch.setattr(certify.bounds.compute, "construct_reach_sets", refuse)
-    network = load_network("example:consensus")
+    network = load_network("example:kuramoto_grid")  # searched (not affine)
     with pytest.raises(NotCertifiableError, match=r"at most 12 boxes.*larger --max-boxes"):
         compute_bounds(network, BoundSettings(max_boxes=12))
     with pytest.raises(NotCertifiableError) as info:

@@ -17,6 +17,7 @@ from certify.cli import main
 from certify.cli.commands import _readiness
 from certify.online import handed_over, run_online, travel_bounds
 from certify.pipeline import certify_network
+from certify.readiness import readiness
 
 SETTINGS = BoundSettings(tol=0.05, max_boxes=4000)
 
@@ -78,3 +79,45 @@ def test_readiness_is_told_only_for_wall_clock_horizons() -> None:
     assert _readiness(piped, False) == ", certified while the horizon before ran (pipelined)"
     assert _readiness(plain, False) == ""
     assert _readiness(first, True) == ""
+
+
+def test_a_late_certificate_fails_a_wall_clock_run_unless_allowed() -> None:
+    horizons = [
+        SimpleNamespace(index=1, ready_early=None),
+        SimpleNamespace(index=2, ready_early=0.4),
+        SimpleNamespace(index=3, ready_early=-0.25),
+    ]
+    ready = readiness(horizons, True)
+    assert (ready.ready, ready.later, ready.late) == (1, 2, ((3, -0.25),))
+    assert ready.failed
+    assert "ready before their horizon: 1/2" in ready.line()
+    assert "late: horizon 3 (0.25 s)" in ready.line()
+    assert not readiness(horizons, False).failed  # simulated horizons: nothing is late
+    assert readiness(horizons[:2], True).to_json()["late_horizons"] == []
+
+
+FAST = (
+    "name: pair\nstate: [x]\nhorizon: {T: 0.1, tau: 0.04}\n"
+    "agents:\n"
+    '  - {name: a, x0: [0], v_max: 1, neighbors: [b], f: ["0.1*(x_b - x)"]}\n'
+    '  - {name: b, x0: [1], v_max: 1, neighbors: [a], f: ["0.1*(x_a - x)"]}\n'
+)
+
+
+@pytest.mark.parametrize("allow", [False, True])
+def test_cli_online_realtime_counts_late_horizons(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], allow: bool
+) -> None:
+    # Without --pipeline each horizon is certified only once the one before has ended: in
+    # wall-clock time every later certificate is late.
+    spec = tmp_path / "pair.yaml"
+    spec.write_text(FAST)
+    out = tmp_path / "online"
+    args = ["online", str(spec), "--horizons", "3", "--realtime", "-o", str(out)]
+    assert main(args + (["--allow-late"] if allow else [])) == (0 if allow else 1)
+    text = " ".join(capsys.readouterr().out.split())
+    assert "ready before their horizon: 0/2" in text
+    assert ("(--allow-late)" in text) == allow
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["readiness"]["late_horizons"] == [2, 3]
+    assert summary["horizons"][1]["ready_early_seconds"] < 0

@@ -258,6 +258,10 @@ def test_a_pipelined_certificate_covers_the_plan_end_states(
             for corner in itertools.product(*zip(lo, hi, strict=True)):
                 assert sum((c - x) ** 2 for c, x in zip(corner, x0, strict=True)) <= r * r
     document = result.to_json()
+    # One name for readiness in plan.json and online's summary.json; the old one kept.
+    later = document["horizons"][1]
+    assert later["ready_early_seconds"] == later["ready_early_s"] is not None
+    assert document["readiness"]["later_horizons"] == len(result.horizons) - 1
     with resources.as_file(resources.files("certify.planning") / "plan.schema.json") as schema_path:
         jsonschema.validate(document, json.loads(schema_path.read_text("utf-8")))
 
@@ -286,5 +290,5 @@ def test_cli_plan_pipeline_without_realtime_claims_no_readiness(
     assert main([*args, "--tol", "0.05"]) == 0
     text = " ".join(capsys.readouterr().out.split())  # the console wraps its lines
     assert "certified while the horizon before ran (pipelined)" in text
-    assert "certificates ready before their horizon began" not in text
-    assert "--realtime lets each last T seconds" in text
+    assert "ready before their horizon:" not in text
+    assert "--realtime lets each last its duration of wall-clock time" in text
