@@ -18,11 +18,11 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import ival
 import numpy as np
 
 from certify.kernel.interval_program import IntervalBatch
 from certify.kernel.local_problem import LocalProblem, Quantity
+from certify.kernel.outward import Iv, sum_down, sum_up
 
 __all__ = ["BallDomain", "SearchResult", "SearchSettings", "attained", "maximise"]
 
@@ -98,18 +98,12 @@ class SearchResult:
     fault: list[int]
 
 
-def _iv(lo: np.ndarray, hi: np.ndarray | None = None) -> ival.Interval:
-    """The intervals [lo, hi] of binary64 arrays (points when ``hi`` is None), as they are.
-
-    Every array wrapped here holds binary64 ends with lo <= hi by construction (box ends,
-    enclosures already computed, exact points), so ival's own constructor, which rounds
-    other numbers outward and checks every pair (about 90 microseconds a call on these
-    arrays, more than most operations on them), has nothing to do.
-    """
-    out: ival.Interval = object.__new__(ival.Interval)
-    out.lo = np.asarray(lo, dtype=float)
-    out.hi = out.lo if hi is None else np.asarray(hi, dtype=float)
-    return out
+def _iv(lo: np.ndarray, hi: np.ndarray | None = None) -> Iv:
+    """The intervals [lo, hi] of binary64 arrays (points when ``hi`` is None), as they are
+    (every array wrapped here holds binary64 ends with lo <= hi by construction: box ends,
+    enclosures already computed, exact points)."""
+    lo = np.asarray(lo, dtype=float)
+    return Iv(lo, lo if hi is None else np.asarray(hi, dtype=float))
 
 
 def initial_boxes(domain: BallDomain) -> tuple[np.ndarray, np.ndarray]:
@@ -188,7 +182,7 @@ def _entry_enclosures(
     hi: np.ndarray,
     owner: np.ndarray,
     domain: BallDomain,
-) -> tuple[ival.Interval, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[Iv, np.ndarray, np.ndarray, np.ndarray]:
     """Entry enclosures over box meet balls, shape (B, E); invalid mask; fault; smear.
 
     The smear of variable v, sum over entries of |de/dv(X)| wid(X_v), estimates how much
@@ -271,30 +265,7 @@ def _entry_enclosures(
     return _iv(e_lo, e_hi), invalid, fault, smear
 
 
-_UNIT = 2.0**-53
-
-
-def sum_up(x: np.ndarray, axis: int) -> np.ndarray:
-    """An upper bound of the exact sum of ``x`` along ``axis`` (floating point, rigorous).
-
-    The recursive sum in binary64 errs by at most gamma_k sum |x| with gamma_k < 2 k u for
-    k terms (Higham, Accuracy and Stability of Numerical Algorithms, Theorem 4.4); the bound
-    adds twice that, and k + 1 smallest subnormals for underflow, then steps up once more.
-    """
-    k = x.shape[axis]
-    with np.errstate(invalid="ignore", over="ignore"):
-        s = np.sum(x, axis=axis)
-        err = (4.0 * (k + 1) * _UNIT) * np.sum(np.abs(x), axis=axis) + (k + 1) * 5e-324
-        out = np.nextafter(s + err, np.inf)
-    return np.where(np.isnan(out), np.inf, out)
-
-
-def sum_down(x: np.ndarray, axis: int) -> np.ndarray:
-    """A lower bound of the exact sum of ``x`` along ``axis`` (see :func:`sum_up`)."""
-    return -sum_up(-x, axis)
-
-
-def _parameter_term(g: ival.Interval, dx: ival.Interval, sm: int, upper: bool) -> np.ndarray:
+def _parameter_term(g: Iv, dx: Iv, sm: int, upper: bool) -> np.ndarray:
     """Bound of sum_v g_v (x_v - c_v) over the box's parameter sides (variables sm..)."""
     if g.lo.shape[1] == sm:
         return np.zeros(g.lo.shape[0])
@@ -305,9 +276,9 @@ def _parameter_term(g: ival.Interval, dx: ival.Interval, sm: int, upper: bool) -
 
 
 def _linear_terms(
-    g: ival.Interval,
-    dx: ival.Interval,
-    offset: ival.Interval,
+    g: Iv,
+    dx: Iv,
+    offset: Iv,
     radius_hi: np.ndarray,
     blocks: int,
     n: int,
@@ -330,7 +301,7 @@ def _linear_terms(
     shift_up = sum_up(np.asarray(lin_off.hi).reshape(shape), axis=2)
     shift_down = sum_down(np.asarray(lin_off.lo).reshape(shape), axis=2)
     norm2 = sum_up(np.asarray(sq.hi).reshape(shape), axis=2)
-    reach = np.asarray((ival.sqrt(_iv(norm2)) * _iv(radius_hi)).hi)
+    reach = np.asarray((_iv(norm2).sqrt() * _iv(radius_hi)).hi)
     ball_up = np.asarray((_iv(shift_up) + _iv(reach)).hi)
     ball_down = np.asarray((_iv(shift_down) - _iv(reach)).lo)
     return box_up, box_down, ball_up, ball_down
@@ -340,8 +311,8 @@ def _taylor_upper(
     nat: IntervalBatch,
     at_c: IntervalBatch,
     n_entries: int,
-    dx: ival.Interval,
-    offset: ival.Interval,
+    dx: Iv,
+    offset: Iv,
     radius_hi: np.ndarray,
     blocks: int,
     n: int,
@@ -374,7 +345,7 @@ def _taylor_upper(
     return np.where(bad, np.inf, total)
 
 
-def _lambda_max_upper(n: int, entries: ival.Interval) -> np.ndarray:
+def _lambda_max_upper(n: int, entries: Iv) -> np.ndarray:
     """Upper bound of lambda_max(G) over every symmetric G in the interval matrix.
 
     lambda_max(G) <= lambda_max(H) with H_aa = sup G_aa and H_ab = sup |G_ab| (for a unit u,
@@ -393,9 +364,9 @@ def _lambda_max_upper(n: int, entries: ival.Interval) -> np.ndarray:
     if n == 1:
         return np.asarray(hi[:, 0])
     if n == 2:
-        a, b, c = _iv(hi[:, 0]), _iv(mag[:, 1]), _iv(hi[:, 2])
-        half = ival.Interval(0.5)
-        lam = (a + c) * half + ival.sqrt(ival.sqr((a - c) * half) + ival.sqr(b))
+        top, corner, bottom = _iv(hi[:, 0]), _iv(mag[:, 1]), _iv(hi[:, 2])
+        mean, half_gap = (top + bottom).scale(0.5), (top - bottom).scale(0.5)
+        lam = mean + (half_gap.sqr() + corner.sqr()).sqrt()
         return np.asarray(lam.hi)
     H = np.empty((hi.shape[0], n, n))
     for a in range(n):
@@ -445,7 +416,7 @@ def _verified_lambda_max(S: np.ndarray) -> np.ndarray:
     return np.where(ok & finite, shift, np.inf)
 
 
-def _weyl_upper(entries: ival.Interval, n: int) -> np.ndarray:
+def _weyl_upper(entries: Iv, n: int) -> np.ndarray:
     """lambda_max over the interval matrix <= lambda_max(mid G) + ||rad G||_F (Weyl).
 
     Converges to the true supremum as the entry widths shrink, for every n.
@@ -460,12 +431,12 @@ def _weyl_upper(entries: ival.Interval, n: int) -> np.ndarray:
             m = 0.5 * (lo_ab + hi_ab)
             mid[:, a, b] = mid[:, b, a] = m
             r = _iv(np.maximum((_iv(hi_ab) - _iv(m)).hi, (_iv(m) - _iv(lo_ab)).hi))
-            rad2 = rad2 + (r * r if a == b else r * r * ival.Interval(2.0))
+            rad2 = rad2 + (r * r if a == b else (r * r).scale(2.0))
             k += 1
-    return np.asarray((_iv(_verified_lambda_max(mid)) + ival.sqrt(rad2)).hi)
+    return np.asarray((_iv(_verified_lambda_max(mid)) + rad2.sqrt()).hi)
 
 
-def _phi_upper(problem: LocalProblem, quantity: Quantity, entries: ival.Interval) -> np.ndarray:
+def _phi_upper(problem: LocalProblem, quantity: Quantity, entries: Iv) -> np.ndarray:
     if quantity is Quantity.M:
         return np.asarray(entries.hi[:, 0])
     return _lambda_max_upper(problem.n, entries)
@@ -498,7 +469,7 @@ def _phi_lower_at(problem: LocalProblem, quantity: Quantity, points: np.ndarray)
         for b in range(a, n):
             gab = _iv(out.lo[:, k], out.hi[:, k])
             term = ua * _iv(u[:, b]) * gab
-            num = num + (term if a == b else term * ival.Interval(2.0))
+            num = num + (term if a == b else term.scale(2.0))
             k += 1
     q = num / den
     return np.where(undefined, -np.inf, np.maximum(lower, np.asarray(q.lo)))
