@@ -34,6 +34,9 @@ _UNIT = 2.0**-53
 #: 2^-52 and the smallest subnormal: x + |x| 2^-52 + 2^-1074 is at least one step above x.
 _EPS, _TINY = 2.0**-52, 5e-324
 
+#: The largest binary64 number.
+_MAX = float(np.finfo(np.float64).max)
+
 
 def up(x: np.ndarray) -> np.ndarray:
     """An upper end of a result rounded to nearest: at least one step above each element.
@@ -44,12 +47,16 @@ def up(x: np.ndarray) -> np.ndarray:
     half a step of x. The 2^-1074 covers subnormals and 0 (an underflowed product). Two
     vectorised operations: ``np.nextafter`` costs about 20 ns an element on large arrays.
     """
-    return np.asarray(x + (np.abs(x) * _EPS + _TINY))
+    y = np.asarray(x + (np.abs(x) * _EPS + _TINY))
+    # A result that overflowed to -inf is exactly below -max: -max is above it (and
+    # -inf + inf would be NaN).
+    return np.where(x == -_INF, -_MAX, y)
 
 
 def down(x: np.ndarray) -> np.ndarray:
     """A lower end of a result rounded to nearest: at least one step below (see :func:`up`)."""
-    return np.asarray(x - (np.abs(x) * _EPS + _TINY))
+    y = np.asarray(x - (np.abs(x) * _EPS + _TINY))
+    return np.where(x == _INF, _MAX, y)
 
 
 def sum_up(x: np.ndarray, axis: int) -> np.ndarray:

@@ -64,3 +64,10 @@ def test_square_roots_enclose_the_exact_root(a: float, b: float, t: float) -> No
     lo, hi = Fraction(float(root.lo[0])), Fraction(float(root.hi[0]))
     assume(math.isfinite(float(root.hi[0])))
     assert lo * lo <= value <= hi * hi
+
+
+def test_overflowed_ends_stay_enclosures() -> None:
+    big = np.array([1e308])
+    assert float((Iv(big, big) + Iv(big, big)).lo[0]) == np.finfo(np.float64).max
+    assert float((Iv(-big, -big) - Iv(big, big)).hi[0]) == -np.finfo(np.float64).max
+    assert np.isnan(up(np.array([np.nan]))[0])
