@@ -49,6 +49,11 @@ RATE_SLACK = 1 + 2.0**-40
 #: within 0.8 tol at the median; at 0.8 tol more networks needed a second, costlier round.
 POLISH_TOL = 0.7
 
+#: A warm start's guesses are the previous horizon's rates raised by this fraction: its
+#: balls moved by about their radius, and a guess a little above a rate is a post-fixed point
+#: that one tight round lowers onto the new sets.
+WARM_RAISE = Fraction(1, 32)
+
 __all__ = [
     "AgentBounds",
     "Bound",
@@ -622,6 +627,9 @@ def compute_bounds(
         ]
 
     model = affine_network(network, groups)
+    warm = None
+    if memory is not None and settings.steps_hint is not None:
+        warm = memory.rate_guesses(network.names, settings.steps_hint, WARM_RAISE)
 
     def announce(s: int) -> None:
         if progress:
@@ -648,6 +656,7 @@ def compute_bounds(
             until=until,
             hint=settings.steps_hint,
             settled=_SettledM(network, groups, settings.tol, final.max_boxes),
+            warm=warm,
         )
     except NotCertifiableError as exc:
         if "no reach-set enclosure" in str(exc) and settings.max_boxes < 1000:
@@ -657,6 +666,8 @@ def compute_bounds(
                 f"{settings.max_boxes} boxes, and a larger --max-boxes may help."
             ) from None
         raise
+    if memory is not None:
+        memory.remember_rates(network.names, reach.rates)
     t_reach = time.perf_counter() - start
     cpu_reach = time.process_time() - start_cpu
     balls = [reach.over(i, network.T) for i in range(total)]

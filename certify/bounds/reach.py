@@ -253,12 +253,24 @@ def _step_once(
                 return [Fraction(c) for c, _ in confirmed], radii_now, [p for _, p in confirmed]
         return None
 
-    if guess is not None and refine is not None:
+    for attempt in range(2 if guess is not None and refine is not None else 0):
+        assert guess is not None  # noqa: S101 - the range says so
+        assert refine is not None  # noqa: S101
         # The guess is a post-fixed point when the refined (or estimated) bound over its
         # balls is at most it, and no coarse search is needed: without an estimate those
         # rates are stated, confirmed; with one the tight round starts from them.
         values, _, found = (estimate or refine)(ends(guess))
         placed = [Fraction(float(b)) if math.isfinite(float(b)) else None for b in values]
+        if attempt == 0 and all(b is not None for b in placed) and not all(
+            b is not None and b <= g for b, g in zip(placed, guess, strict=True)
+        ):
+            # An earlier horizon's guess the balls outgrew here and there: once more, with
+            # those agents' guesses raised above their bounds, before any coarse search.
+            guess = [
+                g if b is None or b <= g else fraction_above(float(b) * 1.05)
+                for b, g in zip(placed, guess, strict=True)
+            ]
+            continue
         if all(b is not None and b <= g for b, g in zip(placed, guess, strict=True)):
             base = [b for b in placed if b is not None]
             loose = any(b < g * Fraction(1 - close) for b, g in zip(base, guess, strict=True))
@@ -282,6 +294,7 @@ def _step_once(
                 kept = tight_rounds(base)
                 if kept is not None:
                     return kept
+        break
 
     if guess is None:
         start, faults, _ = bound(list(radii))
@@ -651,6 +664,7 @@ def construct_reach_sets(
     until: float | None = None,
     hint: int | None = None,
     settled: Settled | None = None,
+    warm: tuple[tuple[Fraction, ...], ...] | None = None,
 ) -> ReachSets:
     """Growth-ball reach sets with verified post-fixed points over ``steps`` steps of [0, T].
 
@@ -690,6 +704,10 @@ def construct_reach_sets(
         4, ..., ``hint`` steps, each seeded by the one before), so the sets are the ones
         the choice would build if it chose that count, without the attempts beyond it; the
         choice runs only if it gives no enclosure.
+    warm
+        With ``hint``, guesses for its steps (``warm[k][i]``: agent i on step k) from an
+        earlier horizon's rates, tried before the choice's attempts: each step's search
+        starts from them, and a guess that is not a post-fixed point is searched as usual.
     Raises
     ------
     NotCertifiableError
@@ -728,12 +746,18 @@ def construct_reach_sets(
     if steps is None and hint is not None:
         # A warm start: the count an earlier horizon chose, without the choice's attempts
         # beyond it; if it no longer gives an enclosure, the choice runs as usual.
-        try:
-            s, reason = hint, f"{plural(hint)} (the previous horizon's choice, kept)"
-            built = build(hint, _chain_guesses(network, bound, hint))
-        except NotCertifiableError as exc:
-            if incurable(exc):
-                raise
+        s, reason = hint, f"{plural(hint)} (the previous horizon's choice, kept)"
+        for kept in (warm, None):
+            if kept is not None and len(kept) != hint:
+                continue
+            try:
+                built = build(
+                    hint, kept if kept is not None else _chain_guesses(network, bound, hint)
+                )
+                break
+            except NotCertifiableError as exc:
+                if incurable(exc):
+                    raise
     if built is None:
         guesses: tuple[tuple[Fraction, ...], ...] = ()
         if steps is None:

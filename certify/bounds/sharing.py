@@ -103,6 +103,8 @@ class SearchMemory:
         self._previous: dict[Hashable, Shared] = {}
         #: Outcomes found here rather than searched, since the last :meth:`begin`.
         self.hits = 0
+        #: Per agent name, the reach-step rates of the last run that built reach sets.
+        self._rates: dict[str, tuple[Fraction, ...]] = {}
 
     def begin(self) -> None:
         """Start a new run: the last run's outcomes become the previous ones."""
@@ -121,6 +123,24 @@ class SearchMemory:
     def put(self, key: Hashable, shared: Shared) -> None:
         """Store an outcome of the current run."""
         self._current[key] = shared
+
+    def remember_rates(self, names: Sequence[str], rates: Sequence[Sequence[Fraction]]) -> None:
+        """Keep each agent's reach-step rates, the guesses of the next run's steps."""
+        self._rates = {name: tuple(row) for name, row in zip(names, rates, strict=True)}
+
+    def rate_guesses(
+        self, names: Sequence[str], steps: int, raise_by: Fraction
+    ) -> tuple[tuple[Fraction, ...], ...] | None:
+        """Guesses for ``steps`` steps from the last run's rates of the same agents (each
+        raised by the factor ``1 + raise_by``), or None when some agent has none of that
+        count. A guess is only where a step's search starts: it is verified like any."""
+        rows = [self._rates.get(name) for name in names]
+        if any(row is None or len(row) != steps for row in rows):
+            return None
+        factor = 1 + raise_by
+        return tuple(
+            tuple(row[k] * factor for row in rows if row is not None) for k in range(steps)
+        )
 
 
 def shift_of(target: Sequence[Fraction], source: Sequence[Fraction]) -> tuple[float, ...]:
