@@ -705,7 +705,8 @@ def compute_bounds(
         "steps": float(reach.steps),
         "shared_searches": float(memory.hits if memory is not None else 0),
     }
-    hit = until is not None and time.time() >= until
+    # A closed form has no search to cut short: its bounds are exact at any deadline.
+    hit = until is not None and model is None and time.time() >= until
     return BoundsResult(network, agents, reach, settings, seconds, stats, confirm, hit)
 
 

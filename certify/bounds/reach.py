@@ -261,8 +261,10 @@ def _step_once(
         # rates are stated, confirmed; with one the tight round starts from them.
         values, _, found = (estimate or refine)(ends(guess))
         placed = [Fraction(float(b)) if math.isfinite(float(b)) else None for b in values]
-        if attempt == 0 and all(b is not None for b in placed) and not all(
-            b is not None and b <= g for b, g in zip(placed, guess, strict=True)
+        if (
+            attempt == 0
+            and all(b is not None for b in placed)
+            and not all(b is not None and b <= g for b, g in zip(placed, guess, strict=True))
         ):
             # An earlier horizon's guess the balls outgrew here and there: once more, with
             # those agents' guesses raised above their bounds, before any coarse search.

@@ -22,7 +22,7 @@ import numpy as np
 
 from certify.kernel.interval_program import IntervalBatch
 from certify.kernel.local_problem import LocalProblem, Quantity
-from certify.kernel.outward import Iv, sum_down, sum_up
+from certify.kernel.outward import Iv, down, sum_down, sum_up, up
 
 __all__ = ["BallDomain", "SearchResult", "SearchSettings", "attained", "maximise"]
 
@@ -223,37 +223,37 @@ def _entry_enclosures(
         | nat.output_invalid[:, n_entries : n_entries + n_entries * m].any(axis=1)
     )
     dx_mag = np.maximum(np.abs(dx.lo), np.abs(dx.hi))
-    smear = np.zeros(lo.shape)
     # Gradients of sinh or cosh over wide boxes can be near the top of binary64: a product
     # that overflows is inf (the rigorous parts round outward through it, and smear is only a
     # splitting heuristic), so the overflow is not an error. An enclosure that comes out NaN
-    # gives no information: fmin/fmax keep the natural one.
+    # gives no information: fmin/fmax keep the natural one. All entries at once: arrays of
+    # shape (boxes, entries, variables).
     with np.errstate(invalid="ignore", over="ignore"):
-        for e in range(n_entries):
-            grad_lo = nat.lo[:, n_entries + e * m : n_entries + (e + 1) * m]
-            grad_hi = nat.hi[:, n_entries + e * m : n_entries + (e + 1) * m]
-            g_mid = np.where(ok[:, None], 0.5 * (grad_lo + grad_hi), 0.0)
-            smear += np.where(
-                ok[:, None], np.maximum(np.abs(grad_lo), np.abs(grad_hi)) * dx_mag, 0.0
-            )
-            g_iv = _iv(g_mid)
-            spread = np.maximum((_iv(grad_hi) - g_iv).hi, (g_iv - _iv(grad_lo)).hi)
-            spread = np.where(ok[:, None], spread, 0.0)
-            rem = sum_up(np.asarray((_iv(spread) * _iv(dx_mag)).hi), axis=1)
-            up_terms = [at_c.hi[:, e], rem]
-            down_terms = [at_c.lo[:, e], -rem]
-            box_up, box_down, ball_up, ball_down = _linear_terms(
-                g_iv, dx, offset, radius_hi, blocks, n
-            )
-            if m > sm:  # the parameters' part of the linear term, over the box only
-                up_terms.append(_parameter_term(g_iv, dx, sm, True))
-                down_terms.append(_parameter_term(g_iv, dx, sm, False))
-            up = sum_up(np.stack([*up_terms, *np.minimum(box_up, ball_up).T], axis=1), axis=1)
-            down = sum_down(
-                np.stack([*down_terms, *np.maximum(box_down, ball_down).T], axis=1), axis=1
-            )
-            e_lo[:, e] = np.where(ok, np.fmax(e_lo[:, e], down), e_lo[:, e])
-            e_hi[:, e] = np.where(ok, np.fmin(e_hi[:, e], up), e_hi[:, e])
+        columns = slice(n_entries, n_entries + n_entries * m)
+        shape = (lo.shape[0], n_entries, m)
+        grad_lo, grad_hi = nat.lo[:, columns].reshape(shape), nat.hi[:, columns].reshape(shape)
+        live = ok[:, None, None]
+        g_mid = np.where(live, 0.5 * (grad_lo + grad_hi), 0.0)
+        smear = np.where(
+            live, np.maximum(np.abs(grad_lo), np.abs(grad_hi)) * dx_mag[:, None, :], 0.0
+        ).sum(axis=1)
+        spread = np.where(live, np.maximum(up(grad_hi - g_mid), up(g_mid - grad_lo)), 0.0)
+        rem = sum_up(up(spread * dx_mag[:, None, :]), axis=2)
+        g_iv = _iv(g_mid)
+        box_up, box_down, ball_up, ball_down = _linear_terms(g_iv, dx, offset, radius_hi, blocks, n)
+        up_terms = [at_c.hi[:, :n_entries, None], rem[..., None], np.minimum(box_up, ball_up)]
+        down_terms = [
+            at_c.lo[:, :n_entries, None],
+            -rem[..., None],
+            np.maximum(box_down, ball_down),
+        ]
+        if m > sm:  # the parameters' part of the linear term, over the box only
+            up_terms.append(_parameter_term(g_iv, dx, sm, True)[..., None])
+            down_terms.append(_parameter_term(g_iv, dx, sm, False)[..., None])
+        upper = sum_up(np.concatenate(up_terms, axis=2), axis=2)
+        lower = sum_down(np.concatenate(down_terms, axis=2), axis=2)
+        e_lo = np.where(ok[:, None], np.fmax(e_lo, lower), e_lo)
+        e_hi = np.where(ok[:, None], np.fmin(e_hi, upper), e_hi)
     if quantity is Quantity.M:
         with np.errstate(invalid="ignore", over="ignore"):
             taylor = _taylor_upper(nat, at_c, n_entries, dx, offset, radius_hi, blocks, n)
@@ -266,13 +266,12 @@ def _entry_enclosures(
 
 
 def _parameter_term(g: Iv, dx: Iv, sm: int, upper: bool) -> np.ndarray:
-    """Bound of sum_v g_v (x_v - c_v) over the box's parameter sides (variables sm..)."""
-    if g.lo.shape[1] == sm:
-        return np.zeros(g.lo.shape[0])
-    lin = g[:, sm:] * dx[:, sm:]
+    """Bound of sum_v g_v (x_v - c_v) over the box's parameter sides (variables sm..), per
+    box and entry: ``g`` has shape (B, E, m), ``dx`` (B, m)."""
+    lin = g[:, :, sm:] * dx[:, None, sm:]
     if upper:
-        return sum_up(np.asarray(lin.hi), axis=1)
-    return sum_down(np.asarray(lin.lo), axis=1)
+        return sum_up(np.asarray(lin.hi), axis=2)
+    return sum_down(np.asarray(lin.lo), axis=2)
 
 
 def _linear_terms(
@@ -283,28 +282,25 @@ def _linear_terms(
     blocks: int,
     n: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Per block: bounds of g.(x_b - c_b) over the box and over the ball, shape (B, blocks).
+    """Per entry and block: bounds of g.(x_b - c_b) over the box and over the ball, each of
+    shape (B, E, blocks), for gradients ``g`` of shape (B, E, m).
 
     Over the box: the interval sum of g_v dx_v. Over the ball B(C_b; R_b):
     g_b.(C_b - c_b) +- R_b |g_b|. Only the state variables (the first blocks * n) count.
     """
-    batch = dx.lo.shape[0]
+    batch, entries = g.lo.shape[0], g.lo.shape[1]
     sm = blocks * n
-    if g.lo.shape[1] > sm:
-        g, dx = g[:, :sm], dx[:, :sm]
-    lin_box = g * dx
-    lin_off = g * offset
-    sq = g * g
-    shape = (batch, blocks, n)
-    box_up = sum_up(np.asarray(lin_box.hi).reshape(shape), axis=2)
-    box_down = sum_down(np.asarray(lin_box.lo).reshape(shape), axis=2)
-    shift_up = sum_up(np.asarray(lin_off.hi).reshape(shape), axis=2)
-    shift_down = sum_down(np.asarray(lin_off.lo).reshape(shape), axis=2)
-    norm2 = sum_up(np.asarray(sq.hi).reshape(shape), axis=2)
-    reach = np.asarray((_iv(norm2).sqrt() * _iv(radius_hi)).hi)
-    ball_up = np.asarray((_iv(shift_up) + _iv(reach)).hi)
-    ball_down = np.asarray((_iv(shift_down) - _iv(reach)).lo)
-    return box_up, box_down, ball_up, ball_down
+    g = g[:, :, :sm]
+    lin_box = g * dx[:, None, :sm]
+    lin_off = g * offset[:, None, :]
+    shape = (batch, entries, blocks, n)
+    box_up = sum_up(np.asarray(lin_box.hi).reshape(shape), axis=3)
+    box_down = sum_down(np.asarray(lin_box.lo).reshape(shape), axis=3)
+    shift_up = sum_up(np.asarray(lin_off.hi).reshape(shape), axis=3)
+    shift_down = sum_down(np.asarray(lin_off.lo).reshape(shape), axis=3)
+    norm2 = sum_up(np.asarray(g.sqr().hi).reshape(shape), axis=3)
+    reach = up(up(np.sqrt(norm2)) * radius_hi[:, None, :])
+    return box_up, box_down, up(shift_up + reach), down(shift_down - reach)
 
 
 def _taylor_upper(
@@ -328,9 +324,10 @@ def _taylor_upper(
     start = n_entries + n_entries * m
     h_lo, h_hi = nat.lo[:, start:], nat.hi[:, start:]
     r = np.maximum(np.abs(np.asarray(dx.lo)), np.abs(np.asarray(dx.hi)))
-    g = _iv(at_c.lo[:, 1 : 1 + m], at_c.hi[:, 1 : 1 + m])
+    g = _iv(at_c.lo[:, None, 1 : 1 + m], at_c.hi[:, None, 1 : 1 + m])
     box_up, _, ball_up, _ = _linear_terms(g, dx, offset, radius_hi, blocks, n)
-    params = [_parameter_term(g, dx, blocks * n, True)[:, None]] if m > blocks * n else []
+    box_up, ball_up = box_up[:, 0], ball_up[:, 0]
+    params = [_parameter_term(g, dx, blocks * n, True)] if m > blocks * n else []
     pairs_u, pairs_v = np.triu_indices(m)
     rr = np.asarray((_iv(r[:, pairs_u]) * _iv(r[:, pairs_v])).hi)
     diagonal = pairs_u == pairs_v

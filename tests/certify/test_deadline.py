@@ -12,7 +12,7 @@ from certify.pipeline import certify_network
 
 
 def test_a_deadline_run_states_looser_bounds_that_check() -> None:
-    network = dynamics.load_network("example:consensus")
+    network = dynamics.load_network("example:kuramoto_grid")  # searched (not affine)
     free = certify_network(network, BoundSettings(steps=2))
     rushed = certify_network(network, BoundSettings(steps=2, deadline=1e-3))
     settings = rushed.certificate["bounds_settings"]
@@ -34,3 +34,13 @@ def test_run_takes_a_deadline_on_the_command_line(tmp_path: Path) -> None:
     )
     assert code == 0
     assert main(["check", str(tmp_path / "certificate.json")]) == 0
+
+
+def test_an_affine_network_is_not_cut_short_by_a_deadline() -> None:
+    # Its bounds are in closed form (no search to stop), exact however short the deadline.
+    network = dynamics.load_network("example:consensus")
+    rushed = certify_network(network, BoundSettings(steps=2, deadline=1e-3))
+    assert rushed.certificate["bounds_settings"]["deadline_hit"] is False
+    stops = {b["stopped"] for a in rushed.certificate["agents"] for b in (a["M"], a["L1"], a["L2"])}
+    assert stops == {"tol"}
+    assert check_certificate(rushed.certificate).ok

@@ -17,20 +17,20 @@ from certify.format import certificate_json
 from certify.pipeline import certify_network
 
 
-def _growing() -> dynamics.Network:
+def _growing(f: str = "x") -> dynamics.Network:
     """One agent that drives itself away (x' = x): one step of [0, 1] is very coarse."""
     spec = {
         "name": "growing",
         "state": ["x"],
         "horizon": {"T": 0.8, "tau": 0.2},
-        "agents": [{"name": "a", "x0": [1], "v_max": 1, "neighbors": [], "f": ["x"]}],
+        "agents": [{"name": "a", "x0": [1], "v_max": 1, "neighbors": [], "f": [f]}],
     }
     return dynamics.network_from_mapping(spec, "growing")
 
 
 def test_steps_double_while_the_sets_shrink() -> None:
     tried: list[int] = []
-    network = _growing()
+    network = _growing("x + sin(x)/64")  # not affine: the steps' rates are searched
     chosen = compute_bounds(
         network, None, lambda label, done, total: label.startswith("reach") and tried.append(1)
     )
@@ -41,6 +41,19 @@ def test_steps_double_while_the_sets_shrink() -> None:
     assert "larger" in chosen.reach.choice
     assert len(tried) >= 2  # every attempt is announced
     assert one.reach.choice == "1 step (given)"
+
+
+def test_affine_steps_double_while_the_states_gain() -> None:
+    # x' = x is affine: every rate in closed form, and each doubling that makes the states
+    # 10^0.1 times fewer is taken.
+    chosen = compute_bounds(_growing())
+    one = compute_bounds(_growing(), BoundSettings(steps=1))
+    assert chosen.reach.steps > 1
+    assert chosen.agents[0].reach.radius < one.agents[0].reach.radius
+    assert "closed form" in chosen.reach.choice
+    assert "would gain only" in chosen.reach.choice
+    assert all(p.tree == "L" for row in chosen.reach.proofs for p in row)
+    assert one.reach.choice.startswith("1 step (given)")
 
 
 def test_a_given_step_count_that_fails_says_what_to_try() -> None:
@@ -97,7 +110,7 @@ def test_progress_names_each_stage_and_starts_it_at_zero() -> None:
 
     calls: list[tuple[str, int, int]] = []
     compute_bounds(
-        load_network("example:consensus"),
+        load_network("example:kuramoto_grid"),  # searched (not affine)
         BoundSettings(steps=1, max_boxes=500),
         progress=lambda label, done, total: calls.append((label, done, total)),
     )
