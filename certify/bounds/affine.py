@@ -18,9 +18,10 @@ stated, as every cover is: nothing computed here is trusted.
 
 The number of steps is chosen by doubling (:func:`certify.bounds.steps.choose_count`),
 each count's final radii in binary64 from these rates (a few microseconds a count): as a
-count costs almost nothing here, every doubling that makes the product of the balls' volumes
-10^0.1 times smaller is taken (up to 64 steps and 512 agent-steps), where the search stops
-once a doubling shrinks no radius by 5%.
+count costs almost nothing here, every doubling that makes the product of the balls'
+volumes 10^0.1 times smaller is taken (up to 64 steps and 256 agent-steps: each step of
+each agent is a cover the checker proves), where the search stops once a doubling shrinks
+no radius by 5%.
 """
 
 from __future__ import annotations
@@ -51,8 +52,8 @@ __all__ = ["AffineNetwork", "affine_network", "affine_reach_sets", "lipschitz_bo
 RAISES = (2.0**-30, 2.0**-20)
 
 #: The most reach-step rows (agents x steps) the choice goes to: each is a cover that the
-#: checker proves and the certificate carries, about a tenth of a millisecond each.
-MOST_ROWS = 512
+#: checker proves, validates and reads, about half a millisecond each.
+MOST_ROWS = 256
 
 #: confirm(agents, proofs, rates) -> per claim the rate the checker proves and its proof.
 Confirm = Callable[[list[int], list[Any], list[Fraction]], list[tuple[float, Any]]]
@@ -379,5 +380,8 @@ def lipschitz_bounds(
                 out[quantity].append(Bound(0.0, 0.0, (), 0, "", None, radii))
                 continue
             low, high = _norm_ends(square)
-            out[quantity].append(Bound(low, high, centre, 1, "L", None, radii))
+            # Stated 2^-40 above the norm, so that the checker's enclosure of the one leaf
+            # (a few roundings of a constant) proves it as it stands.
+            claim = math.nextafter(high * (1 + 2.0**-40), math.inf)
+            out[quantity].append(Bound(low, claim, centre, 1, "L", None, radii))
     return out

@@ -52,7 +52,7 @@ POLISH_TOL = 0.7
 #: A warm start's guesses are the previous horizon's rates raised by this fraction: its
 #: balls moved by about their radius, and a guess a little above a rate is a post-fixed point
 #: that one tight round lowers onto the new sets.
-WARM_RAISE = Fraction(1, 32)
+WARM_RAISE = Fraction(1, 8)
 
 __all__ = [
     "AgentBounds",

@@ -253,7 +253,7 @@ def _step_once(
                 return [Fraction(c) for c, _ in confirmed], radii_now, [p for _, p in confirmed]
         return None
 
-    for attempt in range(2 if guess is not None and refine is not None else 0):
+    for attempt in range(GUESS_TRIES if guess is not None and refine is not None else 0):
         assert guess is not None  # noqa: S101 - the range says so
         assert refine is not None  # noqa: S101
         # The guess is a post-fixed point when the refined (or estimated) bound over its
@@ -262,12 +262,12 @@ def _step_once(
         values, _, found = (estimate or refine)(ends(guess))
         placed = [Fraction(float(b)) if math.isfinite(float(b)) else None for b in values]
         if (
-            attempt == 0
+            attempt < GUESS_TRIES - 1
             and all(b is not None for b in placed)
             and not all(b is not None and b <= g for b, g in zip(placed, guess, strict=True))
         ):
-            # An earlier horizon's guess the balls outgrew here and there: once more, with
-            # those agents' guesses raised above their bounds, before any coarse search.
+            # An earlier horizon's guess the balls outgrew here and there: again, with those
+            # agents' guesses raised above their bounds, before any coarse search.
             guess = [
                 g if b is None or b <= g else fraction_above(float(b) * 1.05)
                 for b, g in zip(placed, guess, strict=True)
@@ -541,6 +541,12 @@ def _confirm_coarse(
             rates[i], proofs[i] = max(rates[i], Fraction(rate)), proof
     return rates, proof_radii, proofs
 
+
+#: Tight searches over a step's guessed rates, each raising the guesses of the agents
+#: whose bound exceeded them, before the coarse search takes over: an earlier horizon's rates
+#: on a step whose balls are still small (the first) are off by up to 2x where the agents
+#: moved relative to each other; each try lowers the excess about tenfold.
+GUESS_TRIES = 3
 
 #: The most rounds that bring the last step's proof balls onto its sets (each stops early
 #: once no rate falls by more than the settle fraction: a close guess takes one or two, a

@@ -81,9 +81,9 @@ class _Doubling:
     """The state of the choice: the best count so far and the gain of the last doubling."""
 
     network: Network
-    #: Take every doubling that gains 10^STEP_ORDERS_NEGLIGIBLE in states (a closed form,
-    #: whose counts cost microseconds), not only those that also shrink a radius by
-    #: STEP_GAIN and are not predicted to be nearly the last.
+    #: Take every doubling that makes the states 10^STEP_ORDERS_NEGLIGIBLE times fewer (a
+    #: closed form, whose counts cost microseconds), not only those that also shrink some
+    #: radius by STEP_GAIN and are not predicted to be nearly the last.
     patient: bool = False
     best: tuple[int, list[Fraction]] | None = None
     rates: list[list[Fraction]] | None = None
@@ -102,10 +102,10 @@ class _Doubling:
         if self.patient:
             if orders < STEP_ORDERS_NEGLIGIBLE:
                 return (
-                    f"{plural(self.best[0])}; {plural(s)} would gain only 10^{orders:.2g} "
-                    "times fewer states"
+                    f"{plural(self.best[0])}; {plural(s)} would make the states only "
+                    f"10^{orders:.2g} times fewer"
                 )
-            self.best, self.rates = (s, final), found
+            self.best, self.rates, self.gain_before = (s, final), found, gain
             return None
         if gain <= STEP_GAIN or orders < STEP_ORDERS_NEGLIGIBLE:
             reason = f"{plural(self.best[0])}; {plural(s)} shrink the radii by only {gain:.3g}x"

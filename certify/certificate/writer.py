@@ -12,6 +12,7 @@ margin are the same as before the field existed.
 
 from __future__ import annotations
 
+import functools
 import math
 import platform
 from datetime import UTC, datetime
@@ -48,6 +49,7 @@ _PACKAGES = (
 )
 
 
+@functools.cache
 def _versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     for name in _PACKAGES:
@@ -216,7 +218,7 @@ def build_certificate(
         "informative": list(INFORMATIVE_FIELDS),
         "created": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "verdict": "certified" if check.ok else "rejected",
-        "tool": _versions(),
+        "tool": dict(_versions()),
         "command": command,
         "spec_sha256": spec_sha256(spec),
         "T": _exact(T),

@@ -46,8 +46,10 @@ from certify.check.spectral import lambda_max_upper
 
 __all__ = ["FORMS", "BoxBatch", "form_upper"]
 
-#: The forms, cheapest first; a box is proven by the first one that bounds it low enough.
-FORMS = ("natural", "mean_value", "taylor", "norm")
+#: The forms, cheapest first; a box is proven by the first one that bounds it low enough
+#: (the norm form, two short programs, before the mean-value and Taylor forms, which need
+#: phi's gradient and Hessian).
+FORMS = ("natural", "norm", "mean_value", "taylor")
 
 
 @dataclass

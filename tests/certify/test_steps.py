@@ -51,7 +51,7 @@ def test_affine_steps_double_while_the_states_gain() -> None:
     assert chosen.reach.steps > 1
     assert chosen.agents[0].reach.radius < one.agents[0].reach.radius
     assert "closed form" in chosen.reach.choice
-    assert "would gain only" in chosen.reach.choice
+    assert "would make the states only" in chosen.reach.choice
     assert all(p.tree == "L" for row in chosen.reach.proofs for p in row)
     assert one.reach.choice.startswith("1 step (given)")
 
