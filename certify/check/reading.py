@@ -75,6 +75,6 @@ def exact(value: object, where: str) -> Fraction:
     raise CertificateError(f"{where}: expected a number, got {type(value).__name__}.")
 
 
-def ball(q: Fraction) -> flint.arb:
+def ball(q: Fraction | flint.fmpq) -> flint.arb:
     """The arb ball of an exact rational (exact when q is dyadic, else 1 ulp at 96 bits)."""
     return flint.arb(q.numerator) / q.denominator

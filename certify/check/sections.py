@@ -69,25 +69,31 @@ def _close(stated: object, true: flint.arb) -> bool:
     return bool(abs(value - true) <= tolerance)
 
 
+def _fq(q: Fraction) -> flint.fmpq:
+    """An exact rational as python-flint's (the conditions' arithmetic, several times faster
+    than :class:`~fractions.Fraction`'s on the long binary64 denominators they meet)."""
+    return flint.fmpq(q.numerator, q.denominator)
+
+
 @dataclass(frozen=True)
 class _Terms:
     """The exact quantities of one agent's conditions (M_bold^2 and mu_bold^2 squared)."""
 
-    l1: Fraction
-    l2: Fraction
-    lm: Fraction
-    v: Fraction
-    dt: Fraction
-    mb2: Fraction
-    mub2: Fraction
+    l1: flint.fmpq
+    l2: flint.fmpq
+    lm: flint.fmpq
+    v: flint.fmpq
+    dt: flint.fmpq
+    mb2: flint.fmpq
+    mub2: flint.fmpq
 
     def below_limit(self, cname: str, value: object) -> bool:
         """``value`` <= the limit of condition ``cname`` (dt's upper limit or d_max's), exactly."""
         if value is None:
             return True
-        b = Fraction(value)  # type: ignore[call-overload]
+        b = _fq(Fraction(value))  # type: ignore[call-overload]
         l1, l2, lm, v, dt = self.l1, self.l2, self.lm, self.v, self.dt
-        zero = Fraction(0)
+        zero = flint.fmpq(0)
         if cname == "dt_interval":
             return _sqrt_sum_is(
                 operator.le, b * l1, self.mb2, zero, zero, (1 - lm) * v - b * l2 * lm * v
@@ -105,12 +111,12 @@ def _real(value: object) -> bool:
 
 
 def _sqrt_sum_is(
-    rel: Callable[[Fraction, Fraction], bool],
-    x: Fraction,
-    A: Fraction,
-    y: Fraction,
-    B: Fraction,
-    C: Fraction,
+    rel: Callable[[Any, Any], bool],
+    x: flint.fmpq,
+    A: flint.fmpq,
+    y: flint.fmpq,
+    B: flint.fmpq,
+    C: flint.fmpq,
 ) -> bool:
     """x sqrt(A) + y sqrt(B) ``rel`` C exactly (rel is < or <=), for x, y, A, B >= 0.
 
@@ -118,11 +124,12 @@ def _sqrt_sum_is(
     xA + yB + 2 sqrt(xA yB) <= C^2, i.e. the rest C^2 - xA - yB is >= 0 and 4 xA yB <= rest^2
     (strictly throughout for <).
     """
-    if not rel(Fraction(0), C):
+    zero = flint.fmpq(0)
+    if not rel(zero, C):
         return False
     xa, yb = x * x * A, y * y * B
     remaining = C * C - xa - yb
-    return rel(Fraction(0), remaining) and rel(4 * xa * yb, remaining * remaining)
+    return bool(rel(zero, remaining) and rel(4 * xa * yb, remaining * remaining))
 
 
 @dataclass(frozen=True)
@@ -541,38 +548,42 @@ def _check_conditions(
     dt: Fraction,
     margin: Fraction,
 ) -> None:
+    speed = [_fq(m + a.v_max) for m, a in zip(M, network.agents, strict=True)]
+    zero = flint.fmpq(0)
+    dt_q = _fq(dt)
     for i, (a, agent) in enumerate(zip(agents, network.agents, strict=True)):
-        v, lm, l1, l2 = agent.v_max, lam[i], L1[i], L2[i]
+        v, lm, l1, l2 = _fq(agent.v_max), _fq(lam[i]), _fq(L1[i]), _fq(L2[i])
+        di = _fq(d[i])
         name = agent.name
         if not 0 < lm < 1:
             report.fail(name, "lambda", f"lambda = {float(lm):g} is not in (0, 1).")
             continue
-        if exact(a["r"], "r") != lm * v * dt:
+        if _fq(exact(a["r"], "r")) != lm * v * dt_q:
             report.fail(name, "distance:r", f"r = {a['r']} differs from lambda v_max dt.")
         nbrs = [network.index(j) for j in agent.neighbors]
-        mb2 = sum(((M[j] + network.agents[j].v_max) ** 2 for j in nbrs), Fraction(0))
-        mub2 = sum((mu.get((j, i), Fraction(0)) ** 2 for j in nbrs), Fraction(0))
+        mb2 = sum((speed[j] ** 2 for j in nbrs), zero)
+        mub2 = sum((_fq(mu.get((j, i), Fraction(0))) ** 2 for j in nbrs), zero)
         tests = {
             "dt_interval": _sqrt_sum_is(
-                operator.lt, l1 * dt, mb2, Fraction(0), Fraction(0), (1 - lm) * v - l2 * lm * v * dt
+                operator.lt, l1 * dt_q, mb2, zero, zero, (1 - lm) * v - l2 * lm * v * dt_q
             ),
-            "d_max_B1": d[i] > 0
+            "d_max_B1": di > 0
             and _sqrt_sum_is(
                 operator.lt,
-                l1 * dt * d[i],
+                l1 * dt_q * di,
                 mub2,
-                Fraction(0),
-                Fraction(0),
-                2 * (1 - lm) * v * dt - d[i] * (1 + l2 * dt),
+                zero,
+                zero,
+                2 * (1 - lm) * v * dt_q - di * (1 + l2 * dt_q),
             ),
-            "d_max_B2": d[i] > 0
+            "d_max_B2": di > 0
             and _sqrt_sum_is(
                 operator.lt,
-                l1 * dt * d[i],
+                l1 * dt_q * di,
                 mub2,
-                2 * l1 * dt * dt,
+                2 * l1 * dt_q * dt_q,
                 mb2,
-                2 * (1 - lm) * v * dt - 2 * l2 * lm * v * dt * dt - d[i],
+                2 * (1 - lm) * v * dt_q - 2 * l2 * lm * v * dt_q * dt_q - di,
             ),
         }
         mb, mub = ball(mb2).sqrt(), ball(mub2).sqrt()
@@ -580,20 +591,21 @@ def _check_conditions(
             if not _close(a.get(field), true):
                 report.fail(name, field, f"the stated {a.get(field)!r} is not {_show(true)}.")
         slack = {
-            "dt_interval": (ball((1 - lm) * v) / (ball(l1) * mb + ball(l2 * lm * v)) - ball(dt))
+            "dt_interval": (ball((1 - lm) * v) / (ball(l1) * mb + ball(l2 * lm * v)) - ball(dt_q))
             if (l1 > 0 and mb2 > 0) or l2 > 0
             else None,
-            "d_max_B1": ball(2 * (1 - lm) * v * dt) / (1 + (ball(l1) * mub + ball(l2)) * ball(dt))
-            - ball(d[i]),
+            "d_max_B1": ball(2 * (1 - lm) * v * dt_q)
+            / (1 + (ball(l1) * mub + ball(l2)) * ball(dt_q))
+            - ball(di),
             "d_max_B2": (
-                ball(2 * (1 - lm) * v * dt)
-                - 2 * (ball(l1) * mb + ball(l2 * lm * v)) * ball(dt * dt)
+                ball(2 * (1 - lm) * v * dt_q)
+                - 2 * (ball(l1) * mb + ball(l2 * lm * v)) * ball(dt_q * dt_q)
             )
-            / (1 + ball(l1 * dt) * mub)
-            - ball(d[i]),
+            / (1 + ball(l1 * dt_q) * mub)
+            - ball(di),
         }
 
-        terms = _Terms(l1, l2, lm, v, dt, mb2, mub2)
+        terms = _Terms(l1, l2, lm, v, dt_q, mb2, mub2)
         stored = a.get("conditions", {})
         for cname, holds in tests.items():
             s = slack[cname]
