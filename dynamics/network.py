@@ -7,8 +7,8 @@ from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from functools import cached_property
 from types import MappingProxyType
+from typing import Any
 
-import networkx as nx
 import sympy
 
 from dynamics.agent import Agent, check_identifier, check_name
@@ -323,12 +323,14 @@ class Network:
         return DEFAULT_LAMBDA if lam is None else lam
 
     @cached_property
-    def graph(self) -> nx.DiGraph:
+    def graph(self) -> Any:
         """The communication graph: edge (j, i) when j is a neighbour of i (i reads j).
 
         The graph is frozen; nodes are agent names in order, and each edge (j, i) carries
-        ``position``, the index of j in i's ordered neighbour list.
+        ``position``, the index of j in i's ordered neighbour list (a ``networkx.DiGraph``).
         """
+        import networkx as nx  # loaded on first use: a quarter of a second at start-up
+
         g = nx.DiGraph(name=self.name)
         g.add_nodes_from(self.names)
         for agent in self.agents:

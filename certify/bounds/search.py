@@ -441,7 +441,7 @@ def _phi_upper(problem: LocalProblem, quantity: Quantity, entries: Iv) -> np.nda
 
 def _phi_lower_at(problem: LocalProblem, quantity: Quantity, points: np.ndarray) -> np.ndarray:
     """Rigorous lower bounds of phi at the given points (Rayleigh quotients for L)."""
-    _, values, _n_entries = problem.programs(quantity)
+    values, _n_entries = problem.point_program(quantity)
     out = values.evaluate(points, points)
     undefined = out.output_invalid[:, :_n_entries].any(axis=1)
     lower = np.where(undefined, -np.inf, 0.0)

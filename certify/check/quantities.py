@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from fractions import Fraction
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import sympy
 
@@ -80,9 +80,12 @@ class DomainPrograms:
     values: ArbProgram
 
 
-@dataclass(frozen=True)
 class QuantityPrograms:
     """The compiled programs of one quantity of one canonical f.
+
+    The entries and the domain conditions are compiled at once; the derivatives each form
+    needs on first use, so that covers proven by the natural and norm forms (an affine f's)
+    never differentiate phi twice.
 
     Attributes
     ----------
@@ -94,41 +97,94 @@ class QuantityPrograms:
         Number of uncertain parameters, the variables after the n * blocks states.
     entries
         The E entries (phi for M; the upper triangle of G for L), row by row.
-    gradients
-        Their gradients, entry-major (E * m outputs).
-    hessian
-        M only: the upper triangle of the Hessian of phi (m (m + 1) / 2 outputs).
-    phi_and_gradient
-        M only: phi and its gradient (1 + m outputs), for the Taylor form's centre.
     domain
         The domain conditions of f (none when f is defined everywhere).
-    values
-        M only: the n components of f (for the norm form's centre).
-    block_grams
-        M only: per variable block b, the upper triangle of J_b J_b^T with J_b = D_{x_b} f
-        (blocks * n (n + 1) / 2 outputs, block by block), for the norm form.
     trivial
         phi is identically zero (L_1 without neighbours, or f constant in the block) and f
         has no domain condition: no cover is needed.
     """
 
-    kind: str
-    n: int
-    blocks: int
-    entries: ArbProgram
-    gradients: ArbProgram
-    hessian: ArbProgram | None
-    phi_and_gradient: ArbProgram | None
-    domain: DomainPrograms | None
-    trivial: bool
-    parameters: int = 0
-    values: ArbProgram | None = None
-    block_grams: ArbProgram | None = None
+    def __init__(
+        self,
+        f: sympy.ImmutableMatrix,
+        n: int,
+        degree: int,
+        kind: str,
+        domain: tuple[DomainCondition, ...],
+        parameters: int,
+    ) -> None:
+        self.kind, self.n, self.blocks, self.parameters = kind, n, degree + 1, parameters
+        self._f = f
+        self._syms = canonical_symbols(n, degree, parameters)
+        if kind == "M":
+            exprs = [sum((e**2 for e in f), sympy.Integer(0))]
+        else:
+            block = self._syms[:n] if kind == "L2" else self._syms[n : n * (degree + 1)]
+            if not block:
+                exprs = [sympy.Integer(0)] * (n * (n + 1) // 2)
+            else:
+                A = real_jacobian(f, list(block))
+                G = A * A.T
+                exprs = [G[a, b] for a in range(n) for b in range(a, n)]
+        self._exprs = exprs
+        self.entries = ArbProgram(exprs, self._syms)
+        self.domain = (
+            DomainPrograms(domain, ArbProgram([c.expr for c in domain], self._syms))
+            if domain
+            else None
+        )
+        # A domain condition is proven on the boxes of a cover even where phi vanishes.
+        self.trivial = not domain and all(e == 0 for e in exprs)
 
     @property
     def m(self) -> int:
         """Number of variables."""
         return self.n * self.blocks + self.parameters
+
+    @cached_property
+    def _gradient_exprs(self) -> list[sympy.Expr]:
+        return [real_diff(e, s) for e in self._exprs for s in self._syms]
+
+    @cached_property
+    def gradients(self) -> ArbProgram:
+        """The entries' gradients, entry-major (E * m outputs)."""
+        return ArbProgram(self._gradient_exprs, self._syms)
+
+    @cached_property
+    def hessian(self) -> ArbProgram | None:
+        """M only: the upper triangle of the Hessian of phi (m (m + 1) / 2 outputs)."""
+        if self.kind != "M":
+            return None
+        grads, syms, m = self._gradient_exprs, self._syms, len(self._syms)
+        return ArbProgram(
+            [real_diff(grads[u], syms[v]) for u in range(m) for v in range(u, m)], syms
+        )
+
+    @cached_property
+    def phi_and_gradient(self) -> ArbProgram | None:
+        """M only: phi and its gradient (1 + m outputs), for the Taylor form's centre."""
+        if self.kind != "M":
+            return None
+        return ArbProgram([self._exprs[0], *self._gradient_exprs], self._syms)
+
+    @cached_property
+    def values(self) -> ArbProgram | None:
+        """M only: the n components of f (for the norm form's centre)."""
+        return ArbProgram(list(self._f), self._syms) if self.kind == "M" else None
+
+    @cached_property
+    def block_grams(self) -> ArbProgram | None:
+        """M only: per variable block b, the upper triangle of J_b J_b^T with J_b =
+        D_{x_b} f (blocks * n (n + 1) / 2 outputs, block by block), for the norm form."""
+        if self.kind != "M":
+            return None
+        n = self.n
+        grams: list[sympy.Expr] = []
+        for b in range(self.blocks):
+            J = real_jacobian(self._f, list(self._syms[b * n : (b + 1) * n]))
+            G = J * J.T
+            grams.extend(G[a, c] for a in range(n) for c in range(a, n))
+        return ArbProgram(grams, self._syms)
 
 
 @lru_cache(maxsize=256)
@@ -140,54 +196,13 @@ def quantity_programs(
     domain: tuple[DomainCondition, ...] = (),
     parameters: int = 0,
 ) -> QuantityPrograms:
-    """Compile phi's entries and derivatives for ``kind`` of the canonical ``f``.
+    """Compile phi's entries (and, on first use, its derivatives) for ``kind`` of the
+    canonical ``f``.
 
     The Jacobian blocks of L_1 and L_2 are taken in the states only; the parameters are
     variables of the supremum like the states.
     """
-    syms = canonical_symbols(n, degree, parameters)
-    if kind == "M":
-        entries = [sum((e**2 for e in f), sympy.Integer(0))]
-    else:
-        block = syms[:n] if kind == "L2" else syms[n : n * (degree + 1)]
-        if not block:
-            entries = [sympy.Integer(0)] * (n * (n + 1) // 2)
-        else:
-            A = real_jacobian(f, list(block))
-            G = A * A.T
-            entries = [G[a, b] for a in range(n) for b in range(a, n)]
-    grads = [real_diff(e, s) for e in entries for s in syms]
-    hessian = phi_grad = values = block_grams = None
-    if kind == "M":
-        m = len(syms)
-        hessian = ArbProgram(
-            [real_diff(grads[u], syms[v]) for u in range(m) for v in range(u, m)], syms
-        )
-        phi_grad = ArbProgram([entries[0], *grads], syms)
-        values = ArbProgram(list(f), syms)
-        grams: list[sympy.Expr] = []
-        for b in range(degree + 1):
-            J = real_jacobian(f, list(syms[b * n : (b + 1) * n]))
-            G = J * J.T
-            grams.extend(G[a, c] for a in range(n) for c in range(a, n))
-        block_grams = ArbProgram(grams, syms)
-    return QuantityPrograms(
-        kind=kind,
-        n=n,
-        blocks=degree + 1,
-        entries=ArbProgram(entries, syms),
-        gradients=ArbProgram(grads, syms),
-        hessian=hessian,
-        phi_and_gradient=phi_grad,
-        domain=DomainPrograms(domain, ArbProgram([c.expr for c in domain], syms))
-        if domain
-        else None,
-        # A domain condition is proven on the boxes of a cover even where phi vanishes.
-        trivial=not domain and all(e == 0 for e in entries),
-        parameters=parameters,
-        values=values,
-        block_grams=block_grams,
-    )
+    return QuantityPrograms(f, n, degree, kind, domain, parameters)
 
 
 _Canonical = tuple[sympy.ImmutableMatrix, tuple[DomainCondition, ...]]

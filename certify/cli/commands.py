@@ -276,11 +276,11 @@ def _formats(text: str, allowed: tuple[str, ...]) -> list[str]:
 def _write_reports(
     cert: dict[str, Any], out: Path, formats: list[str], agents: list[str], source: str
 ) -> list[Path]:
-    from reports import CertificateFieldError, ReportError, write_reports
-
     wanted = [f for f in formats if f in ("md", "pdf")]
     if not wanted:
-        return []
+        return []  # nothing to render: the report's libraries are not even loaded
+    from reports import CertificateFieldError, ReportError, write_reports
+
     try:
         return write_reports(cert, out, wanted, agents, source)
     except (CertificateFieldError, ReportError) as exc:

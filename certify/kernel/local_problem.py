@@ -83,6 +83,7 @@ def _canonical_domain(agent: Agent) -> tuple[DomainCondition, ...]:
 
 _Key = tuple[sympy.ImmutableMatrix, int, int, tuple[DomainCondition, ...], int]
 _COMPILED: dict[_Key, dict[Quantity, tuple[IntervalProgram, IntervalProgram, int]]] = {}
+_POINTS: dict[_Key, dict[Quantity, tuple[IntervalProgram, int]]] = {}
 _FLOWS: dict[_Key, IntervalProgram] = {}
 _INVARIANT: dict[_Key, tuple[bool, ...]] = {}
 
@@ -119,11 +120,13 @@ class LocalProblem:
     _programs: dict[Quantity, tuple[IntervalProgram, IntervalProgram, int]] = field(
         default_factory=dict, repr=False
     )
+    _points: dict[Quantity, tuple[IntervalProgram, int]] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         # Compiled programs are shared by every LocalProblem with the same canonical f, so
         # re-certifying a network (the next online horizon) does not compile them again.
         self._programs = _COMPILED.setdefault(self._key, {})
+        self._points = _POINTS.setdefault(self._key, {})
 
     @property
     def _key(self) -> _Key:
@@ -198,15 +201,25 @@ class LocalProblem:
             syms = self.symbols
             grads = [real_diff(e, s) for e in entries for s in syms]
             extra_box: list[sympy.Expr] = []
-            extra_point: list[sympy.Expr] = []
             if quantity is Quantity.M:
                 m = len(syms)
                 extra_box = [real_diff(grads[u], syms[v]) for u in range(m) for v in range(u, m)]
-                extra_point = grads
             box = IntervalProgram([*entries, *grads, *extra_box], syms, self.domain)
-            point = IntervalProgram([*entries, *extra_point], syms, self.domain)
+            point, _ = self.point_program(quantity)
             self._programs[quantity] = (box, point, len(entries))
         return self._programs[quantity]
+
+    def point_program(self, quantity: Quantity) -> tuple[IntervalProgram, int]:
+        """The point program of :meth:`programs` alone (the entries and, for M, the gradient
+        of phi) and its number of entries: what a witness needs, compiled without the box
+        program's gradients and Hessian."""
+        if quantity not in self._points:
+            entries = self.entries(quantity)
+            syms = self.symbols
+            extra = [real_diff(entries[0], s) for s in syms] if quantity is Quantity.M else []
+            program = IntervalProgram([*entries, *extra], syms, self.domain)
+            self._points[quantity] = (program, len(entries))
+        return self._points[quantity]
 
     def is_trivial(self, quantity: Quantity) -> bool:
         """Whether phi is identically zero (for example L_1 without neighbours) and f has no
