@@ -34,8 +34,6 @@ _UNIT = 2.0**-53
 #: 2^-52 and the smallest subnormal: x + |x| 2^-52 + 2^-1074 is at least one step above x.
 _EPS, _TINY = 2.0**-52, 5e-324
 
-#: The largest binary64 number.
-_MAX = float(np.finfo(np.float64).max)
 
 
 def up(x: np.ndarray) -> np.ndarray:
@@ -44,19 +42,24 @@ def up(x: np.ndarray) -> np.ndarray:
     For x in a binade [2^e, 2^(e+1)) the step (ulp) is 2^(e-52) <= |x| 2^-52, so
     fl(|x| 2^-52) >= ulp, and x + ulp is a binary64 number at most the sum: rounding to
     nearest is monotone, so the result is >= x + ulp >= the exact value, which lies within
-    half a step of x. The 2^-1074 covers subnormals and 0 (an underflowed product). Two
-    vectorised operations: ``np.nextafter`` costs about 20 ns an element on large arrays.
+    half a step of x. The 2^-1074 covers subnormals and 0 (an underflowed product). An end
+    that overflowed to -inf comes out NaN, which the search reads as no bound. Four
+    vectorised passes: ``np.nextafter`` costs about 20 ns an element on large arrays.
     """
-    y = np.asarray(x + (np.abs(x) * _EPS + _TINY))
-    # A result that overflowed to -inf is exactly below -max: -max is above it (and
-    # -inf + inf would be NaN).
-    return np.where(x == -_INF, -_MAX, y)
+    t = np.abs(x)
+    t *= _EPS
+    t += _TINY
+    t += x
+    return np.asarray(t)
 
 
 def down(x: np.ndarray) -> np.ndarray:
     """A lower end of a result rounded to nearest: at least one step below (see :func:`up`)."""
-    y = np.asarray(x - (np.abs(x) * _EPS + _TINY))
-    return np.where(x == _INF, _MAX, y)
+    t = np.abs(x)
+    t *= -_EPS
+    t -= _TINY
+    t += x
+    return np.asarray(t)
 
 
 def sum_up(x: np.ndarray, axis: int) -> np.ndarray:
@@ -97,10 +100,16 @@ class Iv:
 
     def __mul__(self, other: Iv) -> Iv:
         a, b, c, d = self.lo, self.hi, other.lo, other.hi
-        p, q, r, s = a * c, a * d, b * c, b * d
-        lo = np.minimum(np.minimum(p, q), np.minimum(r, s))
-        hi = np.maximum(np.maximum(p, q), np.maximum(r, s))
-        return Iv(down(lo), up(hi))
+        if c is d:  # times points (the mean-value form's gradients): two products
+            p, q = a * c, b * c
+        elif a is b:
+            p, q = a * c, a * d
+        else:
+            p, q, r, s = a * c, a * d, b * c, b * d
+            lo = np.minimum(np.minimum(p, q), np.minimum(r, s))
+            hi = np.maximum(np.maximum(p, q), np.maximum(r, s))
+            return Iv(down(lo), up(hi))
+        return Iv(down(np.minimum(p, q)), up(np.maximum(p, q)))
 
     def __truediv__(self, other: Iv) -> Iv:
         """Quotients by intervals that exclude 0 (others give [-inf, inf])."""
@@ -138,5 +147,5 @@ class Iv:
 
 
 def point(x: np.ndarray) -> Iv:
-    """The point intervals at the binary64 numbers ``x``."""
+    """The point intervals at the binary64 numbers ``x`` (one array for both ends)."""
     return Iv(x, x)
