@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import math
 import platform
+import sys
 from datetime import UTC, datetime
 from fractions import Fraction
 from importlib.metadata import PackageNotFoundError, version
@@ -36,23 +37,32 @@ from dynamics import Agent, Network, format_exact, network_to_mapping
 
 __all__ = ["build_certificate", "product_log10_states"]
 
-_PACKAGES = (
-    "certify",
-    "sympy",
-    "numpy",
-    "clarabel",
-    "scipy",
-    "casadi",
-    "python-flint",
-    "crival",
-    "networkx",
-)
+#: The packages whose versions a certificate records, with the module each is imported as.
+_PACKAGES = {
+    "certify": "",
+    "sympy": "sympy",
+    "numpy": "numpy",
+    "clarabel": "clarabel",
+    "scipy": "scipy",
+    "casadi": "casadi",
+    "python-flint": "flint",
+    "crival": "",
+    "networkx": "networkx",
+}
 
 
 @functools.cache
 def _versions() -> dict[str, str]:
+    """The versions, each from its loaded module where it states one (a package's metadata
+    is a search of the installation: about ten milliseconds a package), else from the
+    metadata."""
     out = {"python": platform.python_version()}
-    for name in _PACKAGES:
+    for name, module_name in _PACKAGES.items():
+        loaded = sys.modules.get(module_name) if module_name else None
+        stated = getattr(loaded, "__version__", None)
+        if isinstance(stated, str):
+            out[name] = stated
+            continue
         try:
             out[name] = version(name)
         except PackageNotFoundError:

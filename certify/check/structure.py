@@ -77,7 +77,6 @@ def parse_certificate_text(text: str, source: str) -> Any:
 def _validator() -> jsonschema.protocols.Validator:
     path = resources.files("certify").joinpath(*_SCHEMA)
     schema = json.loads(path.read_text("utf-8"))
-    jsonschema.Draft202012Validator.check_schema(schema)
     return jsonschema.Draft202012Validator(_inlined(schema, schema.get("$defs", {})))
 
 

@@ -35,7 +35,6 @@ _UNIT = 2.0**-53
 _EPS, _TINY = 2.0**-52, 5e-324
 
 
-
 def up(x: np.ndarray) -> np.ndarray:
     """An upper end of a result rounded to nearest: at least one step above each element.
 
