@@ -50,17 +50,36 @@ def _power_vector(H: list[list[np.ndarray]], iterations: int = 40) -> list[np.nd
     """An approximate leading eigenvector of each symmetric float matrix (power iteration).
 
     The matrices are shifted by their Gershgorin radius so that the leading eigenvalue is
-    the largest in magnitude. Elementwise IEEE operations in a fixed order: reproducible.
+    the largest in magnitude. Elementwise IEEE operations in a fixed order: reproducible
+    (each row of the product is summed over the columns in order, every row and matrix of
+    the batch at once).
     """
     n = len(H)
-    batch = H[0][0].shape[0]
-    shift = np.zeros(batch)
-    for a in range(n):
-        row = np.zeros(batch)
+    if H[0][0].shape[0] == 1:  # one matrix (a witness): the same operations on Python floats
+        return [
+            np.array([v])
+            for v in _power_vector_one([[float(h[0]) for h in row] for row in H], iterations)
+        ]
+    M = np.stack([np.stack(row, axis=-1) for row in H], axis=-2)  # (batch, n, n): M[k, a, b]
+    shift = np.abs(M[:, :, 0])
+    for b in range(1, n):
+        shift = shift + np.abs(M[:, :, b])
+    shift = shift.max(axis=1)[:, None]
+    x = np.ones((M.shape[0], n))
+    for _ in range(iterations):
+        y = shift * x
         for b in range(n):
-            row = row + np.abs(H[a][b])
-        shift = np.maximum(shift, row)
-    x = [np.ones(batch) for _ in range(n)]
+            y = y + M[:, :, b] * x[:, b : b + 1]
+        norm = np.abs(y).max(axis=1)[:, None]
+        x = y / np.where(norm > 0, norm, 1.0)
+    return [x[:, a] for a in range(n)]
+
+
+def _power_vector_one(H: list[list[float]], iterations: int) -> list[float]:
+    """:func:`_power_vector` of one matrix: the same IEEE operations in the same order."""
+    n = len(H)
+    shift = max(sum((abs(H[a][b]) for b in range(1, n)), abs(H[a][0])) for a in range(n))
+    x = [1.0] * n
     for _ in range(iterations):
         y = []
         for a in range(n):
@@ -68,11 +87,9 @@ def _power_vector(H: list[list[np.ndarray]], iterations: int = 40) -> list[np.nd
             for b in range(n):
                 acc = acc + H[a][b] * x[b]
             y.append(acc)
-        norm = np.zeros(batch)
-        for a in range(n):
-            norm = np.maximum(norm, np.abs(y[a]))
-        norm = np.where(norm > 0, norm, 1.0)
-        x = [ya / norm for ya in y]
+        norm = max(abs(v) for v in y)
+        norm = norm if norm > 0 else 1.0
+        x = [v / norm for v in y]
     return x
 
 
