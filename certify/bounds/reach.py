@@ -27,6 +27,7 @@ from certify.bounds.steps import (
     STEP_BUDGET,
     StepChoice,
     choose_count,
+    growth_gain,
     incurable,
     plural,
 )
@@ -655,7 +656,13 @@ def choose_steps(
         radii, rates = _attempt(network, bound, s, known)
         return [r[-1] for r in radii], rates
 
-    return choose_count(network, attempt, announce, budget, most)
+    start = [float(x) for x in values]
+    radii0 = [float(r) for r in initial]
+
+    def predict(s: int, final: list[Fraction], rates: list[list[Fraction]]) -> float:
+        return growth_gain(network, start, radii0, s, final, rates)
+
+    return choose_count(network, attempt, announce, budget, most, predict=predict)
 
 
 def construct_reach_sets(

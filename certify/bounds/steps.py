@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -47,10 +47,63 @@ MAX_STEPS = 64
 #: then built with the tight bound, which is not counted here).
 STEP_BUDGET = 60.0
 
+#: predict(s, final radii, rates of s steps) -> the largest factor by which 2 s steps are
+#: predicted to shrink a final radius.
+Predict = Callable[[int, list[Fraction], list[list[Fraction]]], float]
+
 #: attempt(s, known) -> (the final radii with s steps, per agent the rates of its steps),
 #: ``known`` being the rates of the best count so far (None before one worked); raises
 #: NotCertifiableError when s steps give no enclosure.
 Attempt = Callable[[int, list[list[Fraction]] | None], tuple[list[Fraction], list[list[Fraction]]]]
+
+
+def growth_gain(
+    network: Network,
+    start: Sequence[float],
+    initial: Sequence[float],
+    s: int,
+    final: Sequence[Fraction],
+    rates: Sequence[Sequence[Fraction]],
+) -> float:
+    """The factor by which 2 s steps would shrink the largest final radius, by the growth
+    model r' = a + b r + v_max of each agent (a predicted gain, never a bound).
+
+    a is the rate over the initial balls of radii r0 = ``initial`` (``start``), b the slope of
+    the last step's rate in its radius: m(r) = a + b (r - r0) through the radius the step
+    ends with. Each step's rate is the model's at the step's end, so a step of length h grows
+    r to (r + h (a - b r0 + v)) / (1 - h b); the model's final radii for s and 2 s steps are
+    compared. A model whose step has h b >= 1 predicts nothing (inf: the doubling is tried).
+    """
+    T = float(network.T)
+    gain = 1.0
+    for a_i, r0, r_end, row, agent in zip(
+        start, initial, final, rates, network.agents, strict=True
+    ):
+        v = float(agent.v_max)
+        b = max((float(row[-1]) - a_i) / max(float(r_end) - r0, 1e-300), 0.0)
+        ends = []
+        for count in (s, 2 * s):
+            step = T / count
+            if not step * b < 1:
+                return math.inf
+            r = r0
+            for _ in range(count):
+                r = (r + step * (a_i - b * r0 + v)) / (1 - step * b)
+            ends.append(r)
+        gain = max(gain, ends[0] / ends[1] if ends[1] > 0 else 1.0)
+    return gain
+
+
+def _predicted_stop(state: _Doubling, gain: float) -> str | None:
+    """The reason to stop at the best count when the model predicts the next doubling to
+    gain less than half of STEP_GAIN (None to try it)."""
+    if state.best is None or not gain < 1 + (STEP_GAIN - 1) / 2:
+        return None
+    s = state.best[0]
+    return (
+        f"{plural(s)}; {plural(2 * s)} would shrink the radii by about {gain:.3g}x "
+        "(predicted by the growth r' = a + b r + v_max of each agent)"
+    )
 
 
 @dataclass(frozen=True)
@@ -148,6 +201,7 @@ def choose_count(
     budget: float = STEP_BUDGET,
     most: int = MAX_STEPS,
     patient: bool = False,
+    predict: Predict | None = None,
 ) -> StepChoice:
     """The number of steps whose reach sets are as small as doubling still makes them.
 
@@ -155,7 +209,9 @@ def choose_count(
     shrinks by more than :data:`STEP_GAIN`, within ``budget`` seconds once a count works
     (the search for a first one is not cut short). With ``patient``, every doubling that
     makes the states 10^STEP_ORDERS_NEGLIGIBLE times fewer is taken. A count that fails is
-    followed by twice as many. ``announce(s)`` is called before each attempt.
+    followed by twice as many. ``announce(s)`` is called before each attempt. With
+    ``predict``, a doubling that the growth model predicts to shrink no radius by even half
+    of STEP_GAIN is not attempted (:func:`growth_gain`).
 
     Raises
     ------
@@ -184,6 +240,8 @@ def choose_count(
         else:
             tried.append((s, float(max(final))))
             stop = state.compare(s, final, found)
+            if stop is None and predict is not None and 2 * s <= most:
+                stop = _predicted_stop(state, predict(s, final, found))
             if stop is not None:
                 reason = stop
                 break

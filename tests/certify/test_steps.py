@@ -277,3 +277,44 @@ def test_an_agent_the_tight_search_cannot_bound_is_refined_alone_and_does_not_ho
     assert polished[0] == 1
     assert [1] in asked  # the fallback searched b alone
     assert rates[1] > rates[0]
+
+
+def test_the_growth_model_predicts_a_doubling_of_a_linear_growth_exactly() -> None:
+    from fractions import Fraction as F
+
+    from certify.bounds.reach import EPSILON
+    from certify.bounds.steps import growth_gain
+
+    # x' = x from 1 with v_max = 1 (the search's "growing" network): the step rates over
+    # the ball of radius r are 1 + r exactly, so the model r' = a + b r + v is the growth.
+    network = _growing("x + sin(x)/64")
+    r0, T = float(EPSILON), 0.8
+
+    def final(s: int) -> float:  # r_{k+1} = r_k + h (1 + r_{k+1} + v), v = 1
+        r = r0
+        for _ in range(s):
+            r = (r + T / s * 2) / (1 - T / s)
+        return r
+
+    end = final(2)
+    rates = [[F(1 + final(1)), F(1 + end)]]
+    predicted = growth_gain(network, [1 + r0], [r0], 2, [F(end)], rates)
+    assert abs(predicted - final(2) / final(4)) < 1e-9
+
+
+def test_a_doubling_predicted_to_gain_little_is_not_attempted() -> None:
+    # k sin over balls ten times narrower than its period: the rates barely grow with the
+    # radii, and the model says a second step would shrink them by well under 2.5%.
+    spec = {
+        "name": "calm",
+        "state": ["x"],
+        "horizon": {"T": 0.5, "tau": 0.2},
+        "parameters": {"k": "1/50"},
+        "agents": [
+            {"name": "a", "x0": [0], "v_max": 1, "neighbors": ["b"], "f": ["k*sin(x_b - x)"]},
+            {"name": "b", "x0": [1], "v_max": 1, "neighbors": ["a"], "f": ["k*sin(x_a - x)"]},
+        ],
+    }
+    run = compute_bounds(dynamics.network_from_mapping(spec, "calm"))
+    assert run.reach.steps == 1
+    assert "predicted by the growth" in run.reach.choice
