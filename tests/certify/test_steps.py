@@ -280,8 +280,6 @@ def test_an_agent_the_tight_search_cannot_bound_is_refined_alone_and_does_not_ho
 
 
 def test_the_growth_model_predicts_a_doubling_of_a_linear_growth_exactly() -> None:
-    from fractions import Fraction as F
-
     from certify.bounds.reach import EPSILON
     from certify.bounds.steps import growth_gain
 
@@ -297,8 +295,8 @@ def test_the_growth_model_predicts_a_doubling_of_a_linear_growth_exactly() -> No
         return r
 
     end = final(2)
-    rates = [[F(1 + final(1)), F(1 + end)]]
-    predicted = growth_gain(network, [1 + r0], [r0], 2, [F(end)], rates)
+    rates = [[Fraction(1 + final(1)), Fraction(1 + end)]]
+    predicted = growth_gain(network, [1 + r0], [r0], 2, [Fraction(end)], rates)
     assert abs(predicted - final(2) / final(4)) < 1e-9
 
 
