@@ -667,7 +667,7 @@ def compute_bounds(
             ) from None
         raise
     if memory is not None:
-        memory.remember_rates(network.names, reach.rates)
+        memory.remember_rates(network.names, reach.rates, reach.guesses)
     t_reach = time.perf_counter() - start
     cpu_reach = time.process_time() - start_cpu
     balls = [reach.over(i, network.T) for i in range(total)]

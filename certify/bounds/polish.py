@@ -112,6 +112,18 @@ def polish(
     the states). Returns the points found (shape (A, m)); a start whose phi is not finite
     is returned unchanged.
     """
+    with np.errstate(all="ignore"):  # an overflowing gradient only ends its agent's ascent
+        return _ascend(problem, quantity, centers, radii, starts, parameter_box)
+
+
+def _ascend(
+    problem: LocalProblem,
+    quantity: Quantity,
+    centers: np.ndarray,
+    radii: np.ndarray,
+    starts: np.ndarray,
+    parameter_box: tuple[np.ndarray, np.ndarray] | None,
+) -> np.ndarray:
     agents = starts.shape[0]
     x = _project(starts, centers, radii, parameter_box)
     phi, grad = _phi_and_gradient(problem, quantity, x)

@@ -129,6 +129,8 @@ class ReachSets:
     epsilon: Fraction = EPSILON
     #: Why this number of steps (one line, for the run's output and the certificate).
     choice: str = ""
+    #: guesses[k][i]: the rate agent i's search on step k started from (none: from scratch).
+    guesses: tuple[tuple[Fraction, ...], ...] = ()
 
     @property
     def steps(self) -> int:
@@ -758,6 +760,7 @@ def construct_reach_sets(
         return radii, rates, proof_radii, proofs
 
     built = None
+    guesses: tuple[tuple[Fraction, ...], ...] = ()
     if steps is None and hint is not None:
         # A warm start: the count an earlier horizon chose, without the choice's attempts
         # beyond it; if it no longer gives an enclosure, the choice runs as usual.
@@ -766,15 +769,14 @@ def construct_reach_sets(
             if kept is not None and len(kept) != hint:
                 continue
             try:
-                built = build(
-                    hint, kept if kept is not None else _chain_guesses(network, bound, hint)
-                )
+                guesses = kept if kept is not None else _chain_guesses(network, bound, hint)
+                built = build(hint, guesses)
                 break
             except NotCertifiableError as exc:
                 if incurable(exc):
                     raise
     if built is None:
-        guesses: tuple[tuple[Fraction, ...], ...] = ()
+        guesses = ()
         if steps is None:
             budget = STEP_BUDGET if until is None else min(STEP_BUDGET, until - time.time())
             choice = choose_steps(network, bound, announce, budget)
@@ -802,4 +804,5 @@ def construct_reach_sets(
         proofs=tuple(tuple(p) for p in proofs),
         epsilon=EPSILON,
         choice=reason,
+        guesses=guesses,
     )

@@ -103,8 +103,10 @@ class SearchMemory:
         self._previous: dict[Hashable, Shared] = {}
         #: Outcomes found here rather than searched, since the last :meth:`begin`.
         self.hits = 0
-        #: Per agent name, the reach-step rates of the last run that built reach sets.
+        #: Per agent name, the reach-step rates of the last run that built reach sets, and
+        #: the guesses its steps started from (empty when they started from scratch).
         self._rates: dict[str, tuple[Fraction, ...]] = {}
+        self._guesses: dict[str, tuple[Fraction, ...]] = {}
 
     def begin(self) -> None:
         """Start a new run: the last run's outcomes become the previous ones."""
@@ -124,23 +126,46 @@ class SearchMemory:
         """Store an outcome of the current run."""
         self._current[key] = shared
 
-    def remember_rates(self, names: Sequence[str], rates: Sequence[Sequence[Fraction]]) -> None:
-        """Keep each agent's reach-step rates, the guesses of the next run's steps."""
+    def remember_rates(
+        self,
+        names: Sequence[str],
+        rates: Sequence[Sequence[Fraction]],
+        guesses: Sequence[Sequence[Fraction]] = (),
+    ) -> None:
+        """Keep each agent's reach-step rates, and the guesses its steps started from
+        (``guesses[k][i]``, agent i on step k), for the guesses of the next run's steps."""
         self._rates = {name: tuple(row) for name, row in zip(names, rates, strict=True)}
+        self._guesses = (
+            {name: tuple(step[i] for step in guesses) for i, name in enumerate(names)}
+            if guesses
+            else {}
+        )
 
     def rate_guesses(
         self, names: Sequence[str], steps: int, raise_by: Fraction
     ) -> tuple[tuple[Fraction, ...], ...] | None:
-        """Guesses for ``steps`` steps from the last run's rates of the same agents (each
-        raised by the factor ``1 + raise_by``), or None when some agent has none of that
-        count. A guess is only where a step's search starts: it is verified like any."""
+        """Guesses for ``steps`` steps from the last run of the same agents, or None when some
+        agent has no rates of that count.
+
+        An agent's step starts again from the guess it started from last time where that
+        guess was at least the rate found and at most a quarter above it (so a network that
+        moved rigidly repeats its construction, every search found in this memory), and
+        otherwise from the rate found raised by the factor ``1 + raise_by``. A guess is only
+        where a step's search starts: it is verified like any.
+        """
         rows = [self._rates.get(name) for name in names]
         if any(row is None or len(row) != steps for row in rows):
             return None
         factor = 1 + raise_by
-        return tuple(
-            tuple(row[k] * factor for row in rows if row is not None) for k in range(steps)
-        )
+        out: list[list[Fraction]] = [[] for _ in range(steps)]
+        for name, row in zip(names, rows, strict=True):
+            assert row is not None  # noqa: S101 - checked above
+            before = self._guesses.get(name, ())
+            for k in range(steps):
+                old = before[k] if len(before) == steps else None
+                keep = old is not None and row[k] <= old <= row[k] * Fraction(5, 4)
+                out[k].append(old if keep and old is not None else row[k] * factor)
+        return tuple(tuple(step) for step in out)
 
 
 def shift_of(target: Sequence[Fraction], source: Sequence[Fraction]) -> tuple[float, ...]:
