@@ -18,7 +18,7 @@ import mpmath
 import numpy as np
 import pytest
 import sympy
-from hypothesis import assume, given
+from hypothesis import assume, example, given
 from hypothesis import strategies as st
 
 from certify.check.covers import MalformedCoverError, _domain_holds, _misses, leaves_of
@@ -31,6 +31,7 @@ from dynamics.expressions import parse_expression
 from tests.strategies import full_expression_text
 
 mpmath.mp.dps = 50
+_REFERENCE_ERROR = mpmath.mpf(10) ** -45
 
 OWN, NBR = canonical_symbols(1, 1)
 
@@ -151,6 +152,12 @@ def _parsed(text: str) -> tuple[sympy.Expr, tuple[object, ...]]:
     kind=st.sampled_from(["M", "L1", "L2"]),
     samples=st.lists(st.tuples(st.floats(0, 1), st.floats(0, 1)), min_size=1, max_size=6),
 )
+@example(  # phi exact at 2^-72, a bound equal to it
+    text="(((4)**3)**-2)**3",
+    box=(0.0, 1.0, -1.0, -1.0, 0.0, 1.0, -1.0, -1.0),
+    kind="M",
+    samples=[(0.0, 0.0)],
+)
 def test_every_form_bounds_phi_where_the_domain_is_proven(
     text: str,
     box: tuple[float, ...],
@@ -191,7 +198,9 @@ def test_every_form_bounds_phi_where_the_domain_is_proven(
             continue  # a kink of abs or sign: phi is a generalised derivative there
         for form, bound in bounds.items():
             if math.isfinite(bound):
-                assert true <= _mp(bound), (
+                # The reference is phi at 50 digits, read back from its decimal string: it
+                # may sit 1e-50 (relative) above an exact value that a tight bound equals.
+                assert true <= _mp(bound) * (1 + _REFERENCE_ERROR), (
                     text,
                     kind,
                     form,
