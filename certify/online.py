@@ -23,9 +23,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -35,16 +34,14 @@ import numpy as np
 
 from certify.abstraction.flows import AgentFlows
 from certify.bounds.compute import BoundSettings
-from certify.bounds.sharing import SearchMemory
 from certify.certificate.record import read_certificate
 from certify.cluster import Executor
 from certify.design.conditions import exact_margin
 from certify.errors import NotCertifiableError
-from certify.files import write_text_atomic
-from certify.format import certificate_json
 from certify.numbers import sqrt_above
-from certify.pipeline import Certification, certify_network
+from certify.pipeline import Certification
 from certify.readiness import readiness
+from certify.receding import Certified, RecedingHorizons, plant_values
 from dynamics import Network
 
 __all__ = ["Horizon", "handed_over", "run_online", "travel_bounds"]
@@ -226,109 +223,97 @@ def _run(
     realtime: bool,
 ) -> list[Horizon]:
     rng = np.random.default_rng(seed)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    # With parameter ranges every horizon is certified for the whole family, and the plan
-    # follows one plant of it: a uniform point of the ranges, drawn once per run.
-    plant = (
-        network.realised(
-            {
-                k: lo + (hi - lo) * Fraction(float(rng.random()))
-                for k, (lo, hi) in network.ranges.items()
-            }
-        )
-        if network.ranges
-        else network
+    driver = RecedingHorizons(
+        settings, objective, executor, m, "certify online", out_dir, pool, realtime, warm
     )
-    flows = AgentFlows(plant)
+    values = plant_values(network, rng)
+    flows = AgentFlows(network.realised(values) if values is not None else network)
     done: list[Horizon] = []
     current = network
     states = np.array([[float(v) for v in a.x0] for a in network.agents])
     v_max = np.array([float(a.v_max) for a in network.agents])
-    memory = SearchMemory() if warm else None
-    # Entries are keyed by all an outcome depends on, so two certifications sharing the
-    # memory (a pipelined one beside the loop) only ever share outcomes right for both.
-    hint: list[int | None] = [None]
-
-    def certify(net: Network, k: int) -> tuple[Certification, float, float]:
-        start = time.perf_counter()
-        use = settings
-        if hint[0] is not None:
-            use = dataclasses.replace(settings or BoundSettings(), steps_hint=hint[0])
-        run = certify_network(
-            net, use, objective, command=f"certify online (horizon {k})",
-            executor=executor, margin=m, memory=memory,
-        )  # fmt: skip
-        now = time.perf_counter()
-        return run, now - start, now
-
-    pending: Future[tuple[Certification, float, float]] | None = None
-    began = time.perf_counter()
     for k in range(1, horizons + 1):
-        if pending is None:
-            run, seconds, ready = certify(current, k)
-        else:
-            try:
-                run, seconds, ready = pending.result()
-            except NotCertifiableError as exc:
-                reach = max(float(a.x0_radius) for a in current.agents)
-                raise NotCertifiableError(
-                    f"Horizon {k}, certified while horizon {k - 1} ran, from initial balls of "
-                    f"radius up to {reach:.4g} (how far an agent can move in one horizon): "
-                    f"{str(exc).rstrip('.')}. Without pipelining every horizon starts from "
-                    "the state reached, with a much smaller initial ball."
-                ) from None
-        pending = None
-        folder = out_dir / f"horizon-{k:03d}"
-        folder.mkdir(exist_ok=True)
-        path = write_text_atomic(folder / "certificate.json", certificate_json(run.certificate))
-        record = read_certificate(run.certificate)
-        if warm and (settings is None or settings.steps is None):
-            hint[0] = run.bounds.reach.steps
+        got = _obtain(driver, current, k)
+        run = got.run
+        if run is None:
+            raise ValueError("An online horizon is certified by the run itself.")
+        record = read_certificate(got.certificate)
         nxt = None
-        if pool is not None and k < horizons and record.verdict == "certified":
+        if driver.pipelined and k < horizons and record.verdict == "certified":
             # Horizon k + 1 from where horizon k starts, wherever horizon k takes it.
             nxt = handed_over(current, states, travel_bounds(current, run))
-            pending = pool.submit(certify, nxt, k + 1)
-        t_run = time.perf_counter()
+            driver.hand_over(nxt, k + 1)
+        driver.motion_begins()
         states = _plan(states, v_max, flows, float(current.T), run.point.ell, rng)
-        if realtime:
-            time.sleep(max(0.0, t_run + float(current.T) - time.perf_counter()))
-        centers = np.array([[float(v) for v in a.x0] for a in current.agents])
-        radii = np.array([float(a.reach.radius) for a in run.bounds.agents])
-        ratio = float(np.max(np.linalg.norm(states - centers, axis=1) / radii))
-        horizon = Horizon(
-            k,
-            seconds,
-            record.verdict,
-            run.point.ell,
-            run.point.dt,
-            record.product_log10_states,
-            path,
-            ratio,
-            pipelined=pool is not None and k > 1,
-            ready_early=None if k == 1 else began - ready,
-            start_radius=max(float(a.x0_radius) for a in current.agents),
-            handover_ratio=None if nxt is None else _handover_ratio(nxt, states),
-            stages=dict(run.seconds),
-            cpu_seconds=sum(run.cpu_seconds.values()),
-        )
-        began = time.perf_counter()
+        driver.motion_ends(float(current.T))
+        horizon = _horizon(k, got, record, current, states, nxt)
         done.append(horizon)
         if report is not None:
             report(horizon)
-        summary = {
-            "network": network.name,
-            "horizons": [h.to_json() for h in done],
-            "seed": seed,
-            "pipeline": pool is not None,
-            "realtime": realtime,
-            "readiness": readiness(done, realtime).to_json(),
-        }
-        (out_dir / "summary.json").write_text(json.dumps(summary, indent=1) + "\n", "utf-8")
+        _write_summary(out_dir, network, done, seed, pool is not None, realtime)
         late_ball = horizon.handover_ratio is not None and horizon.handover_ratio > 1
-        if horizon.verdict != "certified" or ratio >= 1 or late_ball:
-            if pending is not None:
-                pending.cancel()
+        if horizon.verdict != "certified" or horizon.reach_ratio >= 1 or late_ball:
+            driver.stop()
             break
         current = nxt if nxt is not None else handed_over(current, states)
     return done
+
+
+def _obtain(driver: RecedingHorizons, current: Network, k: int) -> Certified:
+    """Horizon k's certificate; a pipelined one that cannot be certified says why."""
+    try:
+        return driver.obtain(current, k)
+    except NotCertifiableError as exc:
+        if not driver.pipelined or k == 1:
+            raise
+        reach = max(float(a.x0_radius) for a in current.agents)
+        raise NotCertifiableError(
+            f"Horizon {k}, certified while horizon {k - 1} ran, from initial balls of "
+            f"radius up to {reach:.4g} (how far an agent can move in one horizon): "
+            f"{str(exc).rstrip('.')}. Without pipelining every horizon starts from "
+            "the state reached, with a much smaller initial ball."
+        ) from None
+
+
+def _horizon(
+    k: int, got: Certified, record: Any, current: Network, states: np.ndarray,
+    nxt: Network | None,
+) -> Horizon:  # fmt: skip
+    """The horizon's record, with how far the plan went within the reach radii."""
+    run = got.run
+    if run is None or got.path is None:
+        raise ValueError("An online horizon is certified by the run itself, and written.")
+    centers = np.array([[float(v) for v in a.x0] for a in current.agents])
+    radii = np.array([float(a.reach.radius) for a in run.bounds.agents])
+    ratio = float(np.max(np.linalg.norm(states - centers, axis=1) / radii))
+    return Horizon(
+        k,
+        got.seconds,
+        record.verdict,
+        run.point.ell,
+        run.point.dt,
+        record.product_log10_states,
+        got.path,
+        ratio,
+        pipelined=got.pipelined,
+        ready_early=got.ready_early,
+        start_radius=max(float(a.x0_radius) for a in current.agents),
+        handover_ratio=None if nxt is None else _handover_ratio(nxt, states),
+        stages=dict(run.seconds),
+        cpu_seconds=sum(run.cpu_seconds.values()),
+    )
+
+
+def _write_summary(
+    out_dir: Path, network: Network, done: list[Horizon], seed: int, pipeline: bool,
+    realtime: bool,
+) -> None:  # fmt: skip
+    summary = {
+        "network": network.name,
+        "horizons": [h.to_json() for h in done],
+        "seed": seed,
+        "pipeline": pipeline,
+        "realtime": realtime,
+        "readiness": readiness(done, realtime).to_json(),
+    }
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=1) + "\n", "utf-8")

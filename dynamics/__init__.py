@@ -14,9 +14,10 @@ from dynamics.errors import ExpressionError, ModelError, SpecError
 from dynamics.expressions import FUNCTIONS, expression_text, parse_condition, parse_expression
 from dynamics.generators import pairwise_ring
 from dynamics.network import Network
-from dynamics.numbers import format_exact, to_exact
+from dynamics.numbers import as_written, format_exact, to_exact
 from dynamics.spec import (
     EXAMPLE_PREFIX,
+    did_you_mean,
     dump_spec,
     example_names,
     example_text,
@@ -41,6 +42,8 @@ __all__ = [
     "Network",
     "PairwiseCoupling",
     "SpecError",
+    "as_written",
+    "did_you_mean",
     "dump_spec",
     "example_names",
     "example_text",

@@ -59,6 +59,7 @@ from dynamics.symbols import TEMPLATE_NEIGHBOR, neighbor_symbols, own_symbols, s
 __all__ = [
     "EXAMPLE_PREFIX",
     "FORMATS",
+    "did_you_mean",
     "dump_spec",
     "example_names",
     "example_text",
@@ -232,7 +233,7 @@ def _mapping(
         )
     for key in value:
         if key not in keys:
-            hint = _did_you_mean(str(key), keys)
+            hint = did_you_mean(str(key), keys)
             raise ModelError(
                 where, f"unknown key {key!r}{hint}; expected one of {', '.join(keys)}."
             )
@@ -242,8 +243,8 @@ def _mapping(
     return value
 
 
-def _did_you_mean(word: str, choices: Sequence[str]) -> str:
-    """``; did you mean 'a2'?`` when one of ``choices`` is close to ``word``, else ``''``."""
+def did_you_mean(word: str, choices: Sequence[str]) -> str:
+    """`` (did you mean 'a2'?`` when one of ``choices`` is close to ``word``, else ``''``."""
     close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
     return f" (did you mean {close[0]!r}?)" if close else ""
 
@@ -425,7 +426,7 @@ def _build_agent(
             raise ModelError(f"neighbors[{m}]", f"expected an agent name, got {_kind(j)}.")
         if j not in known:  # reported before f, whose symbols would otherwise fail first
             raise ModelError(
-                f"neighbors[{m}]", f"{j!r} is not an agent{_did_you_mean(j, sorted(known))}."
+                f"neighbors[{m}]", f"{j!r} is not an agent{did_you_mean(j, sorted(known))}."
             )
     x0 = _list(spec["x0"], "x0", "numbers")
     if "f" in spec and spec["f"] is not None:
@@ -488,7 +489,7 @@ def _explainer(
     def explain(symbol_text: str) -> str | None:
         match = pattern.match(symbol_text)
         if not match:
-            return f"unknown symbol '{symbol_text}'{_did_you_mean(symbol_text, candidates)}."
+            return f"unknown symbol '{symbol_text}'{did_you_mean(symbol_text, candidates)}."
         other = match.group(2)
         if other == TEMPLATE_NEIGHBOR and other not in spelled:
             first = symbol_name(neighbors[0]) if neighbors else "a2"
@@ -504,7 +505,7 @@ def _explainer(
                 f"'{symbol_text}' is a component of agent {spelled[other]!r}, which is not a "
                 f"neighbour (neighbors: {listed})."
             )
-        hint = _did_you_mean(symbol_text, candidates)
+        hint = did_you_mean(symbol_text, candidates)
         return f"unknown symbol '{symbol_text}': {other!r} is not an agent{hint}."
 
     return explain

@@ -174,6 +174,8 @@ def plan_document(result: PlanResult, figure: str | None) -> Document:
         f"{sum(len(h.steps) for h in result.horizons)} steps in all, "
         f"{result.seconds:.1f} s. Every horizon's certificate passed its check before it was used."
     )
+    if result.stopped:
+        doc.bullets([f"stopped: {result.stopped}"])
     if result.stuck:
         doc.bullets([f"stuck: {s}" for s in result.stuck])
     if result.violations:

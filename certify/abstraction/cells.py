@@ -283,32 +283,35 @@ class CellDecomposition:
         return Cell(layer, cube, sub)
 
     def locate_float(self, p: Sequence[float]) -> Cell | None:
-        """:meth:`locate` for a binary64 point: decided in floating point when that is
-        unambiguous (a relative margin of 1e-9 from every threshold), exactly otherwise.
-        None outside R_i([0,T])."""
+        """:meth:`locate` for a binary64 point: decided in floating point where every
+        threshold is farther than the proven rounding error (:func:`_locate_errors`),
+        exactly otherwise. None outside R_i([0,T])."""
         c = self._float_center
         h = self._float_h
-        r2 = sum((x - y) ** 2 for x, y in zip(p, c, strict=True))
+        d = [x - y for x, y in zip(p, c, strict=True)]
+        r2 = sum(x * x for x in d)
         inner2, outer2 = self._float_inner2, self._float_outer2
-        eps = 1e-9
-        if abs(r2 - outer2) <= eps * outer2 or abs(r2 - inner2) <= eps * inner2:
+        e_r2, e_v, e_m2 = _locate_errors(p, c, d, h, inner2, outer2)
+        if abs(r2 - outer2) <= e_r2 or abs(r2 - inner2) <= e_r2:
             return self.locate_or_none([Fraction(x) for x in p])
         if r2 >= outer2:
             return None
         layer = 0 if r2 < inner2 else 1
-        scaled = [(x - y) / h + 0.5 for x, y in zip(p, c, strict=True)]
+        scaled = [x / h + 0.5 for x in d]
         cube = tuple(math.floor(v) for v in scaled)
-        if any(abs(v - round(v)) <= eps * (1 + abs(v)) for v in scaled):
+        if any(abs(v - round(v)) <= e_v * (1 + abs(v)) for v in scaled):
             return self.locate_or_none([Fraction(x) for x in p])
         m2 = sum((k * h) ** 2 for k in cube)
         bound2 = inner2 if layer == 0 else outer2
-        if abs(m2 - bound2) <= eps * bound2 or (layer == 1 and abs(m2 - inner2) <= eps * inner2):
+        if abs(m2 - bound2) <= e_m2 * (m2 + bound2) or (
+            layer == 1 and abs(m2 - inner2) <= e_m2 * (m2 + inner2)
+        ):
             return self.locate_or_none([Fraction(x) for x in p])
         whole = m2 < inner2 if layer == 0 else inner2 <= m2 < outer2
         if whole:
             return Cell(layer, cube)
         halves = [2 * (v - k) for v, k in zip(scaled, cube, strict=True)]
-        if any(abs(v - 1) <= eps for v in halves):
+        if any(abs(v - 1) <= 2 * e_v * (2 + abs(v)) for v in halves):
             return self.locate_or_none([Fraction(x) for x in p])
         return Cell(layer, cube, tuple(min(1, math.floor(v)) for v in halves))
 
@@ -382,3 +385,39 @@ class CellDecomposition:
             return self.locate(p)
         except ValueError:
             return None
+
+
+#: The unit roundoff of binary64.
+_U = 2.0**-53
+
+
+def _locate_errors(
+    p: Sequence[float],
+    c: Sequence[float],
+    d: Sequence[float],
+    h: float,
+    inner2: float,
+    outer2: float,
+) -> tuple[float, float, float]:
+    """Proven bounds on the rounding errors of :meth:`CellDecomposition.locate_float`.
+
+    With u = 2^-53, U = max |p_k|, |c~_k| and D = max |d~_k| (the computed p - c~, where
+    c~ = fl(c) is within u|c| of the exact centre), each d~_k is within e = 4 u U of the
+    exact p_k - c_k. Hence (each bound doubled, for the few roundings not counted):
+
+    - r2 = sum d~_k^2 is within n e (2D + e) + 1.01 n^2 u D^2 of the exact |p - c|^2, and
+      the thresholds fl(R)^2 within 3u R^2 of theirs: ``e_r2`` is twice their sum, an
+      absolute bound (the error of p - c grows with the coordinates, not with the gap);
+    - v~_k = fl(d~_k / h~) + 1/2 is within (e + 3u(D + e)) / h~ + 2u(|v~_k| + 1) of the
+      exact (p_k - c_k)/h + 1/2: ``e_v`` is a bound relative to (1 + |v~_k|);
+    - m2 = sum (k h~)^2 and the thresholds are within (n + 4) u and 3u of theirs, relative:
+      ``e_m2`` bounds |m2~ - m2| + |b~ - b| relative to (m2~ + b~).
+    """
+    n = len(d)
+    big = max(max(abs(x) for x in p), max(abs(x) for x in c))
+    dd = max(abs(x) for x in d)
+    e = 4 * _U * big
+    e_r2 = 2 * (n * e * (2 * dd + e) + 1.01 * n * n * _U * dd * dd + 3 * _U * max(inner2, outer2))
+    e_v = 2 * ((e + 3 * _U * (dd + e)) / h + 2 * _U)
+    e_m2 = 2 * (n + 7) * _U
+    return e_r2, e_v, e_m2

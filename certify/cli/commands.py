@@ -8,6 +8,8 @@ failed, 2 bad input or usage. Errors are one line on stderr starting with ``erro
 from __future__ import annotations
 
 import argparse
+import re
+import shutil
 import sys
 import time
 import traceback
@@ -248,6 +250,37 @@ def _output_folder(text: str) -> Path:
     return out
 
 
+#: What a plan writes into its folder (and a later plan clears first).
+_PLAN_FILES = ("plan.json", "plan.md", "plan.pdf", "plan.gif")
+_HORIZON_FOLDER = re.compile(r"horizon-\d{3,}")
+
+
+def _plan_folder(out: Path, force: bool) -> None:
+    """Clear an earlier plan's files from ``out``, so none of its outcome stays beside the
+    new one; a folder that holds other files is refused unless ``force``."""
+    if not out.exists():
+        return
+    ours, others = [], []
+    for item in out.iterdir():
+        if item.name in _PLAN_FILES or (item.is_dir() and _HORIZON_FOLDER.fullmatch(item.name)):
+            ours.append(item)
+        elif item.name == "figures" and item.is_dir():
+            ours.extend(p for p in item.iterdir() if p.name == "plan.png")
+        else:
+            others.append(item.name)
+    if others and not force:
+        shown = ", ".join(sorted(others)[:3]) + (", ..." if len(others) > 3 else "")
+        raise UsageError(
+            f"-o {out}: the folder holds files that are not an earlier plan's ({shown}); "
+            "choose another folder, or pass --force to write beside them."
+        )
+    for item in ours:
+        if item.is_dir():
+            shutil.rmtree(item)
+        else:
+            item.unlink()
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from certify.bounds.compute import BoundSettings
 
@@ -378,6 +411,18 @@ def _cmd_check(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     print_check(terminal(), report, str(args.certificate))
     return ExitCode.OK if report.ok else ExitCode.NOT_CERTIFIED
+
+
+def _read_plan_certificate(path: str) -> dict[str, Any]:
+    """``plan --certificate``: a well-formed certificate (checked in full when used)."""
+    from certify.check import CertificateError, load_certificate, validate_structure
+
+    try:
+        cert = load_certificate(path)
+        validate_structure(cert, f"--certificate {path}")
+    except CertificateError as exc:
+        raise UsageError(str(exc)) from None
+    return cert
 
 
 def _read_json(path: Path, what: str = "certificate") -> Any:
@@ -607,7 +652,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     network = _load(args.spec, args.states)
     task = load_task(args.task, network)
     out = _output_folder(args.output)
-    certificate = _read_json(Path(args.certificate)) if args.certificate else None
+    certificate = _read_plan_certificate(args.certificate) if args.certificate else None
+    _plan_folder(out, args.force)
     console = terminal()
     settings = BoundSettings(
         tol=args.tol, max_boxes=args.max_boxes, steps=args.steps,
@@ -649,6 +695,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             console.print(f"[red]violation[/red]: {v.text()}")
     for line in result.stuck:
         console.print(f"stuck: {line}")
+    if result.stopped:
+        console.print(f"[red]stopped[/red]: {result.stopped}")
     late = _print_readiness(console, readiness(result.horizons, args.realtime), args.allow_late)
     shown = ", ".join(str(p) for p in [out / "plan.json", *written] if p.suffix)
     console.print(

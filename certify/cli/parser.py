@@ -63,6 +63,17 @@ def _add_margin(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _seed(text: str) -> int:
+    """A random seed: a whole number >= 0 (NumPy's generators take no negative seed)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be at least 0, got {text!r}")
+    return value
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -297,7 +308,7 @@ def _add_simulate(sub: Any, handlers: Mapping[str, Handler]) -> None:
     sim.add_argument(
         "--transitions", type=_positive_int, default=1000, help="transitions (default 1000)"
     )
-    sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    sim.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
     _add_parameters(sim, "default: corners of the ranges, then uniform draws")
     sim.add_argument(
         "--plant",
@@ -364,7 +375,7 @@ def _add_online(sub: Any, handlers: Mapping[str, Handler]) -> None:
         "-o", "--output", default="certify-online", metavar="DIR",
         help="folder for horizon-NNN/certificate.json and summary.json",
     )  # fmt: skip
-    online.add_argument("--seed", type=int, default=0, help="seed of the random plan")
+    online.add_argument("--seed", type=_seed, default=0, help="seed of the random plan")
     online.add_argument("--objective", default="product", help="as for run")
     online.add_argument("--tol", type=_positive_float, default=0.01, help="bounds' target gap")
     online.add_argument(
@@ -406,7 +417,11 @@ def _add_plan(sub: Any, handlers: Mapping[str, Handler]) -> None:
         help="use this certificate of SPEC for the first horizon (it is checked in full first)",
     )  # fmt: skip
     plan.add_argument("--animate", action="store_true", help="also write DIR/plan.gif")
-    plan.add_argument("--seed", type=int, default=0, help="draws the plant in parameter ranges")
+    plan.add_argument(
+        "--force", action="store_true",
+        help="write into DIR even if it holds files other than an earlier plan's",
+    )  # fmt: skip
+    plan.add_argument("--seed", type=_seed, default=0, help="draws the plant in parameter ranges")
     plan.add_argument("--objective", default="product", help="as for run")
     plan.add_argument("--tol", type=_positive_float, default=0.01, help="bounds' target gap")
     plan.add_argument(

@@ -33,10 +33,19 @@ from typing import overload
 
 import numpy as np
 
-from certify.abstraction.cells import Cell, CellDecomposition
+from certify.abstraction.cells import Cell
 from certify.abstraction.transition_system import Abstraction
 from certify.planning.field import DistanceField
-from certify.planning.geometry import boxes_apart, clear_of
+from certify.planning.geometry import (
+    Box,
+    box_in_region,
+    boxes_apart,
+    clear_of,
+    enclose,
+    inside_ball,
+    obstacle_box,
+)
+from certify.planning.proximity import ProximityGrid
 from certify.planning.task import Region, Task
 
 __all__ = ["Choice", "StepPlanner", "directions"]
@@ -69,26 +78,32 @@ def directions(n: int) -> np.ndarray:
 @dataclass(frozen=True)
 class Choice:
     """An agent's transition: the cell it moves to, the target point, and the cell's box
-    (exact, and in binary64 for the quick tests)."""
+    (exact, with the float enclosures of the pre-tests)."""
 
     cell: Cell
     target: Point
-    lo: Point
-    hi: Point
-    lo_f: np.ndarray
-    hi_f: np.ndarray
+    box: Box
+
+    @property
+    def lo(self) -> Point:
+        """The box's low corner."""
+        return self.box.lo
+
+    @property
+    def hi(self) -> Point:
+        """The box's high corner."""
+        return self.box.hi
 
 
 @dataclass
 class Candidate:
-    """A sampled successor: its ranking key and sample point; its cell and binary64 box
-    are found when it is considered (:meth:`StepPlanner.locate`)."""
+    """A sampled successor: its ranking key and sample point; its cell and box are found
+    when it is considered (:meth:`StepPlanner.locate`)."""
 
     key: tuple[float, ...]
     point: np.ndarray
     cell: Cell | None = None
-    lo_f: np.ndarray | None = None
-    hi_f: np.ndarray | None = None
+    box: Box | None = None
 
 
 class Candidates(Sequence[Candidate]):
@@ -116,54 +131,11 @@ class Candidates(Sequence[Candidate]):
         return made
 
 
-def _located(cand: Candidate) -> tuple[Cell, np.ndarray, np.ndarray]:
-    """The cell and binary64 box of a located candidate (:meth:`StepPlanner.locate`)."""
-    if cand.cell is None or cand.lo_f is None or cand.hi_f is None:
+def _located(cand: Candidate) -> tuple[Cell, Box]:
+    """The cell and box of a located candidate (:meth:`StepPlanner.locate`)."""
+    if cand.cell is None or cand.box is None:
         raise ValueError("The candidate has not been located.")
-    return cand.cell, cand.lo_f, cand.hi_f
-
-
-def _float_box(d: CellDecomposition, cell: Cell) -> tuple[np.ndarray, np.ndarray]:
-    """The cell's box in binary64 (within a few ulps of the exact one: for ranking and the
-    quick tests, which leave a relative 1e-9 to the exact ones)."""
-    h = float(d.h)
-    lo = np.array([float(c) for c in d.center]) + (np.array(cell.cube, float) - 0.5) * h
-    if cell.sub is None:
-        return lo, lo + h
-    lo = lo + np.array(cell.sub, float) * (h / 2)
-    return lo, lo + h / 2
-
-
-def _gap(lo1: np.ndarray, hi1: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> float:
-    return float(np.linalg.norm(np.maximum(np.maximum(lo2 - hi1, lo1 - hi2), 0.0)))
-
-
-def _quick(distance: float, bound: float, scale: float) -> bool | None:
-    """distance > bound in binary64 where clear by a relative 1e-9; None where it is not."""
-    guard = 1e-9 * (scale + distance + bound)
-    if distance - bound > guard:
-        return True
-    if bound - distance > guard:
-        return False
-    return None
-
-
-def _box_in_region_float(blo: np.ndarray, bhi: np.ndarray, region: Region) -> bool | None:
-    """Whether the box lies in the region, in binary64 where that is clear by 1e-9; None
-    where the exact test must decide."""
-    a = np.array([float(x) for x in region.a])
-    scale = 1e-9 * (1.0 + float(np.max(np.abs(a))) + float(np.max(np.abs(bhi - blo))))
-    if region.kind == "box":
-        b = np.array([float(x) for x in region.b])
-        slack = min(float(np.min(blo - a)), float(np.min(b - bhi)))
-    else:
-        far = np.maximum(np.abs(blo - a), np.abs(bhi - a))
-        slack = float(region.radius) - float(np.linalg.norm(far))
-    if slack > scale:
-        return True
-    if slack < -scale:
-        return False
-    return None
+    return cand.cell, cand.box
 
 
 def _deep_inside(points: np.ndarray, region: Region, depth: float) -> np.ndarray:
@@ -176,21 +148,6 @@ def _deep_inside(points: np.ndarray, region: Region, depth: float) -> np.ndarray
         return out
     inside: np.ndarray = np.linalg.norm(points - a, axis=1) + depth <= float(region.radius)
     return inside
-
-
-def _inside_ball(
-    p: np.ndarray, c: np.ndarray, exact: Point, center: Point, radius: Fraction
-) -> bool:
-    """Whether the point lies strictly inside B(center; radius): in binary64 when that is
-    clear by a relative 1e-9, exactly otherwise."""
-    d2, r2 = float(np.sum((p - c) ** 2)), float(radius) ** 2
-    if d2 < r2 * (1 - 1e-9):
-        return True
-    if d2 > r2 * (1 + 1e-9):
-        return False
-    return sum(((a - b) ** 2 for a, b in zip(exact, center, strict=True)), Fraction(0)) < (
-        radius * radius
-    )
 
 
 class StepPlanner:
@@ -207,7 +164,8 @@ class StepPlanner:
     rho
         Per agent: rho_i = (M(i) + v_max(i)) dt / 2, exactly.
     pairs
-        The neighbour pairs (i < j, an edge in either direction).
+        The pairs that keep the separation (i < j), or None for every pair (found through
+        a :class:`~certify.planning.proximity.ProximityGrid`, not by testing all N^2).
     """
 
     def __init__(
@@ -216,25 +174,24 @@ class StepPlanner:
         task: Task,
         fields: dict[str, DistanceField],
         rho: Sequence[Fraction],
-        pairs: Sequence[tuple[int, int]],
+        pairs: Sequence[tuple[int, int]] | None,
     ) -> None:
         self.ab, self.task, self.fields, self.rho = ab, task, fields, list(rho)
         self.names = list(ab.network.names)
         self.goal: list[Region | None] = [task.goals.get(name) for name in self.names]
-        self.neighbours: list[list[int]] = [[] for _ in self.names]
-        for i, j in pairs:
-            self.neighbours[i].append(j)
-            self.neighbours[j].append(i)
+        #: Per agent, the agents it keeps apart from (None: every agent, through the grid).
+        self.neighbours: list[list[int]] | None = None
+        if pairs is not None:
+            self.neighbours = [[] for _ in self.names]
+            for i, j in pairs:
+                self.neighbours[i].append(j)
+                self.neighbours[j].append(i)
+        #: Bucket side and reach of the proximity grids (floats, rounded up).
+        self._reach = enclose(task.separation + 2 * max(self.rho, default=Fraction(0)))[1]
+        self._side = self._reach + max(float(d.h) for d in ab.cells) * 1.01
         self.dirs = directions(ab.network.n)
-        #: Every obstacle in binary64: box corners (a ball: its centre twice) and radius.
-        self._obstacles = [
-            (
-                np.array([float(x) for x in o.a]),
-                np.array([float(x) for x in o.b]),
-                float(o.radius),
-            )
-            for o in task.obstacles
-        ]
+        #: Every obstacle's box (a ball: its centre), with its float enclosures.
+        self._obstacles = [obstacle_box(o) for o in task.obstacles]
         #: Per agent, why its best-ranked candidate was last refused (for a stuck report).
         self.refused: list[str] = ["" for _ in self.names]
 
@@ -243,11 +200,7 @@ class StepPlanner:
         goal = self.goal[i]
         if goal is None:
             return False
-        lo, hi = self.ab.cells[i].box(cell)
-        quick = _box_in_region_float(
-            np.array([float(x) for x in lo]), np.array([float(x) for x in hi]), goal
-        )
-        return quick if quick is not None else goal.contains_box(lo, hi)
+        return box_in_region(Box.of(*self.ab.cells[i].box(cell)), goal)
 
     def candidates(self, i: int, center: Point, radius: Fraction) -> Candidates:
         """Agent i's sample points in B(center; radius), best first (a binary64 ranking).
@@ -277,64 +230,45 @@ class StepPlanner:
         return Candidates(list(zip(*keys, strict=True)), points[order])
 
     def locate(self, i: int, cand: Candidate) -> bool:
-        """Find the candidate's cell and binary64 box; False outside the reach set."""
+        """Find the candidate's cell and box; False outside the reach set."""
         if cand.cell is None:
             cell = self.ab.cells[i].locate_float(cand.point.tolist())
             if cell is None:
                 return False
             cand.cell = cell
-            cand.lo_f, cand.hi_f = _float_box(self.ab.cells[i], cell)
+            cand.box = Box.of(*self.ab.cells[i].box(cell))
         return True
 
     def _choice(self, i: int, cand: Candidate, center: Point, radius: Fraction) -> Choice | None:
         """The candidate as a transition: its sample shown strictly inside the ball exactly
-        (None if it is not), the target point and the cell's exact box."""
-        cell, lo_f, hi_f = _located(cand)
+        (None if it is not), and the target point."""
+        cell, box = _located(cand)
         exact = tuple(Fraction(x) for x in cand.point.tolist())
-        c = np.array([float(x) for x in center])
-        if not _inside_ball(cand.point, c, exact, center, radius):
+        if not inside_ball(exact, center, radius):
             return None
         ref = self.ab.reference(i, cell)
-        ref_f = np.array([float(x) for x in ref])
-        target = ref if _inside_ball(ref_f, c, ref, center, radius) else exact
-        lo, hi = self.ab.cells[i].box(cell)
-        return Choice(cell, target, lo, hi, lo_f, hi_f)
+        target = ref if inside_ball(ref, center, radius) else exact
+        return Choice(cell, target, box)
 
-    def _safe(self, i: int, cand: Candidate, chosen: dict[int, Choice]) -> str:
-        """'' when the transition to ``cand``'s cell is provably safe, else why it is not.
-
-        Each test runs in binary64 first and exactly where that is not clear by 1e-9.
-        """
-        cell, lo_f, hi_f = _located(cand)
+    def _safe(self, i: int, cand: Candidate, chosen: dict[int, Choice], grid: ProximityGrid) -> str:
+        """'' when the transition to ``cand``'s cell is provably safe, else why it is not
+        (every test exact, :mod:`certify.planning.geometry`)."""
+        _, box = _located(cand)
         rho = self.rho[i]
-        rho_f = float(rho)
-        exact: tuple[Point, Point] | None = None
-
-        def box() -> tuple[Point, Point]:
-            nonlocal exact
-            if exact is None:
-                exact = self.ab.cells[i].box(cell)
-            return exact
-
-        scale = float(np.max(np.abs(hi_f))) + float(np.max(hi_f - lo_f))
-        for k, (obstacle, (o_lo, o_hi, o_r)) in enumerate(
+        for k, (obstacle, shape) in enumerate(
             zip(self.task.obstacles, self._obstacles, strict=True)
         ):
-            quick = _quick(_gap(lo_f, hi_f, o_lo, o_hi), o_r + rho_f, scale)
-            if quick is None:
-                quick = clear_of(*box(), obstacle, rho)
-            if not quick:
+            if not clear_of(box, obstacle, rho, shape):
                 return f"obstacles[{k}]"
-        for j in self.neighbours[i]:
+        if self.task.separation == 0:
+            return ""  # |x_i - x_j| >= 0 holds for every pair
+        others = self.neighbours[i] if self.neighbours is not None else sorted(grid.near(box))
+        for j in others:
             other = chosen.get(j)
-            if other is None:
+            if other is None or j == i:
                 continue
-            need = self.task.separation + rho + self.rho[j]
-            quick = _quick(_gap(lo_f, hi_f, other.lo_f, other.hi_f), float(need), scale)
-            if quick is None:
-                quick = boxes_apart(*box(), other.lo, other.hi, need)
-            if not quick:
-                return f"neighbour {self.names[j]}"
+            if not boxes_apart(box, other.box, self.task.separation + rho + self.rho[j]):
+                return f"agent {self.names[j]}"
         return ""
 
     def step(self, balls: Sequence[tuple[Point, Fraction]]) -> tuple[list[Choice] | None, str]:
@@ -348,6 +282,7 @@ class StepPlanner:
         why = ""
         for _ in range(RETRIES):
             chosen: dict[int, Choice] = {}
+            grid = ProximityGrid(self._reach, self._side)
             failed = -1
             for i in order:
                 pick = None
@@ -358,7 +293,7 @@ class StepPlanner:
                         continue
                     assert cand.cell is not None  # noqa: S101 - located
                     tried.add(cand.cell)
-                    reason = self._safe(i, cand, chosen)
+                    reason = self._safe(i, cand, chosen, grid)
                     if first and reason:
                         self.refused[i] = reason
                     first = False
@@ -370,10 +305,11 @@ class StepPlanner:
                     failed = i
                     break
                 chosen[i] = pick
+                grid.add(i, pick.box)
             if failed < 0:
                 return [chosen[i] for i in range(count)], ""
             located = [c for c in options[failed] if self.locate(failed, c)]
-            reasons = sorted({self._safe(failed, c, chosen) for c in located} - {""})
+            reasons = sorted({self._safe(failed, c, chosen, grid) for c in located} - {""})
             cells = len({c.cell for c in located})
             why = (
                 f"agent {self.names[failed]} has no provably safe successor among "
@@ -384,23 +320,35 @@ class StepPlanner:
             order.insert(0, failed)
         return None, why
 
-    def start_problem(self, points: Sequence[Point]) -> str:
-        """'' when the horizon's start points leave room for a safe first step, else why."""
-        for i, p in enumerate(points):
+    def start_problem(self, balls: Sequence[tuple[Point, Fraction]]) -> str:
+        """'' when every start the horizon allows leaves room for a safe first step, else
+        why. Agent i starts anywhere in the closed ball B[x0_i; r0_i] (r0_i = 0: at x0_i),
+        so during the first half step it stays within rho_i + r0_i of x0_i."""
+        starts = [Box.point(p) for p, _ in balls]
+        for i, (_, r0) in enumerate(balls):
             for k, obstacle in enumerate(self.task.obstacles):
-                if not clear_of(p, p, obstacle, self.rho[i]):
+                if not clear_of(starts[i], obstacle, self.rho[i] + r0):
+                    ball = f" plus its initial ball's radius {float(r0):.3g}" if r0 else ""
                     return (
                         f"agent {self.names[i]} starts within rho = {float(self.rho[i]):.3g} "
-                        f"(its speed bound times dt/2) of obstacles[{k}]"
+                        f"(its speed bound times dt/2){ball} of obstacles[{k}]"
                     )
-        for i, near in enumerate(self.neighbours):
-            for j in near:
-                if j < i:
+        if self.task.separation == 0:
+            return ""
+        reach = enclose(self.task.separation + 2 * max(self.rho) + 2 * max(r for _, r in balls))
+        grid = ProximityGrid(reach[1], reach[1] + 1.0)
+        for i, box in enumerate(starts):
+            grid.add(i, box)
+        for i, (_, r_i) in enumerate(balls):
+            near = self.neighbours[i] if self.neighbours is not None else grid.near(starts[i])
+            for j in sorted(near):
+                if j <= i:
                     continue
-                need = self.task.separation + self.rho[i] + self.rho[j]
-                if not boxes_apart(points[i], points[i], points[j], points[j], need):
+                need = self.task.separation + self.rho[i] + self.rho[j] + r_i + balls[j][1]
+                if not boxes_apart(starts[i], starts[j], need):
+                    who = "neighbours" if self.neighbours is not None else "agents"
                     return (
-                        f"neighbours {self.names[i]} and {self.names[j]} start closer than "
-                        f"the separation plus their rho ({float(need):.3g})"
+                        f"{who} {self.names[i]} and {self.names[j]} start closer than the "
+                        f"separation plus their rho and initial radii ({float(need):.3g})"
                     )
         return ""

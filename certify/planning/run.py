@@ -1,23 +1,20 @@
 """Plan on the certified abstraction, horizon after horizon, and execute the plan.
 
-Per horizon: certify the network from the agents' current states and check the certificate
-(refusing to go on when it does not pass), build its transition systems, and for each of the
-horizon's steps let every agent choose a certified, provably safe successor cell
-(:class:`~certify.planning.planner.StepPlanner`), then execute the step on the real coupled
-dynamics with the hybrid feedback law (:func:`certify.abstraction.simulate.closed_loop`, the
-same integration as ``certify simulate``) and confirm in continuous time what was proven:
-no sample of a trajectory in an obstacle or closer than the separation to a neighbour,
-|v_i| < v_max(i), every agent in its planned cell at the end of the step. The next horizon
-starts from the states reached (exactly: each binary64 state is the next spec's x0).
+Per horizon (:class:`certify.receding.RecedingHorizons` certifies, checks and writes it, or
+certifies it while the horizon before runs): build the certificate's transition systems, and
+for each of the horizon's steps let every agent choose a certified, provably safe successor
+cell (:class:`~certify.planning.planner.StepPlanner`), then execute the steps on the coupled
+dynamics with the hybrid feedback law and confirm in continuous time what was proven
+(:mod:`certify.planning.execute`). The first step of the first horizon is proved for every
+start in the spec's initial balls; the next horizon starts from the states reached
+(:mod:`certify.planning.handover`).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass, field
+from concurrent.futures import ThreadPoolExecutor
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -25,30 +22,31 @@ from typing import Any
 import numpy as np
 
 from certify.abstraction.cells import Cell
-from certify.abstraction.simulate import closed_loop
 from certify.abstraction.transition_system import Abstraction
 from certify.bounds.compute import BoundSettings
-from certify.bounds.sharing import SearchMemory
 from certify.certificate.record import read_certificate
 from certify.check import CoverProver, check_certificate
 from certify.cluster import Executor
 from certify.errors import PlanError
-from certify.files import write_text_atomic
-from certify.format import certificate_json
-from certify.numbers import sqrt_above
-from certify.pipeline import certify_network
+from certify.pipeline import Certification
+from certify.planning.execute import PlannedStep, execute_horizon
 from certify.planning.field import DistanceField, distance_fields
-from certify.planning.planner import Choice, StepPlanner
-from certify.planning.task import Region, Task, neighbour_pairs
-from certify.readiness import readiness
+from certify.planning.geometry import enclose
+from certify.planning.handover import (
+    checked_start,
+    from_cells,
+    moved,
+    outside_start_balls,
+    start_balls,
+)
+from certify.planning.planner import StepPlanner
+from certify.planning.records import HorizonRecord, PlanResult, StepRecord, Violation
+from certify.planning.stalls import detour, stuck_reasons
+from certify.planning.task import Task, separation_pairs
+from certify.receding import Certified, RecedingHorizons, plant_values
 from dynamics import Network
 
 __all__ = ["HorizonRecord", "PlanResult", "StepRecord", "Violation", "plan"]
-
-F0 = Fraction(0)
-
-#: Nodes per step at which the executed trajectories are checked.
-NODES = 100
 
 #: Horizons in a row without any agent coming closer to its goal before the plan stops.
 STALLED_HORIZONS = 3
@@ -56,145 +54,7 @@ STALLED_HORIZONS = 3
 #: Validated integration steps of each reference trajectory's enclosure.
 ENCLOSURE_STEPS = 16
 
-#: Nodes per step kept in the result for figures.
-KEPT_NODES = 10
-
-
-@dataclass(frozen=True)
-class Violation:
-    """A broken promise of the executed plan (a bug): where, who, what, by how much."""
-
-    horizon: int
-    step: int
-    agent: str
-    kind: str
-    value: float
-    seed: int
-
-    def text(self) -> str:
-        """One line naming the horizon, step, agent and seed."""
-        return (
-            f"horizon {self.horizon}, step {self.step}, agent {self.agent}: {self.kind} "
-            f"({self.value:.6g}; seed {self.seed})"
-        )
-
-
-@dataclass
-class StepRecord:
-    """One executed step: every agent's cell key, its reference point and the target point."""
-
-    cells: list[str]
-    references: list[list[float]]
-    targets: list[list[float]]
-
-
-@dataclass
-class HorizonRecord:
-    """What one horizon certified, planned and executed."""
-
-    index: int
-    certificate: Path | None
-    verdict: str
-    checked: bool
-    dt: Fraction
-    ell: int
-    log10_states: float
-    steps: list[StepRecord] = field(default_factory=list)
-    seconds: dict[str, float] = field(default_factory=dict)
-    arrived: list[str] = field(default_factory=list)
-    min_obstacle_distance: float = float("inf")
-    min_separation: float = float("inf")
-    worst_v_ratio: float = 0.0
-    start: float = 0.0
-    #: Whether the executed steps kept every promise (no violation).
-    continuous_ok: bool = True
-    #: Whether the certificate was computed during the previous horizon (from its end cells).
-    pipelined: bool = False
-    #: Wall seconds by which the certificate was ready before the horizon began (negative:
-    #: late); None for the first horizon, certified before anything moves.
-    ready_early: float | None = None
-
-    def to_json(self) -> dict[str, Any]:
-        """The horizon's entry of ``plan.json``."""
-        early = None if self.ready_early is None else round(self.ready_early, 3)
-        return {
-            "horizon": self.index,
-            "start_time": self.start,
-            "certificate": str(self.certificate) if self.certificate else None,
-            "verdict": self.verdict,
-            "checked": self.checked,
-            "dt": str(self.dt),
-            "ell": self.ell,
-            "product_log10_states": self.log10_states,
-            "steps": [
-                {"cells": s.cells, "references": s.references, "targets": s.targets}
-                for s in self.steps
-            ],
-            "continuous_check": {
-                "ok": self.continuous_ok,
-                "min_obstacle_distance": _finite(self.min_obstacle_distance),
-                "min_neighbour_distance": _finite(self.min_separation),
-                "worst_v_over_v_max": self.worst_v_ratio,
-            },
-            "arrived": self.arrived,
-            "seconds": {k: round(v, 3) for k, v in self.seconds.items()},
-            "pipelined": self.pipelined,
-            "ready_early_seconds": early,
-            # The name of earlier versions, kept for the scripts that read it.
-            "ready_early_s": early,
-        }
-
-
-def _finite(x: float) -> float | None:
-    return None if not np.isfinite(x) else float(x)
-
-
-@dataclass
-class PlanResult:
-    """The outcome of :func:`plan`."""
-
-    network: Network
-    task: Task
-    horizons: list[HorizonRecord]
-    reached: bool
-    violations: list[Violation]
-    stuck: list[str]
-    seed: int
-    #: Per agent, the executed trajectory (sampled nodes), shape (samples, n).
-    trajectories: list[np.ndarray]
-    #: Per agent, the boxes (lo, hi) of the cells it passed through.
-    cells: list[list[tuple[list[float], list[float]]]]
-    seconds: float = 0.0
-    #: Whether each horizon lasted its duration of wall-clock time (``--realtime``).
-    realtime: bool = False
-
-    @property
-    def ok(self) -> bool:
-        """Every goal reached with no violation."""
-        return self.reached and not self.violations
-
-    @property
-    def verdict(self) -> str:
-        """``reached``, ``violation`` or ``not reached``."""
-        if self.violations:
-            return "violation"
-        return "reached" if self.reached else "not reached"
-
-    def to_json(self) -> dict[str, Any]:
-        """``plan.json`` (see ``certify/planning/plan.schema.json``)."""
-        return {
-            "format": "certify-plan/1",
-            "network": self.network.name,
-            "verdict": self.verdict,
-            "task": self.task.to_json(),
-            "seed": self.seed,
-            "agents": list(self.network.names),
-            "horizons": [h.to_json() for h in self.horizons],
-            "violations": [dataclasses.asdict(v) for v in self.violations],
-            "stuck": self.stuck,
-            "seconds": round(self.seconds, 3),
-            "readiness": readiness(self.horizons, self.realtime).to_json(),
-        }
+Ball = tuple[tuple[Fraction, ...], Fraction]
 
 
 def _rho(ab: Abstraction, record: Any) -> list[Fraction]:
@@ -202,77 +62,19 @@ def _rho(ab: Abstraction, record: Any) -> list[Fraction]:
     return [(Fraction(a.M.upper) + a.v_max) * ab.dt / 2 for a in record.agents]
 
 
-def _moved(network: Network, states: np.ndarray) -> Network:
-    """The network started at ``states`` exactly (each binary64 number is its own x0)."""
-    agents = tuple(
-        dataclasses.replace(a, x0=tuple(Fraction(float(v)) for v in s))
-        for a, s in zip(network.agents, states, strict=True)
-    )
-    return dataclasses.replace(network, agents=agents)
-
-
-def _from_cells(network: Network, ab: Abstraction, cells: Sequence[Cell]) -> Network:
-    """The network started from the cells the plan ends in: x0 the cell's reference point,
-    ``x0_radius`` an exact upper bound of its distance to the farthest corner of the cell's
-    box, so B(x0; x0_radius) holds every state in the cell."""
-    agents = []
-    for i, (a, cell) in enumerate(zip(network.agents, cells, strict=True)):
-        ref = ab.reference(i, cell)
-        lo, hi = ab.cells[i].box(cell)
-        far2 = sum((max(r - a_, b_ - r) ** 2 for r, a_, b_ in zip(ref, lo, hi, strict=True)), F0)
-        agents.append(dataclasses.replace(a, x0=ref, x0_radius=sqrt_above(far2)))
-    return dataclasses.replace(network, agents=tuple(agents))
-
-
-def _in_start_ball(network: Network, states: np.ndarray) -> list[int]:
-    """The agents whose binary64 state is outside B(x0; x0_radius), decided exactly."""
-    out = []
-    for i, (a, s) in enumerate(zip(network.agents, states, strict=True)):
-        d2 = sum(((Fraction(float(v)) - c) ** 2 for v, c in zip(s, a.x0, strict=True)), F0)
-        if d2 > a.x0_radius**2:
-            out.append(i)
-    return out
-
-
-def _region_distance(p: np.ndarray, region: Region) -> np.ndarray:
-    """Binary64 distance of points (..., n) to a region: only for the continuous check."""
-    a = np.array([float(x) for x in region.a])
-    if region.kind == "ball":
-        out: np.ndarray = np.linalg.norm(p - a, axis=-1) - float(region.radius)
-        return out
-    b = np.array([float(x) for x in region.b])
-    outside = np.linalg.norm(np.maximum(np.maximum(a - p, p - b), 0.0), axis=-1)
-    inside = np.min(np.minimum(p - a, b - p), axis=-1)
-    signed: np.ndarray = np.where(outside > 0, outside, -inside)
-    return signed
-
-
-def _certify(
-    current: Network,
-    k: int,
-    settings: BoundSettings | None,
-    objective: str,
-    executor: Executor | None,
-    margin: Fraction | float,
-    certificate: dict[str, Any] | None,
+def _checker(
     prover: Callable[[Any], CoverProver | None] | None,
-    memory: SearchMemory | None = None,
-) -> tuple[dict[str, Any], Any, float, float]:
-    """The horizon's certificate, checked; (certificate, check report, seconds, seconds)."""
-    t0 = time.perf_counter()
-    if certificate is None:
-        run = certify_network(
-            current, settings, objective, command=f"certify plan (horizon {k})",
-            executor=executor, margin=margin, memory=memory,
-        )  # fmt: skip
-        cert = run.certificate
-        own = prover(run) if prover is not None else _own_prover(run)
-    else:
-        cert, own = certificate, None
-    t1 = time.perf_counter()
-    # A given certificate is checked in full, and against this spec.
-    report = check_certificate(cert, own, spec=current if certificate is not None else None)
-    return cert, report, t1 - t0, time.perf_counter() - t1
+) -> Callable[[dict[str, Any], Certification | None, Network, bool], Any]:
+    """The check of each horizon's certificate: in full (and against the spec) for a given
+    one; for the run's own, without proving again the covers its confirmation proved."""
+
+    def check(cert: dict[str, Any], run: Certification | None, net: Network, given: bool) -> Any:
+        own = None
+        if run is not None:
+            own = prover(run) if prover is not None else _own_prover(run)
+        return check_certificate(cert, own, spec=net if given else None)
+
+    return check
 
 
 def _own_prover(run: Any) -> CoverProver | None:
@@ -297,6 +99,7 @@ def plan(
     pipeline: bool = False,
     realtime: bool = False,
     warm: bool = True,
+    start: np.ndarray | None = None,
 ) -> PlanResult:
     """Plan and execute ``task`` on ``network``, horizon after horizon; see the module doc.
 
@@ -329,89 +132,111 @@ def plan(
         chose (the choice runs again only if that count fails) and share its searches with
         the previous horizon's where a neighbourhood is congruent to one searched there
         (:mod:`certify.bounds.sharing`); ``False`` certifies every horizon from scratch.
+    start
+        The plant's initial states (N, n), anywhere in the initial balls B[x0; x0_radius]
+        (default: the x0). The plan's first step is proved for every state of those balls,
+        so it does not depend on where in them the plant starts.
+
+    Returns
+    -------
+    PlanResult
+        What was planned and executed. A plan that cannot go on (a goal no path leads to
+        around the obstacles, a certificate that does not pass its check, a start or a step
+        with no provably safe successor) ends there with ``stopped`` saying why, and the
+        horizons done so far.
 
     Raises
     ------
-    PlanError
-        When a goal cannot be reached around the obstacles from its agent's start, a
-        certificate does not pass its check, or a horizon's start leaves no safe step.
     NotCertifiableError
         When a horizon cannot be certified.
+    ValueError
+        When ``start`` lies outside the initial balls.
     """
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="next-horizon") as pool:
-        return _plan(
-            network, task, out_dir, settings, objective, executor, margin, seed,
-            certificate, report, prover, pool if pipeline else None, realtime, warm,
+        driver = RecedingHorizons(
+            settings, objective, executor, margin, "certify plan", out_dir,
+            pool if pipeline else None, realtime, warm, _checker(prover), certificate,
         )  # fmt: skip
+        planning = _Planning(network, task, seed, start, driver, report)
+        try:
+            planning.run()
+        except PlanError as exc:
+            planning.result.stopped = str(exc)
+        finally:
+            driver.stop()
+    result = planning.result
+    result.seconds = time.perf_counter() - planning.began
+    return result
 
 
-_Certified = tuple[dict[str, Any], Any, float, float, float]
+class _Planning:
+    """One plan's state across its horizons: the goal fields, detours, progress."""
 
+    def __init__(
+        self,
+        network: Network,
+        task: Task,
+        seed: int,
+        start: np.ndarray | None,
+        driver: RecedingHorizons,
+        report: Callable[[HorizonRecord, PlanResult], None] | None,
+    ) -> None:
+        self.began = time.perf_counter()
+        self.network, self.task, self.driver, self.report = network, task, driver, report
+        self.pairs = separation_pairs(task, network)
+        self.values = plant_values(network, np.random.default_rng(seed))
+        self.starts = (
+            checked_start(network, start)
+            if start is not None
+            else np.array([[float(x) for x in a.x0] for a in network.agents])
+        )
+        N = len(network)
+        self.result = PlanResult(
+            network, task, [], False, [], [], seed,
+            [self.starts[i][None] for i in range(N)], [[] for _ in range(N)],
+            realtime=driver.realtime,
+        )  # fmt: skip
+        self.fields: dict[str, DistanceField] | None = None
+        self.detours: dict[str, DistanceField] = {}
+        self.best = {name: float("inf") for name in task.goals}
+        self.idle = 0
+        self.inflate = 0.0
+        self.clock = 0.0
+        self.planner: StepPlanner | None = None
+        self.states = self.starts.copy()
 
-def _certify_at(*args: Any) -> _Certified:
-    """:func:`_certify`, and the wall-clock time at which its certificate was ready."""
-    out = _certify(*args)
-    return (*out, time.perf_counter())
+    def run(self) -> None:
+        """Every horizon until the goals are reached, a promise is broken or it stalls."""
+        current = self.network
+        for k in range(1, self.task.horizons + 1):
+            got = self.driver.obtain(current, k)
+            horizon, ab, rho = self._begin(k, got)
+            planner = self._planner(ab, rho, horizon)
+            balls = start_balls(current, self.states, k)
+            why = planner.start_problem(balls)
+            if why:
+                raise PlanError(f"Horizon {k}: {why}; no step from here is provably safe.")
+            cells = [ab.cells[i].locate(p) if r == 0 else None for i, (p, r) in enumerate(balls)]
+            steps = _plan_horizon(ab, planner, cells, balls, horizon)
+            nxt = None
+            if self.driver.pipelined and not steps[-1].reached and k < self.task.horizons:
+                nxt = from_cells(current, ab, [c.cell for c in steps[-1].choices])
+                self.driver.hand_over(nxt, k + 1)
+            self.driver.motion_begins()
+            self.states = execute_horizon(
+                ab, self.task, steps, self.states, horizon, self.result, self.pairs
+            )
+            self.driver.motion_ends(len(steps) * float(ab.dt))
+            self._check_hand_over(nxt, k, len(steps))
+            self.clock += len(horizon.steps) * float(ab.dt)
+            if self._done(planner, horizon, rho, ab):
+                return
+            current = nxt if nxt is not None else moved(current, self.states)
+        self._explain()
 
-
-def _plan(
-    network: Network,
-    task: Task,
-    out_dir: Path | None,
-    settings: BoundSettings | None,
-    objective: str,
-    executor: Executor | None,
-    margin: Fraction | float,
-    seed: int,
-    certificate: dict[str, Any] | None,
-    report: Callable[[HorizonRecord, PlanResult], None] | None,
-    prover: Callable[[Any], CoverProver | None] | None,
-    pool: ThreadPoolExecutor | None,
-    realtime: bool,
-    warm: bool,
-) -> PlanResult:
-    start = time.perf_counter()
-    pairs = neighbour_pairs(network)
-    N = len(network)
-    rng = np.random.default_rng(seed)
-    values = (
-        {
-            k: lo + (hi - lo) * Fraction(float(rng.random()))
-            for k, (lo, hi) in network.ranges.items()
-        }
-        if network.ranges
-        else None
-    )
-    starts = np.array([[float(x) for x in a.x0] for a in network.agents])
-    result = PlanResult(
-        network, task, [], False, [], [], seed,
-        [starts[i][None] for i in range(N)], [[] for _ in range(N)], realtime=realtime,
-    )  # fmt: skip
-    if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    fields: dict[str, DistanceField] | None = None
-    detours: dict[str, DistanceField] = {}
-    idle = 0
-    inflate = 0.0
-    refused: list[str] | None = None
-    current = network
-    states = starts.copy()
-    clock = 0.0
-    best = {name: float("inf") for name in task.goals}
-    pending: Future[_Certified] | None = None
-    # Entries are keyed by all an outcome depends on, so a dropped certification still
-    # running beside the next one can only share outcomes that are right for it.
-    memory = SearchMemory() if warm else None
-    began = time.perf_counter()  # wall clock at which the current horizon begins
-    for k in range(1, task.horizons + 1):
-        if pending is None:
-            cert, check, t_cert, t_check, ready = _certify_at(
-                current, k, settings, objective, executor, margin,
-                certificate if k == 1 else None, prover, memory,
-            )  # fmt: skip
-        else:
-            cert, check, t_cert, t_check, ready = pending.result()
-            pending = None
+    def _begin(self, k: int, got: Certified) -> tuple[HorizonRecord, Abstraction, list[Fraction]]:
+        """The horizon's record and transition systems, from its checked certificate."""
+        check = got.check
         if not check.ok:
             first = check.failures[0]
             raise PlanError(
@@ -421,318 +246,159 @@ def _plan(
                 if k == 1
                 else f"The certificate of horizon {k} does not pass its check ({first})."
             )
-        record = read_certificate(cert)
-        if warm and (settings is None or settings.steps is None):
-            hint = int(cert["reach_construction"]["steps"])
-            settings = dataclasses.replace(settings or BoundSettings(), steps_hint=hint)
-        path = None
-        if out_dir is not None:
-            folder = out_dir / f"horizon-{k:03d}"
-            folder.mkdir(exist_ok=True)
-            path = write_text_atomic(folder / "certificate.json", certificate_json(cert))
+        record = read_certificate(got.certificate)
         horizon = HorizonRecord(
-            k,
-            path,
-            record.verdict,
-            True,
-            record.dt,
-            record.ell,
-            record.product_log10_states,
-            start=clock,
-        )
-        horizon.seconds = {"certify": t_cert, "check": t_check, "plan": 0.0, "execute": 0.0}
-        horizon.pipelined = pool is not None and k > 1
-        horizon.ready_early = None if k == 1 else began - ready
-        result.horizons.append(horizon)
+            k, got.path, record.verdict, True, record.dt, record.ell,
+            record.product_log10_states, start=self.clock,
+        )  # fmt: skip
+        horizon.seconds = {
+            "certify": got.seconds, "check": got.check_seconds, "plan": 0.0, "execute": 0.0,
+        }  # fmt: skip
+        horizon.pipelined = got.pipelined
+        horizon.ready_early = got.ready_early
+        self.result.horizons.append(horizon)
         if not record.certified:
             raise PlanError(f"Horizon {k} is not certified (verdict {record.verdict}).")
-        ab = Abstraction.from_certificate(record, values)
+        ab = Abstraction.from_certificate(record, self.values)
         # chi_i(dt) enclosed in 16 validated steps (not 128): the guaranteed balls lose a
         # relative 1e-5 of their radius, the enclosures cost 8x less.
         ab.enclosure_steps = ENCLOSURE_STEPS
-        rho = _rho(ab, record)
-        if fields is None:
-            inflate = max(float(r) for r in rho) + max(float(d) for d in ab.d_max)
+        return horizon, ab, _rho(ab, record)
+
+    def _planner(self, ab: Abstraction, rho: list[Fraction], horizon: HorizonRecord) -> StepPlanner:
+        """The horizon's step planner (the goal fields made on the first horizon)."""
+        if self.fields is None:
             t0 = time.perf_counter()
-            fields = distance_fields(dict(task.goals), starts, task.obstacles, inflate)
-            for name, f in fields.items():
-                i = network.index(name)
-                if not np.isfinite(f(starts[i][None])[0]):
-                    raise PlanError(
-                        f"Agent {name} cannot reach its goal ({task.goals[name].describe()}): "
-                        "no path leads there from its start around the obstacles, inflated by "
-                        f"{inflate:.3g} (its clearance)."
-                    )
+            self.inflate = max(float(r) for r in rho) + max(float(d) for d in ab.d_max)
+            self.fields = _goal_fields(self.task, self.network, self.starts, self.inflate)
             horizon.seconds["plan"] += time.perf_counter() - t0
-        steering = {**fields, **detours}
-        planner = StepPlanner(ab, task, steering, rho, pairs)
-        if refused is not None:
-            planner.refused = refused  # why each agent was last held, across horizons
-        points = [tuple(Fraction(float(x)) for x in s) for s in states]
-        why = planner.start_problem(points)
-        if why:
-            raise PlanError(f"Horizon {k}: {why}; no step from here is provably safe.")
-        cells = [ab.cells[i].locate(points[i]) for i in range(N)]
-        steps = _plan_horizon(ab, planner, cells, horizon)
-        nxt = None
-        if pool is not None and not steps[-1].reached and k < task.horizons:
-            nxt = _from_cells(current, ab, [c.cell for c in steps[-1].choices])
-            pending = pool.submit(
-                _certify_at, nxt, k + 1, settings, objective, executor, margin, None, prover,
-                memory,
+        planner = StepPlanner(ab, self.task, {**self.fields, **self.detours}, rho, self.pairs)
+        if self.planner is not None:
+            planner.refused = self.planner.refused  # why each agent was last held
+        self.planner = planner
+        return planner
+
+    def _check_hand_over(self, nxt: Network | None, k: int, steps: int) -> None:
+        """Pipelined: every state reached lies in the next horizon's initial ball."""
+        if nxt is None or self.result.violations:
+            return
+        for i in outside_start_balls(nxt, self.states):
+            self.result.violations.append(
+                Violation(
+                    k, steps, self.network.names[i],
+                    "ended outside the next horizon's initial ball", 0.0, self.result.seed,
+                )
             )  # fmt: skip
-        t_run = time.perf_counter()
-        states = _execute_horizon(ab, task, steps, states, horizon, result, pairs)
-        if realtime:
-            # The plant's horizon lasts its duration of wall-clock time.
-            time.sleep(max(0.0, t_run + len(steps) * float(ab.dt) - time.perf_counter()))
-        began = time.perf_counter()
-        if nxt is not None and not result.violations:
-            for i in _in_start_ball(nxt, states):
-                result.violations.append(
-                    Violation(
-                        k, len(steps), network.names[i],
-                        "ended outside the next horizon's initial ball", 0.0, seed,
-                    )
-                )  # fmt: skip
-        refused = planner.refused
-        clock += len(horizon.steps) * float(ab.dt)
-        progress = False
-        stalled = []
+
+    def _done(
+        self, planner: StepPlanner, horizon: HorizonRecord, rho: list[Fraction], ab: Abstraction
+    ) -> bool:
+        """Whether the plan ends after this horizon (reached, broken, or stalled); else the
+        stalled agents get detours for the next one."""
+        fields = self.fields or {}
+        progress, stalled = False, []
         for name, f in fields.items():
-            i = network.index(name)
-            value = float(f(states[i][None])[0])
-            if value < best[name] - 1e-6:
+            i = self.network.index(name)
+            value = float(f(self.states[i][None])[0])
+            if value < self.best[name] - 1e-6:
                 progress = True
-                detours.pop(name, None)
+                self.detours.pop(name, None)
             elif value > 0:
                 stalled.append(i)
-            best[name] = min(best[name], value)
-        if report is not None:
-            report(horizon, result)
-        if result.violations or result.reached:
-            _drop(pending)
-            break
-        idle = 0 if progress else idle + 1
-        if idle >= STALLED_HORIZONS:
-            result.stuck = _stuck(planner, task, network, states, fields, horizon.arrived)
-            _drop(pending)
-            break
+            self.best[name] = min(self.best[name], value)
+        if self.report is not None:
+            self.report(horizon, self.result)
+        if self.result.violations or self.result.reached:
+            return True
+        self.idle = 0 if progress else self.idle + 1
+        if self.idle >= STALLED_HORIZONS:
+            self._explain()
+            return True
         t0 = time.perf_counter()
         for i in stalled:
-            name = network.names[i]
-            detours[name] = _detour(task, name, i, planner, states, rho, ab, inflate, starts)
-        horizon.seconds["plan"] += time.perf_counter() - t0
-        current = nxt if nxt is not None else _moved(current, states)
-    if not result.reached and not result.violations and not result.stuck:
-        result.stuck = _stuck(
-            planner,
-            task,
-            network,
-            states,
-            fields or {},
-            result.horizons[-1].arrived if result.horizons else [],
-        )
-    result.seconds = time.perf_counter() - start
-    return result
-
-
-def _detour(
-    task: Task,
-    name: str,
-    i: int,
-    planner: StepPlanner,
-    states: np.ndarray,
-    rho: list[Fraction],
-    ab: Abstraction,
-    inflate: float,
-    starts: np.ndarray,
-) -> DistanceField:
-    """The field of a stalled agent's goal around its neighbours too (steering only).
-
-    Each neighbour j is a ball around its current state of radius sep + rho_j + d_max(j)
-    (halved, then quartered, while the agent's own state is then blocked; the plain field
-    if it stays blocked), on top of the obstacles, all inflated as for the first field, so
-    the agent's next horizon steers around the neighbours that held it.
-    """
-    base = planner.fields[name]
-    for shrink in (1, 2, 4):
-        around = [
-            Region.ball(
-                tuple(Fraction(float(x)) for x in states[j]),
-                (task.separation + rho[j] + ab.d_max[j]) / shrink,
+            name = self.network.names[i]
+            self.detours[name] = detour(
+                self.task, name, i, planner, self.states, rho, ab, self.inflate, self.starts
             )
-            for j in planner.neighbours[i]
-        ]
-        obstacles = [*task.obstacles, *around]
-        field = distance_fields({name: task.goals[name]}, starts, obstacles, inflate)[name]
-        # The agent itself must not sit in a blocked part of the grid.
-        if np.isfinite(field(states[i][None])[0]):
-            return field
-    return base
+        horizon.seconds["plan"] += time.perf_counter() - t0
+        return False
 
-
-def _stuck(
-    planner: StepPlanner, task: Task, network: Network, states: np.ndarray,
-    fields: dict[str, DistanceField], arrived: Sequence[str],
-) -> list[str]:  # fmt: skip
-    """One line per agent that has not reached its goal: where it is and what held it."""
-    out = []
-    for name, f in fields.items():
-        if name in arrived:
-            continue
-        i = network.index(name)
-        value = float(f(states[i][None])[0])
-        goal = task.goals[name].describe()
-        where = (
-            f"is {value:.3g} from its goal ({goal})"
-            if value > 0
-            else f"is at its goal ({goal}) but its cell is not yet inside it"
+    def _explain(self) -> None:
+        """Why the agents that have not arrived are where they are."""
+        if self.result.reached or self.result.violations or self.planner is None:
+            return
+        arrived = self.result.horizons[-1].arrived if self.result.horizons else []
+        self.result.stuck = stuck_reasons(
+            self.planner, self.task, self.network, self.states, self.fields or {}, arrived
         )
-        why = planner.refused[i]
-        held = f"; its best successor came too close to {why}" if why else ""
-        out.append(f"{name} {where}{held}")
-    return out
 
 
-def _drop(pending: Future[_Certified] | None) -> None:
-    """A next horizon that will not run: cancelled if it has not started (else it ends)."""
-    if pending is not None:
-        pending.cancel()
-
-
-@dataclass
-class _PlannedStep:
-    """One step of a horizon's discrete plan, before it is executed."""
-
-    choices: list[Choice]
-    references: list[tuple[Fraction, ...]]
-    lo: np.ndarray
-    hi: np.ndarray
-    arrived: list[str]
-    reached: bool
+def _goal_fields(
+    task: Task, network: Network, starts: np.ndarray, inflate: float
+) -> dict[str, DistanceField]:
+    """Every goal's distance field; a goal no path leads to from its agent's start is
+    refused."""
+    fields = distance_fields(dict(task.goals), starts, task.obstacles, inflate)
+    for name, f in fields.items():
+        i = network.index(name)
+        if not np.isfinite(f(starts[i][None])[0]):
+            raise PlanError(
+                f"Agent {name} cannot reach its goal ({task.goals[name].describe()}): "
+                "no path leads there from its start around the obstacles, inflated by "
+                f"{inflate:.3g} (its clearance)."
+            )
+    return fields
 
 
 def _plan_horizon(
-    ab: Abstraction, planner: StepPlanner, cells: list[Any], horizon: HorizonRecord
-) -> list[_PlannedStep]:
+    ab: Abstraction,
+    planner: StepPlanner,
+    cells: list[Cell | None],
+    balls: Sequence[tuple[tuple[Fraction, ...], Fraction]],
+    horizon: HorizonRecord,
+) -> list[PlannedStep]:
     """The horizon's discrete plan (until every goal is reached): it depends on the cells
-    only, so it is fixed before anything moves and its end cells are known in advance."""
+    only, so it is fixed before anything moves and its end cells are known in advance.
+
+    An agent whose start is a ball (``cells[i]`` None) may be in any cell the ball meets;
+    its first step encloses chi_i(dt) from every reference point of those cells (all within
+    x0_radius + d_max of x0), so the step's guaranteed ball serves each of them."""
     N = len(cells)
     names = planner.names
     goals = [i for i in range(N) if planner.goal[i] is not None]
-    out: list[_PlannedStep] = []
+    out: list[PlannedStep] = []
     t0 = time.perf_counter()
     for m in range(horizon.ell):
-        ref = [ab.reference(i, c) for i, c in enumerate(cells)]
-        boxes = [ab.reference_box(i, c) for i, c in enumerate(cells)]
+        known = [c for c in cells if c is not None]
+        ref: list[tuple[Fraction, ...] | None] = [
+            None if c is None else ab.reference(i, c) for i, c in enumerate(cells)
+        ]
+        boxes = [
+            ab.reference_box(i, c) if c is not None else _ball_box(*balls[i], ab.d_max[i])
+            for i, c in enumerate(cells)
+        ]
         ref_lo = np.array([b[0] for b in boxes])[None]
         ref_hi = np.array([b[1] for b in boxes])[None]
         lo, hi = ab.enclose_all(ref_lo, ref_hi)
-        balls = [ab.target_ball(i, lo[0, i], hi[0, i]) for i in range(N)]
-        choices, why = planner.step(balls)
+        guaranteed = [ab.target_ball(i, lo[0, i], hi[0, i]) for i in range(N)]
+        choices, why = planner.step(guaranteed)
         if choices is None:
             horizon.seconds["plan"] += time.perf_counter() - t0
-            raise PlanError(f"Horizon {horizon.index}, step {m + 1}: {why}.")
+            where = "" if len(known) == N else " (from every start of the initial balls)"
+            raise PlanError(f"Horizon {horizon.index}, step {m + 1}{where}: {why}.")
         cells = [c.cell for c in choices]
-        arrived = [names[i] for i in goals if planner.in_goal(i, cells[i])]
-        out.append(_PlannedStep(choices, ref, lo[0], hi[0], arrived, len(arrived) == len(goals)))
+        arrived = [names[i] for i in goals if planner.in_goal(i, choices[i].cell)]
+        out.append(PlannedStep(choices, ref, lo[0], hi[0], arrived, len(arrived) == len(goals)))
         if len(arrived) == len(goals):
             break
     horizon.seconds["plan"] += time.perf_counter() - t0
     return out
 
 
-def _execute_horizon(
-    ab: Abstraction,
-    task: Task,
-    steps: list[_PlannedStep],
-    states: np.ndarray,
-    horizon: HorizonRecord,
-    result: PlanResult,
-    pairs: list[tuple[int, int]],
-) -> np.ndarray:
-    """Execute the planned steps, checking each in continuous time; the end states."""
-    x = states.copy()
-    t1 = time.perf_counter()
-    for m, step in enumerate(steps):
-        choices = step.choices
-        _execute_step(
-            ab, task, x, step.references, choices, step.lo, step.hi, horizon, m + 1, result,
-            pairs,
-        )  # fmt: skip
-        if result.violations:
-            break
-        cells = [c.cell for c in choices]
-        horizon.steps.append(
-            StepRecord(
-                [c.key() for c in cells],
-                [[float(v) for v in ab.reference(i, c)] for i, c in enumerate(cells)],
-                [[float(v) for v in c.target] for c in choices],
-            )
-        )
-        for i, c in enumerate(choices):
-            result.cells[i].append(([float(v) for v in c.lo], [float(v) for v in c.hi]))
-        horizon.arrived = step.arrived
-        if step.reached:
-            result.reached = True
-            break
-    horizon.seconds["execute"] += time.perf_counter() - t1
-    return x
-
-
-def _execute_step(
-    ab: Abstraction,
-    task: Task,
-    x: np.ndarray,
-    ref: list[tuple[Fraction, ...]],
-    choices: list[Choice],
-    lo: np.ndarray,
-    hi: np.ndarray,
-    horizon: HorizonRecord,
-    step: int,
-    result: PlanResult,
-    pairs: list[tuple[int, int]],
-) -> None:
-    """Integrate one step under the feedback law; check it in continuous time (in place)."""
-    names = list(ab.network.names)
-    REF = np.array([[float(v) for v in r] for r in ref])[None]
-    TARGET = np.array([[float(v) for v in c.target] for c in choices])[None]
-    loop = closed_loop(ab, x[None], REF, TARGET, NODES)
-    path = loop.path[:, 0, 0]  # (nodes, N, n)
-    seed = result.seed
-
-    def bad(i: int, kind: str, value: float) -> None:
-        horizon.continuous_ok = False
-        result.violations.append(Violation(horizon.index, step, names[i], kind, value, seed))
-
-    worst = loop.worst[0]
-    horizon.worst_v_ratio = max(horizon.worst_v_ratio, float(worst.max()))
-    for a in np.flatnonzero(worst >= 1.0).tolist():
-        bad(a, "|v| >= v_max", float(worst[a]))
-    chi_ok = (loop.chi_end[0] >= lo - 1e-12) & (loop.chi_end[0] <= hi + 1e-12)
-    for a in np.flatnonzero(~chi_ok.all(axis=1)).tolist():
-        bad(a, "chi_i(dt) left its validated enclosure", 0.0)
-    for k, obstacle in enumerate(task.obstacles):
-        d = _region_distance(path, obstacle)  # (nodes, N)
-        horizon.min_obstacle_distance = min(horizon.min_obstacle_distance, float(d.min()))
-        for a in np.flatnonzero(d.min(axis=0) <= 0).tolist():
-            bad(a, f"entered obstacles[{k}]", float(d[:, a].min()))
-    for i, j in pairs:
-        d = np.linalg.norm(path[:, i] - path[:, j], axis=-1)
-        horizon.min_separation = min(horizon.min_separation, float(d.min()))
-        if float(d.min()) < float(task.separation):
-            bad(i, f"closer than the separation to {names[j]}", float(d.min()))
-    end = path[-1]
-    for i, c in enumerate(choices):
-        got = ab.cells[i].locate_float(tuple(float(v) for v in end[i]))
-        if got != c.cell:
-            bad(
-                i,
-                f"ended outside its planned cell {c.cell.key()}",
-                float(np.linalg.norm(end[i] - TARGET[0, i])),
-            )
-    keep = np.linspace(0, path.shape[0] - 1, KEPT_NODES + 1).round().astype(int)[1:]
-    for i in range(len(names)):
-        result.trajectories[i] = np.concatenate([result.trajectories[i], path[keep, i]])
-    x[:] = end
+def _ball_box(
+    x0: tuple[Fraction, ...], r0: Fraction, d_max: Fraction
+) -> tuple[list[float], list[float]]:
+    """Floats around every reference point of a cell that meets B[x0; r0]: the box
+    x0 -+ (r0 + d_max), outward rounded."""
+    reach = r0 + d_max
+    return [enclose(x - reach)[0] for x in x0], [enclose(x + reach)[1] for x in x0]

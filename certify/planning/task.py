@@ -11,12 +11,15 @@ is for. Every problem is a :class:`~certify.errors.TaskError` naming the file an
     obstacles:                     # shared by all agents: balls and boxes
       - {center: [0, 0], radius: 1}
       - {lo: [1, -4], hi: [1.5, -1]}
-    separation: 0.3                # optional: neighbours keep at least this distance
+    separation: 0.3                # optional: every two agents keep at least this distance
+    separation_scope: all          # optional: all (default) or neighbours (graph edges only)
     horizons: 20                   # give up after this many
 
 Regions are closed: a ball {x : |x - c| <= radius} or a box {lo <= x <= hi}. A goal is
 reached when the agent's cell lies inside it; an obstacle is avoided when no point of the
-agent's trajectory lies in it.
+agent's trajectory lies in it. Obstacles are fixed (moving ones are not supported).
+Coordinates, radii and the separation lie within +-1e12 (:data:`MAX_COORDINATE`), as do
+the agents' starts: the workspace grid that steers the planner computes in binary64.
 """
 
 from __future__ import annotations
@@ -28,8 +31,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from certify.errors import TaskError
-from dynamics import ModelError, Network, SpecError, read_mapping
+from dynamics import ModelError, Network, SpecError, as_written, did_you_mean, read_mapping
 from dynamics.numbers import to_exact
 
 __all__ = [
@@ -37,6 +42,7 @@ __all__ = [
     "Task",
     "load_task",
     "neighbour_pairs",
+    "separation_pairs",
     "task_from_mapping",
     "task_names",
     "task_text",
@@ -47,7 +53,13 @@ Point = tuple[Fraction, ...]
 #: Prefix of the built-in tasks (``example:swap4``).
 EXAMPLE_PREFIX = "example:"
 
-_KEYS = ("network", "goals", "obstacles", "separation", "horizons")
+_KEYS = ("network", "goals", "obstacles", "separation", "separation_scope", "horizons")
+
+#: Who keeps the separation: every pair of agents, or only graph neighbours.
+SCOPES = ("all", "neighbours")
+
+#: Largest magnitude of a task's coordinates and radii (and of the agents' starts).
+MAX_COORDINATE = Fraction(10**12)
 
 
 @dataclass(frozen=True)
@@ -91,6 +103,18 @@ class Region:
         )
         return far <= self.radius**2
 
+    def meets_ball(self, center: Sequence[Fraction], radius: Fraction) -> bool:
+        """Whether the region meets the closed ball B[center; radius], exactly."""
+        if self.kind == "box":
+            gaps = (
+                max(a - x, x - b, Fraction(0))
+                for x, a, b in zip(center, self.a, self.b, strict=True)
+            )
+            gap2 = sum((g * g for g in gaps), Fraction(0))
+            return gap2 <= radius**2
+        d2 = sum(((x - c) ** 2 for x, c in zip(center, self.a, strict=True)), Fraction(0))
+        return d2 <= (self.radius + radius) ** 2
+
     def bounding_box(self) -> tuple[Point, Point]:
         """The smallest box containing the region."""
         if self.kind == "box":
@@ -131,7 +155,8 @@ class Task:
     obstacles
         Regions no agent may enter.
     separation
-        The least distance neighbours (in either direction of the graph) keep.
+        The least distance every two agents keep (with ``separation_scope`` "neighbours":
+        only neighbours, an edge in either direction of the graph).
     horizons
         The most horizons the plan may take.
     source
@@ -144,6 +169,7 @@ class Task:
     separation: Fraction = Fraction(0)
     horizons: int = 20
     source: str = "<task>"
+    separation_scope: str = "all"
 
     def to_json(self) -> dict[str, Any]:
         """The task as data (for ``plan.json``)."""
@@ -152,6 +178,7 @@ class Task:
             "goals": {k: v.to_json() for k, v in self.goals.items()},
             "obstacles": [o.to_json() for o in self.obstacles],
             "separation": _num(self.separation),
+            "separation_scope": self.separation_scope,
             "horizons": self.horizons,
         }
 
@@ -219,7 +246,11 @@ def _build(data: object, network: Network, source: str) -> Task:
         raise ModelError("", "a task file holds a mapping with keys " + ", ".join(_KEYS) + ".")
     for key in data:
         if key not in _KEYS:
-            raise ModelError(str(key), f"unknown key {key!r}; expected one of {', '.join(_KEYS)}.")
+            raise ModelError(
+                str(key),
+                f"unknown key {key!r}{did_you_mean(str(key), _KEYS)}; expected one of "
+                f"{', '.join(_KEYS)}.",
+            )
     for key in ("network", "goals"):
         if key not in data:
             raise ModelError("", f"the required key {key!r} is missing.")
@@ -241,13 +272,20 @@ def _build(data: object, network: Network, source: str) -> Task:
     if not isinstance(obstacles_raw, list):
         raise ModelError("obstacles", "expected a list of regions.")
     obstacles = tuple(_region(o, f"obstacles[{k}]", n) for k, o in enumerate(obstacles_raw))
-    separation = to_exact(data.get("separation", 0), "separation")
+    separation = _coordinate(data.get("separation", 0), "separation")
     if separation < 0:
         raise ModelError("separation", f"must be >= 0, got {_num(separation)}.")
+    scope = data.get("separation_scope", "all")
+    if scope not in SCOPES:
+        raise ModelError(
+            "separation_scope",
+            f"expected one of {', '.join(SCOPES)}, got {as_written(scope)}"
+            f"{did_you_mean(str(scope), SCOPES)}.",
+        )
     horizons = data.get("horizons", 20)
     if isinstance(horizons, bool) or not isinstance(horizons, int) or horizons < 1:
-        raise ModelError("horizons", f"expected a whole number >= 1, got {horizons!r}.")
-    task = Task(str(name), goals, obstacles, separation, horizons, source)
+        raise ModelError("horizons", f"expected a whole number >= 1, got {as_written(horizons)}.")
+    task = Task(str(name), goals, obstacles, separation, horizons, source, str(scope))
     _check_geometry(task, network)
     return task
 
@@ -258,7 +296,7 @@ def _region(value: object, where: str, n: int) -> Region:
     keys = set(value)
     if keys == {"center", "radius"}:
         center = _point(value["center"], f"{where}.center", n)
-        radius = to_exact(value["radius"], f"{where}.radius")
+        radius = _coordinate(value["radius"], f"{where}.radius")
         if radius <= 0:
             raise ModelError(f"{where}.radius", f"must be > 0, got {_num(radius)}.")
         return Region.ball(center, radius)
@@ -271,10 +309,38 @@ def _region(value: object, where: str, n: int) -> Region:
                     f"{where}.hi[{k}]", f"must be above lo[{k}] = {_num(a)}, got {_num(b)}."
                 )
         return Region.box(lo, hi)
-    raise ModelError(
-        where, f"expected the keys center and radius (a ball) or lo and hi (a box), got "
-        f"{', '.join(sorted(map(str, keys))) or 'none'}."
-    )  # fmt: skip
+    raise ModelError(where, _region_keys_problem(keys))
+
+
+def _region_keys_problem(keys: set[Any]) -> str:
+    """Why a region's keys are not those of a ball or a box, with a hint where one helps."""
+    words = sorted(map(str, keys))
+    if any(w in ("moving", "velocity", "path", "trajectory") for w in words):
+        return (
+            "moving obstacles are not supported: a region is a fixed ball {center, radius} "
+            f"or box {{lo, hi}}, got the keys {', '.join(words)}."
+        )
+    hints = "".join(
+        did_you_mean(w, ("center", "radius", "lo", "hi"))
+        for w in words
+        if w not in ("center", "radius", "lo", "hi")
+    )
+    return (
+        "expected the keys center and radius (a ball) or lo and hi (a box), got "
+        f"{', '.join(words) or 'none'}{hints}."
+    )
+
+
+def _coordinate(value: object, where: str) -> Fraction:
+    """A task number, exact, within +-:data:`MAX_COORDINATE`."""
+    x = to_exact(value, where)
+    if abs(x) > MAX_COORDINATE:
+        raise ModelError(
+            where,
+            f"{as_written(value)} is too large: task coordinates and radii must lie within "
+            "+-1e12 (the planner's workspace grid computes in binary64).",
+        )
+    return x
 
 
 def _point(value: object, where: str, n: int) -> Point:
@@ -282,41 +348,99 @@ def _point(value: object, where: str, n: int) -> Point:
         raise ModelError(where, f"expected a list of {n} numbers.")
     if len(value) != n:
         raise ModelError(where, f"expected {n} numbers (the spec's state), got {len(value)}.")
-    return tuple(to_exact(v, f"{where}[{k}]") for k, v in enumerate(value))
+    return tuple(_coordinate(v, f"{where}[{k}]") for k, v in enumerate(value))
 
 
 def _check_geometry(task: Task, network: Network) -> None:
-    """Starts outside the obstacles and apart, goals not inside an obstacle."""
+    """Starts within the planner's range, initial balls clear of the obstacles and apart,
+    goals not inside an obstacle."""
+    for agent in network.agents:
+        if max(abs(x) for x in agent.x0) + agent.x0_radius > MAX_COORDINATE:
+            raise ModelError(
+                "network",
+                f"agent {agent.name} starts at {_shown(agent.x0)}, beyond +-1e12 (the "
+                "planner's workspace grid computes in binary64).",
+            )
     for k, obstacle in enumerate(task.obstacles):
         for agent in network.agents:
-            if obstacle.contains(agent.x0):
+            if obstacle.meets_ball(agent.x0, agent.x0_radius):
+                where = (
+                    f"x0 = {_shown(agent.x0)}"
+                    if agent.x0_radius == 0
+                    else f"its initial ball x0 = {_shown(agent.x0)}, x0_radius = "
+                    f"{_num(agent.x0_radius)}, meets it"
+                )
                 raise ModelError(
                     f"obstacles[{k}]",
                     f"agent {agent.name} starts inside this obstacle "
-                    f"({obstacle.describe()}, x0 = {_shown(agent.x0)}).",
+                    f"({obstacle.describe()}, {where}).",
                 )
-        for name, goal in task.goals.items():
-            lo, hi = goal.bounding_box()
-            inside = (
-                obstacle.contains_box(lo, hi)
-                if goal.kind == "box"
-                else obstacle.contains(goal.a) and _ball_in(goal, obstacle)
-            )
-            if inside:
-                raise ModelError(
-                    f"goals.{name}",
-                    f"the goal lies inside obstacles[{k}] ({obstacle.describe()}).",
-                )
-    s2 = task.separation**2
-    for i, j in neighbour_pairs(network):
+        _check_goals_outside(task, k, obstacle)
+    for i, j in _close_starts(task, network):
         a, b = network.agents[i], network.agents[j]
         d2 = sum(((x - y) ** 2 for x, y in zip(a.x0, b.x0, strict=True)), Fraction(0))
-        if d2 < s2:
+        who = "neighbours" if task.separation_scope == "neighbours" else "agents"
+        balls = " (less their x0_radius)" if a.x0_radius or b.x0_radius else ""
+        raise ModelError(
+            "separation",
+            f"{who} {a.name} and {b.name} start {float(d2) ** 0.5:.6g} apart{balls}, closer "
+            f"than the separation {_num(task.separation)}.",
+        )
+
+
+def _check_goals_outside(task: Task, k: int, obstacle: Region) -> None:
+    for name, goal in task.goals.items():
+        lo, hi = goal.bounding_box()
+        inside = (
+            obstacle.contains_box(lo, hi)
+            if goal.kind == "box"
+            else obstacle.contains(goal.a) and _ball_in(goal, obstacle)
+        )
+        if inside:
             raise ModelError(
-                "separation",
-                f"neighbours {a.name} and {b.name} start {float(d2) ** 0.5:.6g} apart, closer "
-                f"than the separation {_num(task.separation)}.",
+                f"goals.{name}",
+                f"the goal lies inside obstacles[{k}] ({obstacle.describe()}).",
             )
+
+
+def separation_pairs(task: Task, network: Network) -> list[tuple[int, int]] | None:
+    """The pairs that keep the separation: the neighbour pairs for the scope "neighbours",
+    None (every pair) otherwise."""
+    return neighbour_pairs(network) if task.separation_scope == "neighbours" else None
+
+
+def _close_starts(task: Task, network: Network) -> list[tuple[int, int]]:
+    """The pairs (that keep the separation) whose initial balls may come closer than it:
+    |x0_i - x0_j| - r0_i - r0_j < sep, decided exactly.
+
+    Every pair is screened in binary64 first: the computed distance is within
+    1e-12 (|x|_max + d) of the exact one for coordinates within +-1e12 (a few roundings
+    of relative 2^-53 each), so a pair whose float distance exceeds the need by more than
+    that is apart; the exact test decides the rest.
+    """
+    pairs = separation_pairs(task, network)
+    if task.separation == 0:
+        return []
+    x = np.array([[float(v) for v in a.x0] for a in network.agents])
+    r = np.array([float(a.x0_radius) for a in network.agents])
+    sep = float(task.separation)
+    if pairs is None:
+        i_idx, j_idx = np.triu_indices(len(x), 1)
+    else:
+        i_idx = np.array([p[0] for p in pairs], dtype=int)
+        j_idx = np.array([p[1] for p in pairs], dtype=int)
+    d = np.linalg.norm(x[i_idx] - x[j_idx], axis=1) if len(i_idx) else np.zeros(0)
+    scale = float(np.max(np.abs(x))) if x.size else 0.0
+    need = sep + r[i_idx] + r[j_idx]
+    unsure = d <= need + 1e-12 * (scale + d + need) + 1e-300
+    out = []
+    for i, j in zip(i_idx[unsure].tolist(), j_idx[unsure].tolist(), strict=True):
+        a, b = network.agents[i], network.agents[j]
+        d2 = sum(((p - q) ** 2 for p, q in zip(a.x0, b.x0, strict=True)), Fraction(0))
+        gap = task.separation + a.x0_radius + b.x0_radius
+        if d2 < gap * gap:
+            out.append((i, j))
+    return out
 
 
 def _ball_in(goal: Region, obstacle: Region) -> bool:

@@ -126,3 +126,39 @@ def test_bad_parameters() -> None:
         dec.locate((Fraction(2),))
     assert Cell(0, (1,)).key() == "0:1"
     assert math.isclose(dec.count_estimate(), 20.0)
+
+
+@st.composite
+def _far_point(draw: st.DrawFn) -> tuple[CellDecomposition, list[float]]:
+    """A decomposition far from the origin (1e-6 to 1e12) and a point of it near a cell
+    boundary or a sphere (within 1e-15 relative of the coordinates), or anywhere."""
+    n = draw(st.integers(1, 3))
+    scale = 10.0 ** draw(st.integers(-6, 12))
+    centre = tuple(Fraction(draw(st.floats(-1, 1))) * Fraction(scale) for _ in range(n))
+    d_max = Fraction(draw(st.sampled_from([1, 2, 5]))) / 2 ** draw(st.integers(2, 12))
+    outer = d_max * draw(st.integers(2, 12)) + Fraction(1, 3) * d_max
+    inner = outer * Fraction(draw(st.integers(1, 9)), 10)
+    dec = CellDecomposition(centre, outer, inner, d_max)
+    h = dec.h
+    k = [draw(st.integers(-int(outer / h) - 1, int(outer / h) + 1)) for _ in range(n)]
+    base = [c + (Fraction(j) - Fraction(1, 2)) * h for c, j in zip(centre, k, strict=True)]
+    which = draw(st.sampled_from(["plane", "sphere", "any"]))
+    if which == "sphere":
+        direction = [draw(st.floats(-1, 1)) for _ in range(n)]
+        norm = math.sqrt(sum(x * x for x in direction)) or 1.0
+        radius = float(draw(st.sampled_from([outer, inner])))
+        base = [c + Fraction(radius * x / norm) for c, x in zip(centre, direction, strict=True)]
+    elif which == "any":
+        base = [b + Fraction(draw(st.floats(0, 1))) * h for b in base]
+    rel = draw(st.floats(-1e-15, 1e-15))
+    big = max(float(abs(c)) for c in centre) + float(outer)
+    return dec, [float(b) + rel * big for b in base]
+
+
+@settings(max_examples=400, deadline=None)
+@given(_far_point())
+def test_the_binary64_location_is_the_exact_one_at_any_coordinates(
+    case: tuple[CellDecomposition, list[float]],
+) -> None:
+    dec, p = case
+    assert dec.locate_float(p) == dec.locate_or_none([Fraction(x) for x in p])

@@ -18,10 +18,10 @@ from certify.abstraction.transition_system import Abstraction
 from certify.bounds.compute import BoundSettings
 from certify.check import check_certificate
 from certify.cli import main
-from certify.errors import PlanError, TaskError
+from certify.errors import TaskError
 from certify.pipeline import certify_network
 from certify.planning import load_task, plan, task_from_mapping, task_names
-from certify.planning.geometry import boxes_apart, clear_of
+from certify.planning.geometry import Box, boxes_apart, clear_of
 from certify.planning.run import ENCLOSURE_STEPS
 from certify.planning.task import Region
 
@@ -107,25 +107,25 @@ def test_bad_task_on_the_command_line_is_one_line_exit_2(
 def test_clearance_of_a_box_from_a_ball_and_a_box() -> None:
     ball = Region.ball((F(0), F(0)), F(1))
     # The box [2, 3] x [0, 1] is at distance exactly 1 from the ball (its corner (2, 0)).
-    lo, hi = (F(2), F(0)), (F(3), F(1))
-    assert clear_of(lo, hi, ball, F(1) - F(1, 10**12))
-    assert not clear_of(lo, hi, ball, F(1))  # closed obstacle: touching is not clear
+    cell = Box.of((F(2), F(0)), (F(3), F(1)))
+    assert clear_of(cell, ball, F(1) - F(1, 10**12))
+    assert not clear_of(cell, ball, F(1))  # closed obstacle: touching is not clear
     # From its corner (4, 4) to the box corner (3, 1): distance sqrt(1 + 9) = sqrt(10).
     box = Region.box((F(4), F(4)), (F(5), F(6)))
-    assert clear_of(lo, hi, box, F(3))
-    assert not clear_of(lo, hi, box, F(316228, 100000))  # sqrt(10) < 3.16228
-    assert clear_of(lo, hi, box, F(316227, 100000))
+    assert clear_of(cell, box, F(3))
+    assert not clear_of(cell, box, F(316228, 100000))  # sqrt(10) < 3.16228
+    assert clear_of(cell, box, F(316227, 100000))
 
 
 def test_separation_of_two_boxes_is_decided_exactly() -> None:
-    a = ((F(0), F(0)), (F(1), F(1)))
-    b = ((F(4), F(5)), (F(6), F(6)))  # gap (3, 4): distance 5
-    assert boxes_apart(*a, *b, F(5))
-    assert not boxes_apart(*a, *b, F(5) + F(1, 10**30))
+    a = Box.of((F(0), F(0)), (F(1), F(1)))
+    b = Box.of((F(4), F(5)), (F(6), F(6)))  # gap (3, 4): distance 5
+    assert boxes_apart(a, b, F(5))
+    assert not boxes_apart(a, b, F(5) + F(1, 10**30))
     third = F(1, 3)
-    c = ((third, F(2)), (F(1), F(3)))  # overlapping in x, gap 1 in y
-    assert boxes_apart(*a, *c, F(1))
-    assert not boxes_apart(*a, *c, F(1) + F(1, 10**20))
+    c = Box.of((third, F(2)), (F(1), F(3)))  # overlapping in x, gap 1 in y
+    assert boxes_apart(a, c, F(1))
+    assert not boxes_apart(a, c, F(1) + F(1, 10**20))
 
 
 # -- plans ------------------------------------------------------------------------------------
@@ -181,13 +181,19 @@ def test_an_unreachable_goal_is_refused_naming_the_agent(
         {"lo": [4.5, 1], "hi": [5, 5]},
     ]
     data = _task(goals={"a2": {"center": [3.2, 3.2], "radius": 0.3}}, obstacles=walls)
-    with pytest.raises(PlanError, match="Agent a2 cannot reach its goal"):
-        plan(swap4, task_from_mapping(data, swap4), None, SETTINGS)
+    stopped = plan(swap4, task_from_mapping(data, swap4), None, SETTINGS)
+    assert stopped.verdict == "not reached"
+    assert stopped.stopped is not None
+    assert stopped.stopped.startswith("Agent a2 cannot reach its goal")
     path = tmp_path / "walled.yaml"
     path.write_text(json.dumps(data), "utf-8")
     code = main(["plan", "example:swap4", str(path), "-o", str(tmp_path / "o"), "--steps", "1"])
     assert code == 1
-    assert "a2" in capsys.readouterr().err
+    assert "stopped: Agent a2 cannot reach its goal" in capsys.readouterr().out
+    # Something to look at: the plan's files, with the reason.
+    written = json.loads((tmp_path / "o" / "plan.json").read_text("utf-8"))
+    assert written["stopped"].startswith("Agent a2")
+    assert (tmp_path / "o" / "plan.pdf").exists()
 
 
 def test_a_tampered_certificate_is_refused(swap4: dynamics.Network) -> None:
@@ -196,8 +202,11 @@ def test_a_tampered_certificate_is_refused(swap4: dynamics.Network) -> None:
     # A smaller M would shrink rho and let the plan pass closer to obstacles.
     forged["agents"][0]["M"]["upper"] = forged["agents"][0]["M"]["upper"] / 2
     task = task_from_mapping(_task(), swap4)
-    with pytest.raises(PlanError, match="does not pass its check"):
-        plan(swap4, task, None, SETTINGS, certificate=forged)
+    result = plan(swap4, task, None, SETTINGS, certificate=forged)
+    assert not result.ok
+    assert result.stopped is not None
+    assert "does not pass its check" in result.stopped
+    assert not any(h.steps for h in result.horizons)  # nothing moved on it
 
 
 def test_a_stalled_plan_names_the_agent_and_what_holds_it(tmp_path: Path) -> None:
@@ -226,7 +235,7 @@ def test_a_stalled_plan_names_the_agent_and_what_holds_it(tmp_path: Path) -> Non
     assert len(result.horizons) < 8  # stopped for want of progress, not by the horizon count
     assert len(result.stuck) == 1
     assert result.stuck[0].startswith("b1 is ")
-    assert "neighbour b2" in result.stuck[0]
+    assert "agent b2" in result.stuck[0]
 
 
 def test_a_pipelined_certificate_covers_the_plan_end_states(
