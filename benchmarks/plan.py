@@ -71,6 +71,8 @@ def main() -> int:
         )
         for line in result.stuck:
             print(f"  stuck: {line}")
+        if result.stopped:
+            print(f"  stopped: {result.stopped}")
         for v in result.violations:
             print(f"  violation: {v.text()}")
         if not result.ok:

@@ -9,6 +9,10 @@ exact in binary64), from the grid nodes inside the goal, avoiding the nodes with
 nodes it is min over the corners of the point's grid cell of (node's value + distance to
 the node). For n > 3 (no grid) it is the Euclidean distance to the goal's centre.
 
+Inside the goal the field is minus the depth (the distance to the goal's boundary), so
+deeper is better: an agent a drift holds at the goal's edge keeps going in until its cell
+lies inside.
+
 A start whose field value is infinite cannot reach its goal around the inflated obstacles;
 :func:`certify.planning.plan` refuses such a task before certifying anything.
 """
@@ -29,6 +33,18 @@ __all__ = ["DistanceField", "Workspace", "distance_fields"]
 
 #: Grid nodes per axis of the workspace's longest side.
 NODES_PER_AXIS = {1: 2000, 2: 160, 3: 48}
+
+
+def _depth(points: np.ndarray, region: Region) -> np.ndarray:
+    """How deep each point (rows) lies inside the region: its distance to the boundary
+    (binary64; <= 0 outside)."""
+    a = np.array([float(x) for x in region.a])
+    if region.kind == "ball":
+        ball: np.ndarray = float(region.radius) - np.linalg.norm(points - a, axis=1)
+        return ball
+    b = np.array([float(x) for x in region.b])
+    box: np.ndarray = np.min(np.minimum(points - a, b - points), axis=1)
+    return box
 
 
 def _region_distance(points: np.ndarray, region: Region) -> np.ndarray:
@@ -144,11 +160,15 @@ class DistanceField:
         self._offsets = np.array(list(itertools.product((0, 1), repeat=len(workspace.shape))))
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
-        """The field at each point (rows); 0 in the goal, inf where no free path leads."""
+        """The field at each point (rows): the path length outside the goal, inf where no
+        free path leads, and inside the goal minus the depth (so that deeper is better: an
+        agent held at the goal's edge by a drift keeps going in until its cell is inside)."""
         points = np.atleast_2d(points)
         base = _region_distance(points, self.goal)
+        inside = np.minimum(-_depth(points, self.goal), 0.0)
         if self.values is None or self.workspace is None:
-            return base
+            plain: np.ndarray = np.where(base <= 0, inside, base)
+            return plain
         ws = self.workspace
         shape = np.array(ws.shape)
         rel = (points - ws.lo) / ws.h
@@ -160,7 +180,7 @@ class DistanceField:
             node = ws.lo + k * ws.h
             value = self.values[flat] + np.linalg.norm(points - node, axis=1)
             best = np.minimum(best, value)
-        out: np.ndarray = np.where(base <= 0, 0.0, best)
+        out: np.ndarray = np.where(base <= 0, inside, best)
         return out
 
 

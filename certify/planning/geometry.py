@@ -63,14 +63,17 @@ def _up(x: float) -> float:
 
 
 def enclose(x: Fraction) -> tuple[float, float]:
-    """Floats lo <= x <= hi (x itself twice when it is a float)."""
+    """Floats lo <= x <= hi (x itself twice when it is an integer of at most 53 bits; else
+    the floats next to fl(x), one ulp apart even where fl(x) is x: telling that apart
+    costs more than the near-ties it would decide)."""
+    if x.denominator == 1 and -(2**53) <= x.numerator <= 2**53:
+        f = float(x.numerator)
+        return f, f
     try:
-        f = float(x)  # int / int true division: correctly rounded
+        f = x.numerator / x.denominator  # int / int true division: correctly rounded
     except OverflowError:
         big = sys.float_info.max
         return (big, _INF) if x > 0 else (-_INF, -big)
-    if f == x:
-        return f, f
     return _dn(f), _up(f)
 
 

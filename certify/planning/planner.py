@@ -9,8 +9,10 @@ inside the ball in rational arithmetic; the cell containing a sample meets the b
 a certified successor, and the sample (or the cell's reference point, when that is inside the
 ball too) is the transition's target point for the feedback law.
 
-Agents choose in a fixed priority order (the spec's, with an agent that found no safe choice
-moved to the front on a retry). Each ranks its candidates - an agent with a goal by (cell
+Agents choose in priority order: nearest its goal first (an agent that found no safe choice
+moves to the front on a retry), each kept apart from the cells already chosen and from the
+least-effort cell (waiting, in effect) of every agent still to choose, so that one still to
+choose keeps a way to go. Each ranks its candidates - an agent with a goal by (cell
 inside the goal first, then the distance field at the target, then the distance from c_i,
 the least effort), an agent without one by the distance from c_i alone - and takes the first
 one that is safe (:mod:`certify.planning.geometry`): its cell clear of every obstacle by
@@ -187,8 +189,8 @@ class StepPlanner:
                 self.neighbours[i].append(j)
                 self.neighbours[j].append(i)
         #: Bucket side and reach of the proximity grids (floats, rounded up).
-        self._reach = enclose(task.separation + 2 * max(self.rho, default=Fraction(0)))[1]
-        self._side = self._reach + max(float(d.h) for d in ab.cells) * 1.01
+        self.reach = enclose(task.separation + 2 * max(self.rho, default=Fraction(0)))[1]
+        self.side = self.reach + max(float(d.h) for d in ab.cells) * 1.01
         self.dirs = directions(ab.network.n)
         #: Every obstacle's box (a ball: its centre), with its float enclosures.
         self._obstacles = [obstacle_box(o) for o in task.obstacles]
@@ -250,9 +252,15 @@ class StepPlanner:
         target = ref if inside_ball(ref, center, radius) else exact
         return Choice(cell, target, box)
 
-    def _safe(self, i: int, cand: Candidate, chosen: dict[int, Choice], grid: ProximityGrid) -> str:
+    def _safe(
+        self, i: int, cand: Candidate, chosen: dict[int, Choice], held: _Held, roomy: bool = False
+    ) -> str:
         """'' when the transition to ``cand``'s cell is provably safe, else why it is not
-        (every test exact, :mod:`certify.planning.geometry`)."""
+        (every test exact, :mod:`certify.planning.geometry`): clear of every obstacle by
+        rho_i, apart from every chosen cell and every cell held for an agent still to choose
+        by sep + rho_i + rho_j. ``roomy`` asks besides (a preference, not a proof) for
+        d_max_i + d_max_j more, room for the next steps' cells, or at least no less room
+        than waiting would leave."""
         _, box = _located(cand)
         rho = self.rho[i]
         for k, (obstacle, shape) in enumerate(
@@ -262,54 +270,96 @@ class StepPlanner:
                 return f"obstacles[{k}]"
         if self.task.separation == 0:
             return ""  # |x_i - x_j| >= 0 holds for every pair
-        others = self.neighbours[i] if self.neighbours is not None else sorted(grid.near(box))
-        for j in others:
-            other = chosen.get(j)
-            if other is None or j == i:
-                continue
-            if not boxes_apart(box, other.box, self.task.separation + rho + self.rho[j]):
+        own = held.boxes.get(i)
+        for j, other in held.near(i, box, chosen):
+            need = self.task.separation + rho + self.rho[j]
+            if not boxes_apart(box, other, need):
+                return f"agent {self.names[j]}"
+            room = need + self.ab.d_max[i] + self.ab.d_max[j]
+            if roomy and not _roomy(box, own, other, float(room)):
                 return f"agent {self.names[j]}"
         return ""
+
+    def _priorities(self, balls: Sequence[tuple[Point, Fraction]]) -> list[int]:
+        """The order in which agents choose: nearest its goal first (by the distance
+        field at the centre of its guaranteed ball), agents without a goal last. In a
+        queue the front moves first and makes room for those behind it."""
+        value = []
+        for i, (center, _) in enumerate(balls):
+            field = self.fields.get(self.names[i])
+            if field is None or self.goal[i] is None:
+                value.append(math.inf)
+                continue
+            value.append(float(field(np.array([[float(x) for x in center]]))[0]))
+        return sorted(range(len(balls)), key=lambda i: (value[i], i))
+
+    def _fallbacks(self, balls: Sequence[tuple[Point, Fraction]]) -> list[Candidate | None]:
+        """Per agent, its least-effort successor (the centre of its guaranteed ball, where
+        the reference trajectory's end leads: waiting, in effect), located; its cell is
+        held for it while the agents before it choose, so that one still to choose keeps a
+        way to go."""
+        out: list[Candidate | None] = []
+        for i, (center, _) in enumerate(balls):
+            cand = Candidate((0.0,), np.array([float(x) for x in center]))
+            out.append(cand if self.locate(i, cand) else None)
+        return out
+
+    def _pick(
+        self, i: int, options: Candidates, ball: tuple[Point, Fraction],
+        chosen: dict[int, Choice], held: _Held, fallback: Candidate | None,
+    ) -> Choice | None:  # fmt: skip
+        """Agent i's best safe candidate that leaves room to the others (a cell diameter
+        each), else waiting (its least-effort cell) if that is safe, else its best safe
+        candidate; None if none is safe. Moving closer than the roomy distance only as the
+        last resort keeps crowds from packing so tight that the next horizon's cells leave
+        no safe step."""
+        passes: list[tuple[bool, Sequence[Candidate]]] = [(True, options)]
+        if fallback is not None:
+            passes.append((False, [fallback]))
+        passes.append((False, options))
+        for roomy, cands in passes:
+            tried: set[Cell] = set()
+            for cand in cands:
+                if not self.locate(i, cand) or cand.cell in tried:
+                    continue
+                tried.add(_located(cand)[0])
+                reason = self._safe(i, cand, chosen, held, roomy)
+                if roomy and len(tried) == 1:
+                    self.refused[i] = reason  # what held the best candidate back, if any
+                if not reason:
+                    pick = self._choice(i, cand, *ball)
+                    if pick is not None:
+                        return pick
+        return None
 
     def step(self, balls: Sequence[tuple[Point, Fraction]]) -> tuple[list[Choice] | None, str]:
         """Every agent's choice for one step, given its guaranteed ball (centre, radius).
 
-        Returns (choices, "") or (None, why no safe choice was found for some agent).
+        Agents choose in priority order; each is kept apart from the chosen cells and from
+        the least-effort cells of those still to choose. One that finds no safe choice goes
+        first on the next try. Returns (choices, "") or (None, why no safe choice was found
+        for some agent).
         """
         count = len(self.names)
         options = [self.candidates(i, c, r) for i, (c, r) in enumerate(balls)]
-        order = list(range(count))
+        fallbacks = self._fallbacks(balls)
+        order = self._priorities(balls)
         why = ""
         for _ in range(RETRIES):
             chosen: dict[int, Choice] = {}
-            grid = ProximityGrid(self._reach, self._side)
+            held = _Held(self, fallbacks)
             failed = -1
             for i in order:
-                pick = None
-                tried: set[Cell] = set()
-                first = True
-                for cand in options[i]:
-                    if not self.locate(i, cand) or cand.cell in tried:
-                        continue
-                    assert cand.cell is not None  # noqa: S101 - located
-                    tried.add(cand.cell)
-                    reason = self._safe(i, cand, chosen, grid)
-                    if first and reason:
-                        self.refused[i] = reason
-                    first = False
-                    if not reason:
-                        pick = self._choice(i, cand, *balls[i])
-                        if pick is not None:
-                            break
+                pick = self._pick(i, options[i], balls[i], chosen, held, fallbacks[i])
                 if pick is None:
                     failed = i
                     break
                 chosen[i] = pick
-                grid.add(i, pick.box)
+                held.choose(i, pick.box)
             if failed < 0:
                 return [chosen[i] for i in range(count)], ""
             located = [c for c in options[failed] if self.locate(failed, c)]
-            reasons = sorted({self._safe(failed, c, chosen, grid) for c in located} - {""})
+            reasons = sorted({self._safe(failed, c, chosen, held) for c in located} - {""})
             cells = len({c.cell for c in located})
             why = (
                 f"agent {self.names[failed]} has no provably safe successor among "
@@ -352,3 +402,57 @@ class StepPlanner:
                         f"separation plus their rho and initial radii ({float(need):.3g})"
                     )
         return ""
+
+
+def _gap(p: Box, q: Box) -> float:
+    """dist(p, q) in binary64 (for preferences only)."""
+    total = 0.0
+    for a, b, c, d in zip(p.lo_up, p.hi_dn, q.lo_up, q.hi_dn, strict=True):
+        g = max(c - b, a - d, 0.0)
+        total += g * g
+    return math.sqrt(total)
+
+
+def _roomy(box: Box, own: Box | None, other: Box, room: float) -> bool:
+    """Whether ``box`` leaves ``room`` to ``other``, or no less than the agent's waiting
+    cell ``own`` does (binary64: a preference between safe choices)."""
+    gap = _gap(box, other)
+    if gap >= room:
+        return True
+    return own is not None and gap >= min(room, _gap(own, other)) * (1 - 1e-9)
+
+
+class _Held:
+    """The cells a step's agents hold: the chosen ones, and the least-effort ones of the
+    agents still to choose, each indexed in a :class:`ProximityGrid` (every pair) or looked
+    up among the agent's neighbours (separation between neighbours only)."""
+
+    def __init__(self, planner: StepPlanner, fallbacks: list[Candidate | None]) -> None:
+        self.neighbours = planner.neighbours
+        self.boxes: dict[int, Box] = {
+            i: c.box for i, c in enumerate(fallbacks) if c is not None and c.box is not None
+        }
+        self.chosen: dict[int, Box] = {}
+        self.grid = ProximityGrid(planner.reach, planner.side)
+        for i, box in self.boxes.items():
+            self.grid.add(i, box)
+
+    def choose(self, i: int, box: Box) -> None:
+        """Agent i chose ``box``: it holds that cell from now on."""
+        self.chosen[i] = box
+        self.grid.add(i, box)
+
+    def near(self, i: int, box: Box, chosen: dict[int, Choice]) -> list[tuple[int, Box]]:
+        """The cells held near ``box`` by agents other than i (chosen, or still to choose)."""
+        if self.neighbours is not None:
+            others: Sequence[int] = self.neighbours[i]
+        else:
+            others = sorted(self.grid.near(box))
+        out = []
+        for j in others:
+            if j == i:
+                continue
+            held = self.chosen.get(j) if j in chosen else self.boxes.get(j)
+            if held is not None:
+                out.append((j, held))
+        return out

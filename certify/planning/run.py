@@ -41,7 +41,7 @@ from certify.planning.handover import (
 )
 from certify.planning.planner import StepPlanner
 from certify.planning.records import HorizonRecord, PlanResult, StepRecord, Violation
-from certify.planning.stalls import detour, stuck_reasons
+from certify.planning.stalls import detour, pocket, stuck_reasons
 from certify.planning.task import Task, separation_pairs
 from certify.receding import Certified, RecedingHorizons, plant_values
 from dynamics import Network
@@ -198,6 +198,9 @@ class _Planning:
         )  # fmt: skip
         self.fields: dict[str, DistanceField] | None = None
         self.detours: dict[str, DistanceField] = {}
+        #: Agents waiting in a pocket: the agent each waits for, and the value of that
+        #: agent's goal field below which it has passed.
+        self.waiting: dict[str, tuple[str, float]] = {}
         self.best = {name: float("inf") for name in task.goals}
         self.idle = 0
         self.inflate = 0.0
@@ -302,7 +305,8 @@ class _Planning:
             value = float(f(self.states[i][None])[0])
             if value < self.best[name] - 1e-6:
                 progress = True
-                self.detours.pop(name, None)
+                if name not in self.waiting:
+                    self.detours.pop(name, None)
             elif value > 0:
                 stalled.append(i)
             self.best[name] = min(self.best[name], value)
@@ -315,13 +319,54 @@ class _Planning:
             self._explain()
             return True
         t0 = time.perf_counter()
+        self._release_pockets()
         for i in stalled:
             name = self.network.names[i]
-            self.detours[name] = detour(
-                self.task, name, i, planner, self.states, rho, ab, self.inflate, self.starts
-            )
+            if name in self.waiting:
+                continue
+            if not self._give_way(planner, i, rho, ab):
+                self.detours[name] = detour(
+                    self.task, name, i, planner, self.states, rho, ab, self.inflate, self.starts
+                )
         horizon.seconds["plan"] += time.perf_counter() - t0
         return False
+
+    def _give_way(self, planner: StepPlanner, i: int, rho: list[Fraction], ab: Abstraction) -> bool:
+        """Two agents that hold each other head-on: the one farther from its goal waits in
+        a pocket off the other's way until the other has passed. Whether one was set."""
+        names = self.network.names
+        held = planner.refused[i]
+        if not held.startswith("agent "):
+            return False
+        j = self.network.index(held[len("agent ") :])
+        if planner.refused[j] != f"agent {names[i]}" or names[j] in self.waiting:
+            return False
+        fields = self.fields or {}
+        if names[i] not in fields or names[j] not in fields:
+            return False
+        value = [float(fields[names[a]](self.states[a][None])[0]) for a in (i, j)]
+        yielder, other = (i, j) if value[0] >= value[1] else (j, i)
+        clear = float(self.task.separation + rho[i] + rho[j] + 2 * (ab.d_max[i] + ab.d_max[j]))
+        got = pocket(
+            self.task, yielder, other, fields[names[yielder]], fields[names[other]],
+            self.states, clear,
+        )  # fmt: skip
+        if got is None:
+            return False
+        lead, passed = got
+        self.detours[names[yielder]] = lead
+        self.waiting[names[yielder]] = (names[other], passed - clear)
+        self.detours.pop(names[other], None)
+        return True
+
+    def _release_pockets(self) -> None:
+        """An agent waiting in a pocket goes on once the agent it waits for has passed."""
+        fields = self.fields or {}
+        for name, (other, below) in list(self.waiting.items()):
+            j = self.network.index(other)
+            if float(fields[other](self.states[j][None])[0]) < below:
+                del self.waiting[name]
+                self.detours.pop(name, None)
 
     def _explain(self) -> None:
         """Why the agents that have not arrived are where they are."""

@@ -16,7 +16,7 @@ from certify.planning.planner import StepPlanner
 from certify.planning.task import Region, Task
 from dynamics import Network
 
-__all__ = ["detour", "stuck_reasons"]
+__all__ = ["detour", "pocket", "stuck_reasons"]
 
 
 def detour(
@@ -97,3 +97,62 @@ def stuck_reasons(
         held = f"; its best successor came too close to {why}" if why else ""
         out.append(f"{name} {where}{held}")
     return out
+
+
+def _descent(field: DistanceField, start: np.ndarray) -> np.ndarray:
+    """The way ``field`` leads from ``start`` to its goal: grid nodes, steepest descent."""
+    ws = field.workspace
+    if ws is None or field.values is None:
+        return np.array([start])
+    values = field.values.reshape(ws.shape)
+    node = np.clip(np.round((start - ws.lo) / ws.h).astype(int), 0, np.array(ws.shape) - 1)
+    out = [start]
+    offsets = [np.array(o) for o in np.ndindex(*([3] * len(ws.shape)))]
+    for _ in range(int(np.sum(ws.shape))):
+        best, best_v = None, values[tuple(node)]
+        for o in offsets:
+            k = node + o - 1
+            if np.all(k >= 0) and np.all(k < ws.shape) and values[tuple(k)] < best_v:
+                best, best_v = k, values[tuple(k)]
+        if best is None or best_v <= 0:
+            break
+        node = best
+        out.append(ws.lo + node * ws.h)
+    return np.array(out)
+
+
+def pocket(
+    task: Task,
+    yielder: int,
+    other: int,
+    mine: DistanceField,
+    theirs: DistanceField,
+    states: np.ndarray,
+    clearance: float,
+) -> tuple[DistanceField, float] | None:
+    """Where ``yielder`` can wait while ``other`` passes (two agents holding each other
+    head-on, in a corridor): the nearest free grid node, on the yielder's own grid path,
+    farther than ``clearance`` from the way ``other`` goes to its goal. Returns the field
+    that leads the yielder there, and the value of ``other``'s field at the pocket (once
+    ``other`` is well below it, it has passed), or None where no pocket is found.
+    Steering only."""
+    if mine.workspace is None:
+        return None
+    ws = mine.workspace
+    way = _descent(theirs, states[other])
+    nodes = ws.nodes
+    near = np.full(nodes.shape[0], np.inf)
+    for chunk in np.array_split(way, max(1, len(way) // 64)):
+        d = np.linalg.norm(nodes[:, None, :] - chunk[None, :, :], axis=-1).min(axis=1)
+        near = np.minimum(near, d)
+    graph = ws.graph()  # the fields on the same grid as the goals'
+    here = Region.ball(tuple(Fraction(float(x)) for x in states[yielder]), Fraction(1, 10**6))
+    reach = DistanceField(here, ws, graph)
+    if reach.values is None:
+        return None
+    cost = np.where(ws.free & (near > clearance), reach.values, np.inf)
+    k = int(np.argmin(cost))
+    if not np.isfinite(cost[k]):
+        return None
+    spot = Region.ball(tuple(Fraction(float(x)) for x in nodes[k]), Fraction(ws.h))
+    return DistanceField(spot, ws, graph), float(theirs(nodes[k][None])[0])

@@ -364,17 +364,13 @@ def _check_geometry(task: Task, network: Network) -> None:
     for k, obstacle in enumerate(task.obstacles):
         for agent in network.agents:
             if obstacle.meets_ball(agent.x0, agent.x0_radius):
-                where = (
-                    f"x0 = {_shown(agent.x0)}"
+                who = (
+                    f"agent {agent.name} starts inside this obstacle (x0 = {_shown(agent.x0)})"
                     if agent.x0_radius == 0
-                    else f"its initial ball x0 = {_shown(agent.x0)}, x0_radius = "
-                    f"{_num(agent.x0_radius)}, meets it"
+                    else f"the initial ball of agent {agent.name} (x0 = {_shown(agent.x0)}, "
+                    f"x0_radius = {_num(agent.x0_radius)}) meets this obstacle"
                 )
-                raise ModelError(
-                    f"obstacles[{k}]",
-                    f"agent {agent.name} starts inside this obstacle "
-                    f"({obstacle.describe()}, {where}).",
-                )
+                raise ModelError(f"obstacles[{k}]", f"{who} ({obstacle.describe()}).")
         _check_goals_outside(task, k, obstacle)
     for i, j in _close_starts(task, network):
         a, b = network.agents[i], network.agents[j]
