@@ -23,7 +23,7 @@ goals:
   g18: {center: [6.8, 1.6], radius: 0.3}
   g19: {center: [6.8, 3.2], radius: 0.3}
 obstacles:
-  - {lo: [-0.2, -6], hi: [0.2, -0.45]}
-  - {lo: [-0.2, 0.45], hi: [0.2, 6]}
+  - {lo: [-0.2, -12], hi: [0.2, -0.45]}
+  - {lo: [-0.2, 0.45], hi: [0.2, 12]}
 separation: 0.5
 horizons: 60

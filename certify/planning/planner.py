@@ -112,9 +112,20 @@ class Candidates(Sequence[Candidate]):
     """An agent's ranked sample points, made :class:`Candidate` objects only when read (a
     step mostly reads the first one or two of about fifty)."""
 
-    def __init__(self, keys: list[tuple[float, ...]], points: np.ndarray) -> None:
+    def __init__(
+        self, keys: list[tuple[float, ...]], points: np.ndarray, stay: tuple[float, ...] = ()
+    ) -> None:
         self._keys, self._points = keys, points
         self._made: dict[int, Candidate] = {}
+        #: The key of staying put (the ball's centre): a candidate ranked before it moves
+        #: the agent on.
+        self.stay = stay
+
+    def better_than_staying(self) -> list[Candidate]:
+        """The candidates ranked strictly before staying put."""
+        if not self.stay:
+            return self[:]
+        return [self[k] for k in range(len(self)) if self._keys[k] < self.stay]
 
     def __len__(self) -> int:
         return len(self._keys)
@@ -229,7 +240,8 @@ class StepPlanner:
         arrived = np.where(deep, 0.0, 1.0)
         order = np.lexsort((effort, values, arrived))
         keys = [arrived[order].tolist(), values[order].tolist(), effort[order].tolist()]
-        return Candidates(list(zip(*keys, strict=True)), points[order])
+        stay = (float(arrived[0]), float(values[0]), float(effort[0]))  # the centre
+        return Candidates(list(zip(*keys, strict=True)), points[order], stay)
 
     def locate(self, i: int, cand: Candidate) -> bool:
         """Find the candidate's cell and box; False outside the reach set."""
@@ -308,12 +320,12 @@ class StepPlanner:
         self, i: int, options: Candidates, ball: tuple[Point, Fraction],
         chosen: dict[int, Choice], held: _Held, fallback: Candidate | None,
     ) -> Choice | None:  # fmt: skip
-        """Agent i's best safe candidate that leaves room to the others (a cell diameter
-        each), else waiting (its least-effort cell) if that is safe, else its best safe
-        candidate; None if none is safe. Moving closer than the roomy distance only as the
+        """Agent i's best safe candidate that moves it on and leaves room to the others (a
+        cell diameter each), else waiting (its least-effort cell) if that is safe, else its
+        best safe candidate; None if none is safe. Moving closer than the roomy distance only as the
         last resort keeps crowds from packing so tight that the next horizon's cells leave
         no safe step."""
-        passes: list[tuple[bool, Sequence[Candidate]]] = [(True, options)]
+        passes: list[tuple[bool, Sequence[Candidate]]] = [(True, options.better_than_staying())]
         if fallback is not None:
             passes.append((False, [fallback]))
         passes.append((False, options))
