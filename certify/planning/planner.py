@@ -26,6 +26,7 @@ own drift), and the plan then reports which agent is stuck and why.
 
 from __future__ import annotations
 
+import bisect
 import itertools
 import math
 from collections.abc import Sequence
@@ -121,11 +122,12 @@ class Candidates(Sequence[Candidate]):
         #: the agent on.
         self.stay = stay
 
-    def better_than_staying(self) -> list[Candidate]:
-        """The candidates ranked strictly before staying put."""
+    def better_than_staying(self) -> Sequence[Candidate]:
+        """The candidates ranked strictly before staying put (a prefix: the keys are
+        sorted)."""
         if not self.stay:
-            return self[:]
-        return [self[k] for k in range(len(self)) if self._keys[k] < self.stay]
+            return self
+        return _Prefix(self, bisect.bisect_left(self._keys, self.stay))
 
     def __len__(self) -> int:
         return len(self._keys)
@@ -142,6 +144,25 @@ class Candidates(Sequence[Candidate]):
         if made is None:
             made = self._made[k] = Candidate(self._keys[k], self._points[k])
         return made
+
+
+class _Prefix(Sequence[Candidate]):
+    """The first ``n`` of a :class:`Candidates`, made only when read."""
+
+    def __init__(self, whole: Candidates, n: int) -> None:
+        self._whole, self._n = whole, n
+
+    def __len__(self) -> int:
+        return self._n
+
+    @overload
+    def __getitem__(self, k: int) -> Candidate: ...
+    @overload
+    def __getitem__(self, k: slice) -> list[Candidate]: ...
+    def __getitem__(self, k: int | slice) -> Candidate | list[Candidate]:
+        if isinstance(k, slice):
+            return [self[j] for j in range(*k.indices(self._n))]
+        return self._whole[range(self._n)[k]]
 
 
 def _located(cand: Candidate) -> tuple[Cell, Box]:
@@ -292,18 +313,15 @@ class StepPlanner:
                 return f"agent {self.names[j]}"
         return ""
 
-    def _priorities(self, balls: Sequence[tuple[Point, Fraction]]) -> list[int]:
+    def _priorities(self, options: list[Candidates]) -> list[int]:
         """The order in which agents choose: nearest its goal first (by the distance
         field at the centre of its guaranteed ball), agents without a goal last. In a
         queue the front moves first and makes room for those behind it."""
-        value = []
-        for i, (center, _) in enumerate(balls):
-            field = self.fields.get(self.names[i])
-            if field is None or self.goal[i] is None:
-                value.append(math.inf)
-                continue
-            value.append(float(field(np.array([[float(x) for x in center]]))[0]))
-        return sorted(range(len(balls)), key=lambda i: (value[i], i))
+        value = [
+            o.stay[1] if len(o.stay) == 3 and self.goal[i] is not None else math.inf
+            for i, o in enumerate(options)
+        ]
+        return sorted(range(len(options)), key=lambda i: (value[i], i))
 
     def _fallbacks(self, balls: Sequence[tuple[Point, Fraction]]) -> list[Candidate | None]:
         """Per agent, its least-effort successor (the centre of its guaranteed ball, where
@@ -355,7 +373,7 @@ class StepPlanner:
         count = len(self.names)
         options = [self.candidates(i, c, r) for i, (c, r) in enumerate(balls)]
         fallbacks = self._fallbacks(balls)
-        order = self._priorities(balls)
+        order = self._priorities(options)
         why = ""
         for _ in range(RETRIES):
             chosen: dict[int, Choice] = {}
