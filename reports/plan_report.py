@@ -176,6 +176,8 @@ def plan_document(result: PlanResult, figure: str | None) -> Document:
     )
     if result.stopped:
         doc.bullets([f"stopped: {result.stopped}"])
+    if result.warnings:
+        doc.bullets([f"warning: {w}" for w in result.warnings])
     if result.stuck:
         doc.bullets([f"stuck: {s}" for s in result.stuck])
     if result.violations:

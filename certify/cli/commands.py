@@ -122,7 +122,11 @@ def _cmd_examples(args: argparse.Namespace) -> int:
     from certify.planning.task import task_text
 
     if args.write:
-        return _write_example(*args.write)
+        name, file = args.write
+        return _write_example(name, file)
+    if args.write_task:
+        name, file = args.write_task
+        return _write_example(name, file, task=True)
 
     table = Table(header_style="bold")
     for col in ("spec", "agents", "n", "edges", "description"):
@@ -143,23 +147,32 @@ def _cmd_examples(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
-def _write_example(name: str, file: str) -> int:
-    """``certify examples --write NAME FILE``: the example's spec, comments and all."""
+def _write_example(name: str, file: str, task: bool = False) -> int:
+    """``certify examples --write NAME FILE`` (the example's spec, comments and all), or
+    ``--write-task NAME FILE`` (its task)."""
+    from certify.planning import task_names
+    from certify.planning.task import task_text
+
+    flag = "--write-task" if task else "--write"
     name = name.removeprefix(dynamics.EXAMPLE_PREFIX)
-    if name not in example_names():
+    names = task_names() if task else example_names()
+    if name not in names:
+        what = "task" if task else "example"
         raise UsageError(
-            f"--write {name}: there is no example {name!r}; available: "
-            f"{', '.join(example_names())}."
+            f"{flag} {name}: there is no {what} {name!r}; available: {', '.join(names)}."
         )
     path = Path(file)
     if path.exists():
-        raise UsageError(f"--write {name} {file}: {file} exists; it is left as it is.")
+        raise UsageError(f"{flag} {name} {file}: {file} exists; it is left as it is.")
     if path.parent and not path.parent.exists():
-        raise UsageError(f"--write {name} {file}: the folder {path.parent} does not exist.")
-    write_text_atomic(path, dynamics.example_text(name))
-    terminal().print(
-        f"wrote {file} (example:{name}); edit it, then 'certify run {file}' certifies it"
+        raise UsageError(f"{flag} {name} {file}: the folder {path.parent} does not exist.")
+    write_text_atomic(path, task_text(name) if task else dynamics.example_text(name))
+    then = (
+        f"'certify plan example:{name} {file}' plans it"
+        if task
+        else (f"'certify run {file}' certifies it")
     )
+    terminal().print(f"wrote {file} (example:{name}); edit it, then {then}")
     return ExitCode.OK
 
 
@@ -693,6 +706,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if result.violations:
         for v in result.violations:
             console.print(f"[red]violation[/red]: {v.text()}")
+    for line in result.warnings:
+        console.print(f"[yellow]warning[/yellow]: {line}")
     for line in result.stuck:
         console.print(f"stuck: {line}")
     if result.stopped:

@@ -185,6 +185,10 @@ def _add_examples(sub: Any, handlers: Mapping[str, Handler]) -> None:
         "--write", nargs=2, metavar=("NAME", "FILE"), default=None,
         help="write the spec of example NAME to FILE, as a starting point for your own",
     )  # fmt: skip
+    examples.add_argument(
+        "--write-task", nargs=2, metavar=("NAME", "FILE"), default=None,
+        help="write the task of example NAME (for certify plan) to FILE",
+    )  # fmt: skip
     examples.set_defaults(run=handlers["examples"])
 
 

@@ -127,6 +127,8 @@ class PlanResult:
     #: Why the plan could not go on (no path to a goal, a certificate that does not pass
     #: its check, no provably safe step), None if it did not stop so.
     stopped: str | None = None
+    #: What the checks before planning found doubtful (a drift an agent cannot counter).
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -153,6 +155,7 @@ class PlanResult:
             "violations": [dataclasses.asdict(v) for v in self.violations],
             "stuck": self.stuck,
             "stopped": self.stopped,
+            "warnings": self.warnings,
             "seconds": round(self.seconds, 3),
             "readiness": readiness(self.horizons, self.realtime).to_json(),
         }

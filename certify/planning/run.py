@@ -30,6 +30,7 @@ from certify.cluster import Executor
 from certify.errors import PlanError
 from certify.pipeline import Certification
 from certify.planning.execute import PlannedStep, execute_horizon
+from certify.planning.feasibility import drift_warnings, unreachable_goal
 from certify.planning.field import DistanceField, distance_fields
 from certify.planning.geometry import enclose
 from certify.planning.handover import (
@@ -198,6 +199,7 @@ class _Planning:
         )  # fmt: skip
         self.fields: dict[str, DistanceField] | None = None
         self.detours: dict[str, DistanceField] = {}
+        self.drift: dict[str, str] = {}  # per agent, a drift it cannot counter at its goal
         #: Agents waiting in a pocket: the agent each waits for, and the value of that
         #: agent's goal field below which it has passed.
         self.waiting: dict[str, tuple[str, float]] = {}
@@ -272,6 +274,11 @@ class _Planning:
         """The horizon's step planner (the goal fields made on the first horizon)."""
         if self.fields is None:
             t0 = time.perf_counter()
+            why = unreachable_goal(self.task, self.network, [d.h for d in ab.cells])
+            if why:
+                raise PlanError(why)
+            self.drift = drift_warnings(self.task, self.network, self.values)
+            self.result.warnings = list(self.drift.values())
             self.inflate = max(float(r) for r in rho) + max(float(d) for d in ab.d_max)
             self.fields = _goal_fields(self.task, self.network, self.starts, self.inflate)
             horizon.seconds["plan"] += time.perf_counter() - t0
@@ -373,9 +380,13 @@ class _Planning:
         if self.result.reached or self.result.violations or self.planner is None:
             return
         arrived = self.result.horizons[-1].arrived if self.result.horizons else []
-        self.result.stuck = stuck_reasons(
+        lines = stuck_reasons(
             self.planner, self.task, self.network, self.states, self.fields or {}, arrived
         )
+        self.result.stuck = [
+            line + (f"; {self.drift[name]}" if name in self.drift else "")
+            for line, name in ((ln, ln.split(" ", 1)[0]) for ln in lines)
+        ]
 
 
 def _goal_fields(
