@@ -7,7 +7,7 @@ to exact arithmetic).
 
 from __future__ import annotations
 
-from fractions import Fraction as F
+from fractions import Fraction
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -22,6 +22,8 @@ from certify.planning.geometry import (
     inside_ball,
 )
 from certify.planning.task import Region
+
+F = Fraction
 
 
 @st.composite

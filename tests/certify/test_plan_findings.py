@@ -8,7 +8,7 @@ records.
 from __future__ import annotations
 
 import json
-from fractions import Fraction as F
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +24,7 @@ from certify.pipeline import certify_network
 from certify.planning import PlanResult, load_task, plan, task_from_mapping
 from certify.planning.task import Region, Task
 
+F = Fraction
 SETTINGS = BoundSettings(steps=1, max_boxes=2000)
 SWAP4 = dynamics.example_text("swap4")
 TASK = yaml.safe_load(
@@ -242,7 +243,8 @@ def test_a_stall_inside_a_horizon_still_writes_the_plan(tmp_path: Path) -> None:
     assert main(["plan", "example:swap4", str(path), "-o", str(out), "--steps", "1"]) == 1
     written = json.loads((out / "plan.json").read_text("utf-8"))
     assert "smaller than its smallest cell" in written["stopped"]
-    assert (out / "plan.md").exists() and (out / "plan.pdf").exists()
+    assert (out / "plan.md").exists()
+    assert (out / "plan.pdf").exists()
 
 
 def test_a_drift_stronger_than_the_input_is_said(tmp_path: Path) -> None:
