@@ -55,46 +55,148 @@ def _draw_region(ax: Axes, region: Region, axes: tuple[int, int], **style: objec
         ax.add_patch(Rectangle(lo, w, h, **style))  # type: ignore[arg-type]
 
 
-def _workspace(ax: Axes, result: PlanResult, axes: tuple[int, int], upto: int | None) -> None:
-    net = result.network
-    names = list(net.names)
-    state = net.state
+#: Line styles that tell lanes apart where trajectories run on top of each other.
+_STYLES = ("-", "--", ":", "-.")
+_MARKS = ("o", "^", "s", "D", "v", "P", "X", "*")
+
+
+def _static(ax: Axes, result: PlanResult, axes: tuple[int, int]) -> None:
+    """Obstacles and every agent's goal (dashed, in its colour)."""
     for o in result.task.obstacles:
         _draw_region(ax, o, axes, facecolor="0.55", edgecolor="0.3", lw=0.8)
-    a, b = axes
-    many = len(names) > 20
-    for i, name in enumerate(names):
-        colour = line_colour(result, i)
+    for i, name in enumerate(result.network.names):
         goal = result.task.goals.get(name)
         if goal is not None:
-            _draw_region(ax, goal, axes, facecolor="none", edgecolor=colour, lw=1.0, ls="--")
+            _draw_region(
+                ax, goal, axes, facecolor="none", edgecolor=line_colour(result, i), lw=1.0,
+                ls="--",
+            )  # fmt: skip
+
+
+def _cells(ax: Axes, result: PlanResult, i: int, axes: tuple[int, int], upto: int | None) -> None:
+    a, b = axes
+    colour = line_colour(result, i)
+    for lo, hi in result.cells[i][: upto or None]:
+        ax.add_patch(
+            Rectangle(
+                (lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b],
+                facecolor=colour, alpha=0.45, edgecolor=colour, lw=0.3,
+            )
+        )  # fmt: skip
+
+
+def _labels(ax: Axes, result: PlanResult, points: np.ndarray, axes: tuple[int, int]) -> None:
+    """One label per place: agents whose points coincide (to 2% of the view) share it."""
+    a, b = axes
+    span = float(np.ptp(points[:, [a, b]])) or 1.0
+    groups: dict[tuple[int, int], list[int]] = {}
+    for i, p in enumerate(points):
+        groups.setdefault((round(p[a] / (0.02 * span)), round(p[b] / (0.02 * span))), []).append(i)
+    names = list(result.network.names)
+    for members in groups.values():
+        p = points[members[0]]
+        text = ", ".join(names[i] for i in members[:4]) + (" ..." if len(members) > 4 else "")
+        ax.annotate(text, (p[a], p[b]), xytext=(4, 4), textcoords="offset points", fontsize=7,
+                    color=line_colour(result, members[0]))  # fmt: skip
+
+
+def _workspace(ax: Axes, result: PlanResult, axes: tuple[int, int], upto: int | None) -> None:
+    net = result.network
+    state = net.state
+    _static(ax, result, axes)
+    a, b = axes
+    many = len(net) > 20
+    for i in range(len(net)):
+        colour = line_colour(result, i)
         if not many:
-            for lo, hi in result.cells[i][: upto or None]:
-                ax.add_patch(
-                    Rectangle(
-                        (lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b],
-                        facecolor=colour, alpha=0.45, edgecolor=colour, lw=0.3,
-                    )
-                )  # fmt: skip
+            _cells(ax, result, i, axes, upto)
         path = result.trajectories[i]
         if upto is not None:
             path = path[: 1 + upto * 10]
-        ax.plot(path[:, a], path[:, b], color=colour, lw=1.2 if not many else 0.7)
+        style = _STYLES[i % len(_STYLES)] if not many else "-"
+        ax.plot(path[:, a], path[:, b], color=colour, lw=1.2 if not many else 0.7, ls=style,
+                marker=None if many else _MARKS[i % len(_MARKS)], ms=3,
+                markevery=max(1, len(path) // 8))  # fmt: skip
         ax.plot(path[0, a], path[0, b], "o", color=colour, ms=4 if not many else 2)
         ax.plot(path[-1, a], path[-1, b], "s", color=colour, ms=4 if not many else 2)
-        if not many:
-            ax.annotate(name, (path[0, a], path[0, b]), xytext=(4, 4),
-                        textcoords="offset points", fontsize=8, color=colour)  # fmt: skip
+    if not many:
+        _labels(ax, result, np.array([t[0] for t in result.trajectories]), axes)
+    _closest_approach(ax, result, axes)
     ax.set_aspect("equal")
     ax.autoscale_view()
     ax.set_xlabel(state[a])
     ax.set_ylabel(state[b] if len(state) > 1 else "")
 
 
+def closest_approach(result: PlanResult) -> tuple[int, int, int, float] | None:
+    """The two agents that came closest, the sample at which, and their distance."""
+    paths = result.trajectories
+    if len(paths) < 2:
+        return None
+    length = min(len(p) for p in paths)
+    stack = np.stack([p[:length] for p in paths], axis=1)  # (samples, N, n)
+    best = None
+    for k in range(length):
+        d = np.linalg.norm(stack[k][:, None, :] - stack[k][None, :, :], axis=-1)
+        np.fill_diagonal(d, np.inf)
+        i, j = np.unravel_index(int(np.argmin(d)), d.shape)
+        if best is None or d[i, j] < best[3]:
+            best = (int(i), int(j), k, float(d[i, j]))
+    return best
+
+
+def _closest_approach(ax: Axes, result: PlanResult, axes: tuple[int, int]) -> None:
+    """The closest approach of two agents: their places, the distance, the separation
+    (a circle of half of it around each: touching circles are the separation), and an
+    inset of the cells there."""
+    found = closest_approach(result)
+    if found is None:
+        return
+    i, j, k, dist = found
+    a, b = axes
+    p, q = result.trajectories[i][k], result.trajectories[j][k]
+    sep = float(result.task.separation)
+    ax.plot([p[a], q[a]], [p[b], q[b]], color="k", lw=0.8)
+    for x in (p, q):
+        if sep > 0:
+            ax.add_patch(Circle((x[a], x[b]), sep / 2, facecolor="none", edgecolor="k", lw=0.6,
+                                ls=":"))  # fmt: skip
+    names = result.network.names
+    ax.annotate(
+        f"closest: {names[i]}-{names[j]} {dist:.3g} (separation {sep:g})",
+        ((p[a] + q[a]) / 2, (p[b] + q[b]) / 2), xytext=(6, -12), textcoords="offset points",
+        fontsize=7,
+    )  # fmt: skip
+    if len(names) <= 20 and result.cells[i]:
+        lo, hi = (np.array(v) for v in result.cells[i][min(k // 10, len(result.cells[i]) - 1)])
+        side = float(np.max(hi - lo))
+        _inset(ax, result, p, 8 * side, axes, names[i])
+
+
+def _inset(
+    ax: Axes, result: PlanResult, at: np.ndarray, size: float, axes: tuple[int, int], name: str
+) -> None:
+    """A zoomed inset, beside the axes, of the real cells around ``at`` (``size`` across)."""
+    a, b = axes
+    box = ax.inset_axes((1.04, 0.5, 0.45, 0.45))
+    half = size / 2
+    for i in range(len(result.network)):
+        _cells(box, result, i, axes, None)
+        path = result.trajectories[i]
+        box.plot(path[:, a], path[:, b], color=line_colour(result, i), lw=0.8)
+    for o in result.task.obstacles:
+        _draw_region(box, o, axes, facecolor="0.55", edgecolor="0.3", lw=0.5)
+    box.set_xlim(at[a] - half, at[a] + half)
+    box.set_ylim(at[b] - half, at[b] + half)
+    box.set_aspect("equal")
+    box.tick_params(labelsize=5)
+    box.set_title(f"cells around {name} at the closest approach", fontsize=6)
+
+
 def plan_figure(result: PlanResult, path: Path) -> Path:
     """The workspace with every agent's executed trajectory and the cells it passed."""
     pairs = _axes_pairs(result.network.n)
-    fig, axs = plt.subplots(1, len(pairs), figsize=(6.2 * len(pairs) ** 0.7, 5.2), squeeze=False)
+    fig, axs = plt.subplots(1, len(pairs), figsize=(8.4 * len(pairs) ** 0.7, 5.2), squeeze=False)
     for ax, axes in zip(axs[0], pairs, strict=True):
         _workspace(ax, result, axes, None)
     fig.suptitle(
@@ -108,24 +210,42 @@ def plan_figure(result: PlanResult, path: Path) -> Path:
     return path
 
 
+def _step_times(result: PlanResult) -> list[float]:
+    """The time (s) at the end of every executed step."""
+    out, t = [], 0.0
+    for h in result.horizons:
+        for _ in h.steps:
+            t += float(h.dt)
+            out.append(t)
+    return out
+
+
 def plan_animation(result: PlanResult, path: Path) -> Path:
     """plan.gif: the workspace step by step (matplotlib's Pillow writer).
 
-    The obstacles, goals and axes are drawn once; each frame only moves every agent's line
-    and marker and adds the cells of the steps since the last frame.
+    The obstacles and every goal are drawn once; each frame moves every agent's line,
+    marker and label, adds the cells of the steps since the last frame, and shows the
+    time in seconds.
     """
     a, b = _axes_pairs(result.network.n)[0]
     names = list(result.network.names)
     total = max((len(c) for c in result.cells), default=0)
+    times = _step_times(result)
     fig, ax = plt.subplots(figsize=(5.5, 5))
-    _workspace(ax, result, (a, b), None)  # sets the limits; the moving parts are redrawn
-    for artist in [*ax.lines, *ax.texts]:
-        artist.remove()
-    for patch in list(ax.patches)[len(result.task.obstacles) + len(result.task.goals) :]:
-        patch.remove()
+    _workspace(ax, result, (a, b), None)  # sets the limits; then only the static parts stay
+    limits = ax.get_xlim(), ax.get_ylim()
+    ax.clear()
+    _static(ax, result, (a, b))
+    ax.set_xlim(*limits[0])
+    ax.set_ylim(*limits[1])
+    ax.set_aspect("equal")
     colours = [line_colour(result, i) for i in range(len(names))]
     lines = [ax.plot([], [], color=colours[i], lw=1.2)[0] for i in range(len(names))]
     dots = [ax.plot([], [], "o", color=colours[i], ms=4)[0] for i in range(len(names))]
+    labels = [
+        ax.text(0, 0, " " + name, fontsize=8, color=colours[i]) if len(names) <= 20 else None
+        for i, name in enumerate(names)
+    ]
     title = ax.set_title("", fontsize=9)
     frames = list(range(1, total + 1, max(1, total // 60)))
     shown = [0]
@@ -135,14 +255,17 @@ def plan_animation(result: PlanResult, path: Path) -> Path:
             p = result.trajectories[i][: 1 + k * 10]
             lines[i].set_data(p[:, a], p[:, b])
             dots[i].set_data([p[-1, a]], [p[-1, b]])
-            if len(names) <= 20:
+            label = labels[i]
+            if label is not None:
+                label.set_position((p[-1, a], p[-1, b]))
                 for lo, hi in result.cells[i][shown[0] : k]:
                     ax.add_patch(
                         Rectangle((lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b],
                                   facecolor=colours[i], alpha=0.45, lw=0)
                     )  # fmt: skip
         shown[0] = k
-        title.set_text(f"{result.network.name}: step {k} of {total}")
+        t = times[k - 1] if 0 < k <= len(times) else 0.0
+        title.set_text(f"{result.network.name}: t = {t:.2f} s (step {k} of {total})")
         return [*lines, *dots, title]
 
     anim = FuncAnimation(fig, draw, frames=frames or [0])  # type: ignore[arg-type]

@@ -32,7 +32,7 @@ from matplotlib.patches import Circle, Rectangle
 
 from certify.certificate.record import AgentRecord, CertificateRecord
 
-__all__ = ["MULTIPLES", "SPREAD", "draw_reach_sets", "place_labels"]
+__all__ = ["MULTIPLES", "SPREAD", "draw_reach_sets", "place_labels", "reach_caption"]
 
 #: Largest ratio of reach radii drawn on one shared scale.
 SPREAD = 10.0
@@ -224,6 +224,31 @@ def _legend(ax: Axes, spot: Sequence[AgentRecord]) -> None:
         handles=handles, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=len(handles),
         fontsize=6, frameon=False, borderaxespad=0.2,
     )  # fmt: skip
+
+
+def reach_caption(view: CertificateRecord) -> str:
+    """The caption of the figure :func:`draw_reach_sets` (or the 1-D rows) draws for
+    ``view``: what it shows, as drawn."""
+    n = view.n
+    radii = [float(a.reach_radius) for a in view.agents]
+    spread = max(radii) / max(min(radii), 1e-300)
+    if n == 1:
+        return (
+            "Reach sets R([0,T]) as intervals around each x0, one row per agent; the cell "
+            "boundaries of the detailed agents as ticks."
+        )
+    where = "in their three projections" if n == 3 else "in the plane"
+    if spread > SPREAD and len(view.agents) > 1:
+        scale = (
+            f"radii {spread:.3g}x apart, so each agent is drawn on its own scale"
+            f"{' (the first projection)' if n == 3 else ''}, at most {MULTIPLES} of them"
+        )
+    else:
+        scale = f"radii within {spread:.2g}x of each other, all on one scale"
+    return (
+        f"Reach sets R([0,T]) around each x0, {where} ({scale}). The detailed agent is "
+        "circled in red, with its real cells at their true size in an inset."
+    )
 
 
 def draw_reach_sets(view: CertificateRecord, path: Path, spot: Sequence[AgentRecord]) -> Path:

@@ -15,6 +15,7 @@ from reports.document import (
     Math,
     Table,
 )
+from reports.reach_figure import reach_caption
 from reports.rounding import down, exact_text, near, percent_up, up
 from reports.sections.common import (
     FULL_TABLE_LIMIT,
@@ -187,14 +188,7 @@ def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) ->
         )
     )  # fmt: skip
     if figs.reach:
-        doc.add(
-            Figure(
-                figs.reach,
-                "Reach sets R([0,T]) around each x0 (3-D states in their three "
-                "projections; radii more than 10x apart: each agent on its own scale). The "
-                "detailed agent is circled in red, with its real cells at their true size.",
-            )
-        )
+        doc.add(Figure(figs.reach, reach_caption(view)))
     if figs.slacks:
         doc.add(Figure(figs.slacks, "Relative slack of each strict inequality, per agent."))
     if figs.gaps:

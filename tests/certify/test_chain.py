@@ -45,13 +45,19 @@ def _dump(spec: dict[str, Any], budget: int, what: str) -> None:
         )
 
 
-def _chain(spec: dict[str, Any], budget: int) -> str:
+#: Seconds the searches of one network may take in the quick profile (then every bound
+#: keeps the rigorous end it has; the certificate must check all the same).
+QUICK_DEADLINE = 8.0
+
+
+def _chain(spec: dict[str, Any], budget: int, deadline: float | None = None) -> str:
     """Run then check; returns the outcome, raising on any broken promise."""
     network = network_from_mapping(spec, "chain")
+    settings = BoundSettings(tol=0.01, max_boxes=budget, deadline=deadline)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         try:
-            run = certify_network(network, BoundSettings(tol=0.01, max_boxes=budget))
+            run = certify_network(network, settings)
         except NotCertifiableError as exc:
             text = str(exc)
             assert text.startswith("Agent '"), text
@@ -80,7 +86,7 @@ PHASES = [Phase.explicit, Phase.reuse, Phase.generate]
 )
 @given(chain_spec(), BUDGETS)
 def test_every_certificate_checks(spec: dict[str, Any], budget: int) -> None:
-    _chain(spec, budget)
+    _chain(spec, budget, QUICK_DEADLINE)
 
 
 def _tally(spec: dict[str, Any], budget: int) -> None:
@@ -104,7 +110,7 @@ def _tally(spec: dict[str, Any], budget: int) -> None:
 @given(robust_chain_spec(), BUDGETS)
 def test_every_robust_certificate_checks(spec: dict[str, Any], budget: int) -> None:
     """Random networks with a parameter range and random balls of initial states."""
-    _chain(spec, budget)
+    _chain(spec, budget, QUICK_DEADLINE)
 
 
 @pytest.mark.slow
