@@ -30,7 +30,7 @@ from reports.typst_pdf import compile_pdf, render_typst
 
 if TYPE_CHECKING:
     from certify.planning import PlanResult
-    from certify.planning.task import Region
+    from certify.planning.task import Region, Task
 
 __all__ = ["plan_document", "plan_figure", "write_plan_report"]
 
@@ -310,8 +310,9 @@ def plan_document(result: PlanResult, figure: str | None) -> Document:
     doc.add(Table.of(["agent", "goal"], rows, "ll"))
     obstacles = "; ".join(o.describe() for o in task.obstacles) or "none"
     doc.paragraph(
-        f"Obstacles: {obstacles}. Neighbours keep at least {float(task.separation):g} apart. "
-        f"At most {task.horizons} horizons."
+        f"Obstacles: {obstacles}. "
+        + ("Neighbours" if task.separation_scope == "neighbours" else "Every two agents")
+        + f" keep at least {float(task.separation):g} apart. At most {task.horizons} horizons."
     )
     if figure:
         projected = (
@@ -345,7 +346,7 @@ def plan_document(result: PlanResult, figure: str | None) -> Document:
                 "log10 states",
                 "arrived",
                 "min dist obstacle",
-                "min dist neighbours",
+                "min dist agents",
                 "max |v|/v_max",
                 "s: certify / check / plan / execute",
             ],
@@ -355,6 +356,13 @@ def plan_document(result: PlanResult, figure: str | None) -> Document:
             "step); the safety itself is proven per transition, below.",
         )
     )
+    _proven(doc, task)
+    return doc
+
+
+def _proven(doc: Document, task: Task) -> None:
+    """The section "What is proven"."""
+    pairs = "neighbours'" if task.separation_scope == "neighbours" else "every two agents'"
     doc.heading(1, "What is proven")
     doc.bullets([
         "Every transition is one of the certified transition systems': the target cell meets "
@@ -362,16 +370,18 @@ def plan_document(result: PlanResult, figure: str | None) -> Document:
         "arithmetic, so the hybrid feedback law realises it with |v_i| < v_max(i).",
         "Every transition is safe: the agent moves at speed below M(i) + v_max(i), so during a "
         "step it stays within rho_i = (M(i) + v_max(i)) dt / 2 of its start or its end cell; "
-        "both cells are farther than rho_i from every obstacle, and neighbours' cells farther "
-        "than the separation plus rho_i + rho_j apart (exact rational arithmetic).",
+        f"both cells are farther than rho_i from every obstacle, and {pairs} cells farther "
+        "than the separation plus rho_i + rho_j apart (exact rational arithmetic, or binary64 "
+        "where its outward-rounded enclosure decides).",
+        "The first step holds from every start in the initial balls (x0_radius), not only "
+        "from their centres.",
         "Each horizon's certificate was checked before its abstraction was used; the next "
         "horizon starts from the state reached exactly.",
     ])  # fmt: skip
     doc.paragraph(
-        "It does not claim completeness: the planner is greedy over a distance-to-goal field "
-        "and may stall; the continuous-time figures above are observations of one execution."
+        "It does not claim completeness: the planner may stall; the continuous-time figures "
+        "above are observations of one execution."
     )
-    return doc
 
 
 def _short(x: float) -> str:

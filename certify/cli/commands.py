@@ -8,14 +8,11 @@ failed, 2 bad input or usage. Errors are one line on stderr starting with ``erro
 from __future__ import annotations
 
 import argparse
-import re
-import shutil
 import sys
 import time
 import traceback
 import warnings
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from fractions import Fraction
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
@@ -31,8 +28,17 @@ from certify.cli.display import (
     progress_bar,
     terminal,
 )
+from certify.cli.horizons import cmd_online, cmd_plan
 from certify.cli.parser import DEMO_EXAMPLE, build_parser
-from certify.cluster import Executor, InProcess
+from certify.cli.shared import (
+    check_objective,
+    executor_for,
+    load_spec,
+    output_folder,
+    prover_on,
+    run_prover,
+)
+from certify.cluster import Executor
 from certify.errors import ClusterLostError, ExitCode, NotCertifiableError, PlanError, UsageError
 from certify.files import write_text_atomic
 from dynamics import ModelError, Network, SpecError, example_names, load_network
@@ -41,33 +47,8 @@ from reports import network_summary
 
 if TYPE_CHECKING:  # the producer is imported only by the commands that run it
     from certify.bounds.compute import BoundSettings
-    from certify.check import CoverProver
-    from certify.readiness import Readiness
 
 __all__ = ["HANDLERS", "main", "main_exit"]
-
-
-def _load(spec: str, states: str | None = None) -> Network:
-    """The spec's network; started from the measured states of ``states`` if given."""
-    network = load_network(spec)
-    if states is None:
-        return network
-    from dynamics import load_states
-
-    return load_states(states, network)
-
-
-@contextmanager
-def _executor(args: argparse.Namespace) -> Iterator[Executor]:
-    """Where the command's per-agent work runs (``--workers``, ``--scheduler``)."""
-    from certify.cluster import open_executor
-
-    with open_executor(getattr(args, "workers", None), getattr(args, "scheduler", None)) as ex:
-        if ex.workers > 1 or not isinstance(ex, InProcess):
-            link = getattr(ex, "dashboard", None)
-            shown = f"; dashboard {link}" if link else ""
-            print(f"{ex.description}{shown}", file=sys.stderr, flush=True)
-        yield ex
 
 
 def _recorded_command(argv: Sequence[str]) -> str:
@@ -91,28 +72,8 @@ def _recorded_command(argv: Sequence[str]) -> str:
     return "certify " + " ".join(kept) if kept else ""
 
 
-def _prover(executor: Executor) -> CoverProver | None:
-    """The checker's cover proofs on ``executor`` (None: in this process, as always)."""
-    if isinstance(executor, InProcess):
-        return None
-    from certify.check_tasks import cover_prover
-
-    return cover_prover(executor)
-
-
-def _run_prover(run: Any, executor: Executor) -> CoverProver | None:
-    """The check of a run's own certificate: covers its confirmation proved are not proved
-    twice (:class:`certify.bounds.confirmation.ProvenCovers`); the rest as :func:`_prover`."""
-    from certify.bounds.confirmation import ProvenCovers
-
-    confirmation = run.bounds.confirmation
-    if confirmation is None:
-        return _prover(executor)
-    return ProvenCovers([confirmation], _prover(executor))
-
-
 def _cmd_show(args: argparse.Namespace) -> int:
-    network = _load(args.spec)
+    network = load_spec(args.spec)
     terminal().print(network_summary(network, max_agents=0 if args.all else 20))
     return ExitCode.OK
 
@@ -188,7 +149,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     console = terminal()
     spec = dynamics.EXAMPLE_PREFIX + DEMO_EXAMPLE
     console.print(f"[bold]certify demo[/bold]: the built-in network {spec}\n")
-    network = _load(spec)
+    network = load_spec(spec)
     console.print(network_summary(network))
     console.print("\n[bold]1. bounds, design and certificate[/bold] (certify run)")
     args.objective, args.rho, args.design = "product", None, None
@@ -213,7 +174,7 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
 
     from certify.bounds.compute import BoundSettings, bounds_to_json, compute_bounds
 
-    network = _load(args.spec)
+    network = load_spec(args.spec)
     if args.json is not None:
         target = Path(args.json)
         if target.parent and not target.parent.exists():
@@ -223,7 +184,7 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
         deadline=getattr(args, "deadline", None),
     )  # fmt: skip
     console = terminal()
-    with _executor(args) as executor, progress_bar() as progress:
+    with executor_for(args) as executor, progress_bar() as progress:
         result = compute_bounds(network, settings, progress, executor)
     table = Table(header_style="bold", title=f"{network.name}: bounds at tol {args.tol:g}")
     table.add_column("agent", no_wrap=True)
@@ -248,59 +209,13 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
-def _check_objective(objective: str) -> None:
-    from certify.design.program import OBJECTIVES
-
-    if objective not in OBJECTIVES:
-        raise UsageError(f"--objective: use one of {', '.join(OBJECTIVES)}.")
-
-
-def _output_folder(text: str) -> Path:
-    """The -o folder, which may not exist yet but must not be a file."""
-    out = Path(text)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"-o {out}: exists and is not a folder.")
-    return out
-
-
-#: What a plan writes into its folder (and a later plan clears first).
-_PLAN_FILES = ("plan.json", "plan.md", "plan.pdf", "plan.gif")
-_HORIZON_FOLDER = re.compile(r"horizon-\d{3,}")
-
-
-def _plan_folder(out: Path, force: bool) -> None:
-    """Clear an earlier plan's files from ``out``, so none of its outcome stays beside the
-    new one; a folder that holds other files is refused unless ``force``."""
-    if not out.exists():
-        return
-    ours, others = [], []
-    for item in out.iterdir():
-        if item.name in _PLAN_FILES or (item.is_dir() and _HORIZON_FOLDER.fullmatch(item.name)):
-            ours.append(item)
-        elif item.name == "figures" and item.is_dir():
-            ours.extend(p for p in item.iterdir() if p.name == "plan.png")
-        else:
-            others.append(item.name)
-    if others and not force:
-        shown = ", ".join(sorted(others)[:3]) + (", ..." if len(others) > 3 else "")
-        raise UsageError(
-            f"-o {out}: the folder holds files that are not an earlier plan's ({shown}); "
-            "choose another folder, or pass --force to write beside them."
-        )
-    for item in ours:
-        if item.is_dir():
-            shutil.rmtree(item)
-        else:
-            item.unlink()
-
-
 def _cmd_run(args: argparse.Namespace) -> int:
     from certify.bounds.compute import BoundSettings
 
     args.formats = _formats(args.format, ("json", "md", "pdf"))
-    _check_objective(args.objective)
-    network = _load(args.spec)
-    out = _output_folder(args.output)
+    check_objective(args.objective)
+    network = load_spec(args.spec)
+    out = output_folder(args.output)
     settings = BoundSettings(
         tol=args.tol, max_boxes=args.max_boxes, steps=args.steps,
         deadline=getattr(args, "deadline", None),
@@ -338,7 +253,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     formats = _formats(args.format, ("md", "pdf"))
     path = Path(args.certificate)
     cert = _read_json(path)
-    out = _output_folder(args.output)
+    out = output_folder(args.output)
     written = _write_reports(cert, out, formats, args.agent or [], str(path))
     console = terminal()
     for item in written:
@@ -349,7 +264,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 def _certify_and_report(
     network: Network, settings: BoundSettings, args: argparse.Namespace, out: object, command: str
 ) -> int:
-    with _executor(args) as executor:
+    with executor_for(args) as executor:
         return _certify_on(network, settings, args, out, command, executor)
 
 
@@ -394,7 +309,7 @@ def _certify_on(
 
         # The written text, read back: the check sees exactly what was filed.
         try:
-            checked = check_certificate(json.loads(text), _run_prover(run, executor), network)
+            checked = check_certificate(json.loads(text), run_prover(run, executor), network)
         except CertificateError as exc:  # a defect of this tool, never of the user's input
             raise NotCertifiableError(
                 f"the certificate this run wrote is not well-formed, so nothing is certified: {exc}"
@@ -413,29 +328,17 @@ def _cmd_check(args: argparse.Namespace) -> int:
     from certify.check import CertificateError, check_certificate, load_certificate
 
     spec_file = getattr(args, "spec", None)
-    own = _load(spec_file) if spec_file else None
+    own = load_spec(spec_file) if spec_file else None
     try:
         cert = load_certificate(args.certificate)
-        with _executor(args) as executor:
+        with executor_for(args) as executor:
             report = check_certificate(
-                cert, _prover(executor), own, spec_file or "", str(args.certificate)
+                cert, prover_on(executor), own, spec_file or "", str(args.certificate)
             )
     except CertificateError as exc:
         raise UsageError(str(exc)) from None
     print_check(terminal(), report, str(args.certificate))
     return ExitCode.OK if report.ok else ExitCode.NOT_CERTIFIED
-
-
-def _read_plan_certificate(path: str) -> dict[str, Any]:
-    """``plan --certificate``: a well-formed certificate (checked in full when used)."""
-    from certify.check import CertificateError, load_certificate, validate_structure
-
-    try:
-        cert = load_certificate(path)
-        validate_structure(cert, f"--certificate {path}")
-    except CertificateError as exc:
-        raise UsageError(str(exc)) from None
-    return cert
 
 
 def _read_json(path: Path, what: str = "certificate") -> Any:
@@ -470,7 +373,7 @@ def _abstraction(path: Path, args: argparse.Namespace | None = None) -> Any:
     try:
         ab = Abstraction.from_certificate(cert, None if plant_spec else values)
         if plant_spec:
-            plant = _load(plant_spec)
+            plant = load_spec(plant_spec)
             ab = ab.with_plant(plant)
             if values is not None or plant.ranges:
                 ab = ab.realised(values if values is not None else midpoints(plant))
@@ -517,7 +420,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             f"[yellow]note[/yellow]: the certificate's verdict is {verdict!r}; simulating its "
             "numbers anyway."
         )
-    with _executor(args) as executor:
+    with executor_for(args) as executor:
         result = simulate(ab, args.transitions, args.seed, executor=executor, parameters=values)
     net = ab.network
     console.print(
@@ -582,7 +485,7 @@ def _cmd_abstraction(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if out.parent and not out.parent.exists():
         raise UsageError(f"-o {out}: the folder {out.parent} does not exist.")
-    with _executor(args) as executor:
+    with executor_for(args) as executor:
         data = ab.to_json(explicit=args.explicit, limit=args.limit, executor=executor)
     write_text_atomic(out, json.dumps(data, indent=None if args.explicit else 1) + "\n")
     console = terminal()
@@ -607,179 +510,6 @@ def _cmd_abstraction(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
-def _cmd_online(args: argparse.Namespace) -> int:
-    from certify.bounds.compute import BoundSettings
-    from certify.online import Horizon, run_online
-    from certify.readiness import readiness
-
-    _check_objective(args.objective)
-    network = _load(args.spec, args.states)
-    out = _output_folder(args.output)
-    console = terminal()
-    settings = BoundSettings(
-        tol=args.tol, max_boxes=args.max_boxes, steps=args.steps,
-        deadline=getattr(args, "deadline", None),
-    )  # fmt: skip
-
-    def show(h: Horizon) -> None:
-        console.print(
-            f"horizon {h.index}: {h.verdict}, dt = T/{h.ell}, product states ~ "
-            f"10^{h.product_log10_states:.1f}, plan stayed within {100 * h.reach_ratio:.0f}% "
-            f"of the reach radii, {h.seconds:.2f} s{_readiness(h, args.realtime)}  "
-            f"({h.certificate})"
-        )
-
-    with _executor(args) as executor:
-        done = run_online(
-            network,
-            args.horizons,
-            out,
-            args.seed,
-            settings,
-            args.objective,
-            show,
-            executor,
-            args.margin,
-            not args.cold,
-            args.pipeline,
-            args.realtime,
-        )
-    console.print(
-        f"{online_summary(network.name, len(network), [h.seconds for h in done])}; "
-        f"summary in {out / 'summary.json'}"
-    )
-    ok = len(done) == args.horizons and all(h.verdict == "certified" for h in done)
-    late = _print_readiness(console, readiness(done, args.realtime), args.allow_late)
-    return ExitCode.OK if ok and not late else ExitCode.NOT_CERTIFIED
-
-
-def _cmd_plan(args: argparse.Namespace) -> int:
-    import json
-
-    from certify.bounds.compute import BoundSettings
-    from certify.planning import HorizonRecord, PlanResult, load_task, plan
-    from certify.readiness import readiness
-    from reports.plan_report import write_plan_report
-
-    _check_objective(args.objective)
-    network = _load(args.spec, args.states)
-    task = load_task(args.task, network)
-    out = _output_folder(args.output)
-    certificate = _read_plan_certificate(args.certificate) if args.certificate else None
-    _plan_folder(out, args.force)
-    console = terminal()
-    settings = BoundSettings(
-        tol=args.tol, max_boxes=args.max_boxes, steps=args.steps,
-        deadline=getattr(args, "deadline", None),
-    )  # fmt: skip
-    console.print(
-        f"[bold]certify plan[/bold] {network.name} ({len(network)} agents, "
-        f"{len(task.goals)} with a goal, {len(task.obstacles)} obstacles, separation "
-        f"{format_exact(task.separation)}), at most {task.horizons} horizons"
-    )
-    from rich.progress import Progress
-
-    with (
-        Progress(console=console_err(), transient=True, disable=not sys.stderr.isatty()) as bar,
-        _executor(args) as executor,
-    ):
-        job = bar.add_task("horizon 1: certifying", total=task.horizons)
-
-        def show(h: HorizonRecord, r: PlanResult) -> None:
-            s = h.seconds
-            console.print(
-                f"horizon {h.index}: t = {h.start:g}, T/{h.ell}, {len(h.steps)} steps, "
-                f"10^{h.log10_states:.1f} states, {len(h.arrived)}/{len(task.goals)} arrived | "
-                f"certify {s['certify']:.1f} s, check {s['check']:.1f} s, "
-                f"plan {s['plan']:.1f} s, execute {s['execute']:.1f} s"
-                f"{_readiness(h, args.realtime)}"
-            )
-            bar.update(job, completed=h.index, description=f"horizon {h.index + 1}: certifying")
-
-        result = plan(
-            network, task, out, settings, args.objective, executor, args.margin, args.seed,
-            certificate, show, lambda run: _run_prover(run, executor), args.pipeline,
-            args.realtime, not args.cold,
-        )  # fmt: skip
-    write_text_atomic(out / "plan.json", json.dumps(result.to_json(), indent=1) + "\n")
-    written = write_plan_report(result, out, animate=args.animate)
-    if result.violations:
-        for v in result.violations:
-            console.print(f"[red]violation[/red]: {v.text()}")
-    for line in result.warnings:
-        console.print(f"[yellow]warning[/yellow]: {line}")
-    for line in result.stuck:
-        console.print(f"stuck: {line}")
-    if result.stopped:
-        console.print(f"[red]stopped[/red]: {result.stopped}")
-    late = _print_readiness(console, readiness(result.horizons, args.realtime), args.allow_late)
-    shown = ", ".join(str(p) for p in [out / "plan.json", *written] if p.suffix)
-    console.print(
-        f"[bold]{result.verdict}[/bold]: {len(result.horizons)} horizon(s), "
-        f"{result.seconds:.1f} s; wrote {shown}"
-    )
-    return ExitCode.OK if result.ok and not late else ExitCode.NOT_CERTIFIED
-
-
-def _print_readiness(console: Any, ready: Readiness, allow_late: bool) -> bool:
-    """Print whether every certificate was ready before its horizon; whether the run fails
-    for it (a late certificate under wall-clock horizons, unless ``allow_late``)."""
-    line = ready.line()
-    if line:
-        console.print(line)
-    if not ready.failed:
-        return False
-    count = len(ready.late)
-    what = "certificate was" if count == 1 else "certificates were"
-    if allow_late:
-        whose = "its" if count == 1 else "their"
-        console.print(f"late: {count} {what} ready only after {whose} horizon began (--allow-late)")
-        return False
-    console.print(
-        f"[red]late[/red]: {count} of {ready.later} {what} ready only after the horizon began; "
-        "the agents would have moved without one. Pass --pipeline to certify each horizon while "
-        "the one before runs, or --allow-late to accept late certificates."
-    )
-    return True
-
-
-def online_summary(name: str, agents: int, times: Sequence[float]) -> str:
-    """``3 horizon(s) of ring (10 agents): 9.1 s in total, first 4.0 s, later 2.6 s on
-    average`` (no first/later split for a single horizon)."""
-    split = (
-        f", first {times[0]:.2f} s, later {sum(times[1:]) / (len(times) - 1):.2f} s on average"
-        if len(times) > 1
-        else ""
-    )
-    return (
-        f"{len(times)} horizon(s) of {name} ({agents} agents): {sum(times):.2f} s in total{split}"
-    )
-
-
-def _readiness(h: Any, realtime: bool) -> str:
-    """', ready 1.2 s early (pipelined)' for a horizon's certificate; '' for the first.
-
-    Without ``realtime`` a horizon lasts only as long as its simulation, so how early a
-    certificate was says nothing about keeping up with the network: only the pipelining is
-    shown (``summary.json`` keeps the seconds).
-    """
-    if h.ready_early is None:
-        return ""
-    how = " (pipelined)" if h.pipelined else ""
-    if not realtime:
-        return ", certified while the horizon before ran (pipelined)" if h.pipelined else ""
-    if h.ready_early >= 0:
-        return f", ready {h.ready_early:.2f} s early{how}"
-    return f", ready {-h.ready_early:.2f} s late{how}"
-
-
-def console_err() -> Any:
-    """The console of progress bars (stderr)."""
-    from rich.console import Console
-
-    return Console(stderr=True)
-
-
 def _fail(message: str, code: int, debug: bool) -> int:
     if debug:
         traceback.print_exc()
@@ -797,8 +527,8 @@ HANDLERS: dict[str, Callable[[argparse.Namespace], int]] = {
     "check": _cmd_check,
     "report": _cmd_report,
     "simulate": _cmd_simulate,
-    "online": _cmd_online,
-    "plan": _cmd_plan,
+    "online": cmd_online,
+    "plan": cmd_plan,
     "abstraction": _cmd_abstraction,
     "demo": _cmd_demo,
 }

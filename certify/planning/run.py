@@ -115,28 +115,18 @@ def plan(
     seed
         Draws the plant's parameters when the network has ranges (one point for the run).
     certificate
-        A certificate of ``network`` to use for the first horizon instead of certifying it;
-        it is checked in full first.
+        A certificate of ``network`` for the first horizon (checked in full first).
     report
         Called after each horizon.
     prover
-        ``prover(run)`` gives the cover prover of a run's own check (default: the covers its
+        ``prover(run)``: the cover prover of a run's own check (default: the covers its
         confirmation proved are not proved twice, the rest in this process).
-    pipeline
-        Certify (and check) horizon k + 1 while horizon k runs, from the cells its plan ends
-        in (each cell's reference point, with the cell inside ``x0_radius``).
-    realtime
-        Let each horizon last its duration in wall-clock seconds (the plant's time), so the
-        readiness of the next certificate is measured as a deployment would see it.
-    warm
-        Start each later horizon's choice of reach steps from the count the previous horizon
-        chose (the choice runs again only if that count fails) and share its searches with
-        the previous horizon's where a neighbourhood is congruent to one searched there
-        (:mod:`certify.bounds.sharing`); ``False`` certifies every horizon from scratch.
+    pipeline, realtime, warm
+        As for :class:`certify.receding.RecedingHorizons`; pipelined, horizon k + 1 starts
+        from the cells horizon k's plan ends in (:func:`certify.planning.handover.from_cells`).
     start
-        The plant's initial states (N, n), anywhere in the initial balls B[x0; x0_radius]
-        (default: the x0). The plan's first step is proved for every state of those balls,
-        so it does not depend on where in them the plant starts.
+        The plant's initial states (N, n), anywhere in the initial balls (default: the
+        x0); the first step is proved for every state of those balls.
 
     Returns
     -------

@@ -266,7 +266,7 @@ def test_the_ell_line_shows_the_ell_around_the_chosen_one() -> None:
 
 
 def test_the_online_summary_of_one_horizon_has_no_later_average() -> None:
-    from certify.cli.commands import online_summary
+    from certify.cli.horizons import online_summary
 
     one = online_summary("n", 5, [140.44])
     assert one == "1 horizon(s) of n (5 agents): 140.44 s in total"

@@ -14,7 +14,7 @@ import dynamics
 from certify.bounds.compute import BoundSettings
 from certify.check import check_certificate
 from certify.cli import main
-from certify.cli.commands import _readiness
+from certify.cli.horizons import readiness_text as _readiness
 from certify.online import handed_over, run_online, travel_bounds
 from certify.pipeline import certify_network
 from certify.readiness import readiness
