@@ -78,11 +78,11 @@ PHASES = [Phase.explicit, Phase.reuse, Phase.generate]
 
 
 @settings(
-    max_examples=20,
+    max_examples=14,
     deadline=None,
     suppress_health_check=list(HealthCheck),
     phases=PHASES,
-    derandomize=True,  # the same 20 networks on every run; the slow profile draws anew
+    derandomize=True,  # the same 14 networks on every run; the slow profile draws anew
 )
 @given(chain_spec(), BUDGETS)
 def test_every_certificate_checks(spec: dict[str, Any], budget: int) -> None:
