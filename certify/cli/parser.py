@@ -63,25 +63,25 @@ def _add_margin(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _seed(text: str) -> int:
-    """A random seed: a whole number >= 0 (NumPy's generators take no negative seed)."""
+def _whole_number(text: str, least: int) -> int:
+    """``text`` as a whole number >= ``least`` (an argparse type error otherwise)."""
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be at least 0, got {text!r}")
+    if value < least:
+        raise argparse.ArgumentTypeError(f"must be at least {least}, got {text!r}")
     return value
+
+
+def _seed(text: str) -> int:
+    """A random seed: a whole number >= 0 (NumPy's generators take no negative seed)."""
+    return _whole_number(text, 0)
 
 
 def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
-    return value
+    """A whole number >= 1."""
+    return _whole_number(text, 1)
 
 
 def _parameter_values(text: str) -> dict[str, Fraction]:

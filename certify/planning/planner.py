@@ -127,7 +127,10 @@ class Candidates(Sequence[Candidate]):
         sorted)."""
         if not self.stay:
             return self
-        return _Prefix(self, bisect.bisect_left(self._keys, self.stay))
+        n = bisect.bisect_left(self._keys, self.stay)
+        prefix = Candidates(self._keys[:n], self._points[:n])
+        prefix._made = self._made  # the same indices: candidates located once
+        return prefix
 
     def __len__(self) -> int:
         return len(self._keys)
@@ -144,25 +147,6 @@ class Candidates(Sequence[Candidate]):
         if made is None:
             made = self._made[k] = Candidate(self._keys[k], self._points[k])
         return made
-
-
-class _Prefix(Sequence[Candidate]):
-    """The first ``n`` of a :class:`Candidates`, made only when read."""
-
-    def __init__(self, whole: Candidates, n: int) -> None:
-        self._whole, self._n = whole, n
-
-    def __len__(self) -> int:
-        return self._n
-
-    @overload
-    def __getitem__(self, k: int) -> Candidate: ...
-    @overload
-    def __getitem__(self, k: slice) -> list[Candidate]: ...
-    def __getitem__(self, k: int | slice) -> Candidate | list[Candidate]:
-        if isinstance(k, slice):
-            return [self[j] for j in range(*k.indices(self._n))]
-        return self._whole[range(self._n)[k]]
 
 
 def _located(cand: Candidate) -> tuple[Cell, Box]:
