@@ -5,7 +5,8 @@ Run:  python benchmarks/plan.py [--only NAME ...] [--steps S]
 Per task it runs :func:`certify.planning.plan` (each horizon certified, checked, planned and
 executed) and prints: the verdict, the horizons it took, the wall time per horizon split into
 certify / check / plan / execute, the plan's share of it, and the smallest distance to an
-obstacle and between neighbours over the whole run (observed on the executed trajectories).
+obstacle and between two agents (every pair, or the neighbours where the task says so) over
+the whole run (observed on the executed trajectories).
 Target: every task solved with no violation; planning at most 10% of a horizon for 100 agents.
 Exit code 1 when a task is not solved.
 """
@@ -43,7 +44,7 @@ def main() -> int:
     failed = []
     print(
         f"{'task':<12} {'N':>4} {'verdict':<11} {'hor':>4} {'s/hor':>7} {'certify':>8} "
-        f"{'check':>6} {'plan':>6} {'exec':>6} {'plan %':>7} {'min obst':>9} {'min nbr':>8}"
+        f"{'check':>6} {'plan':>6} {'exec':>6} {'plan %':>7} {'min obst':>9} {'min pair':>8}"
     )
     for name, spec, task_file in _cases():
         if args.only and name not in args.only:
