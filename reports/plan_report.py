@@ -323,8 +323,11 @@ def plan_document(result: PlanResult, figure: str | None) -> Document:
             else ""
         )
         doc.add(Figure(figure, "The workspace: each agent's executed trajectory (o start, "
-                       "square end) and the cells of its plan; dashed circles and boxes are "
-                       "the goals, grey regions the obstacles." + projected))  # fmt: skip
+                       "square end; line styles and markers tell lanes apart) and the cells "
+                       "of its plan; dashed circles and boxes are the goals, grey regions the "
+                       "obstacles. The black line marks the closest approach of two agents, "
+                       "dotted circles of half the separation around each (touching circles: "
+                       "the separation); beside it, the real cells there." + projected))  # fmt: skip
     doc.heading(1, "Horizons")
     rows = []
     for h in result.horizons:
