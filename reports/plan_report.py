@@ -322,12 +322,14 @@ def plan_document(result: PlanResult, figure: str | None) -> Document:
             if net.n == 3
             else ""
         )
-        doc.add(Figure(figure, "The workspace: each agent's executed trajectory (o start, "
-                       "square end; line styles and markers tell lanes apart) and the cells "
-                       "of its plan; dashed circles and boxes are the goals, grey regions the "
-                       "obstacles. The black line marks the closest approach of two agents, "
-                       "dotted circles of half the separation around each (touching circles: "
-                       "the separation); beside it, the real cells there." + projected))  # fmt: skip
+        caption = (
+            "The workspace: each agent's executed trajectory (o start, square end; line "
+            "styles and markers tell lanes apart) and the cells of its plan; dashed circles "
+            "and boxes are the goals, grey regions the obstacles. The black line marks the "
+            "closest approach of two agents, dotted circles of half the separation around "
+            "each (touching circles: the separation); beside it, the real cells there."
+        )
+        doc.add(Figure(figure, caption + projected))
     doc.heading(1, "Horizons")
     rows = []
     for h in result.horizons:
