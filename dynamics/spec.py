@@ -307,38 +307,11 @@ def _build(data: object) -> Network:
     top = _mapping(data, "", _TOP_KEYS, ("name", "state", "horizon", "agents"))
     state = check_state(top["state"])
     horizon = _mapping(top["horizon"], "horizon", ("T", "tau"), ("T", "tau"))
-    params_raw = top.get("parameters") or {}
-    if not isinstance(params_raw, Mapping):
-        raise ModelError(
-            "parameters", f"expected a mapping from names to numbers, got {_kind(params_raw)}."
-        )
-    params: dict[str, Fraction] = {}
-    ranges: dict[str, tuple[Fraction, Fraction]] = {}
-    for key, value in params_raw.items():
-        where = f"parameters.{key}"
-        check_identifier(key, where, "parameter name")
-        if isinstance(value, list | Mapping):
-            lo, hi = _range(value, where)
-            if lo < hi:
-                ranges[str(key)] = (lo, hi)
-            else:  # a range of one point is that number
-                params[str(key)] = lo
-        else:
-            params[str(key)] = to_exact(value, where)
+    params, ranges = _parameters(top.get("parameters") or {})
     design = _mapping(top.get("design") or {}, "design", ("lambda",), ())
     names_raw = _list(top["agents"], "agents", "agents")
     agent_names = [a.get("name") if isinstance(a, Mapping) else None for a in names_raw]
-    first_use: dict[str, int] = {}
-    for k, agent_name in enumerate(agent_names):  # names first: neighbour checks rely on them
-        if agent_name is None:
-            continue
-        check_name(agent_name, f"agents[{k}].name", "agent name")
-        if agent_name in first_use:
-            raise ModelError(
-                f"agents[{k}].name",
-                f"agent name {agent_name!r} is already used by agents[{first_use[agent_name]}].",
-            )
-        first_use[str(agent_name)] = k
+    _check_agent_names(agent_names)  # names first: neighbour checks rely on them
     param_names: dict[str, sympy.Expr] = {k: _rational(v) for k, v in params.items()}
     param_names.update({k: symbol(k) for k in ranges})
     coupling = None
@@ -380,6 +353,46 @@ def _build(data: object) -> Network:
         coupling=coupling,
         ranges=ranges,
     )
+
+
+def _parameters(
+    params_raw: object,
+) -> tuple[dict[str, Fraction], dict[str, tuple[Fraction, Fraction]]]:
+    """The spec's parameters: the numbers, and the ranges (a range of one point is that
+    number)."""
+    if not isinstance(params_raw, Mapping):
+        raise ModelError(
+            "parameters", f"expected a mapping from names to numbers, got {_kind(params_raw)}."
+        )
+    params: dict[str, Fraction] = {}
+    ranges: dict[str, tuple[Fraction, Fraction]] = {}
+    for key, value in params_raw.items():
+        where = f"parameters.{key}"
+        check_identifier(key, where, "parameter name")
+        if isinstance(value, list | Mapping):
+            lo, hi = _range(value, where)
+            if lo < hi:
+                ranges[str(key)] = (lo, hi)
+            else:  # a range of one point is that number
+                params[str(key)] = lo
+        else:
+            params[str(key)] = to_exact(value, where)
+    return params, ranges
+
+
+def _check_agent_names(agent_names: Sequence[object]) -> None:
+    """Every given agent name valid and used once."""
+    first_use: dict[str, int] = {}
+    for k, agent_name in enumerate(agent_names):
+        if agent_name is None:
+            continue
+        check_name(agent_name, f"agents[{k}].name", "agent name")
+        if agent_name in first_use:
+            raise ModelError(
+                f"agents[{k}].name",
+                f"agent name {agent_name!r} is already used by agents[{first_use[agent_name]}].",
+            )
+        first_use[str(agent_name)] = k
 
 
 def _range(value: object, where: str) -> tuple[Fraction, Fraction]:

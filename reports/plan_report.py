@@ -330,13 +330,20 @@ def plan_document(result: PlanResult, figure: str | None) -> Document:
             "each (touching circles: the separation); beside it, the real cells there."
         )
         doc.add(Figure(figure, caption + projected))
+    _horizons_table(doc, result)
+    _proven(doc, task)
+    return doc
+
+
+def _horizons_table(doc: Document, result: PlanResult) -> None:
+    """The section "Horizons": one row per horizon."""
     doc.heading(1, "Horizons")
     rows = []
     for h in result.horizons:
         sec = h.seconds
         rows.append([
             str(h.index), f"{h.start:g}", f"T/{h.ell}", str(len(h.steps)),
-            f"{h.log10_states:.1f}", f"{len(h.arrived)}/{goals}",
+            f"{h.log10_states:.1f}", f"{len(h.arrived)}/{len(result.task.goals)}",
             _short(h.min_obstacle_distance), _short(h.min_separation), f"{h.worst_v_ratio:.3f}",
             f"{sec.get('certify', 0):.1f} / {sec.get('check', 0):.1f} / "
             f"{sec.get('plan', 0):.1f} / {sec.get('execute', 0):.1f}",
@@ -361,8 +368,6 @@ def plan_document(result: PlanResult, figure: str | None) -> Document:
             "step); the safety itself is proven per transition, below.",
         )
     )
-    _proven(doc, task)
-    return doc
 
 
 def _proven(doc: Document, task: Task) -> None:

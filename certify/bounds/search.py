@@ -222,6 +222,30 @@ def _entry_enclosures(
         | at_c.output_invalid[:, :n_entries].any(axis=1)
         | nat.output_invalid[:, n_entries : n_entries + n_entries * m].any(axis=1)
     )
+    lower, upper, smear = _mean_value(
+        nat, at_c, ok, n_entries, dx, offset, radius_hi, sm, blocks, n
+    )
+    e_lo = np.where(ok[:, None], np.fmax(e_lo, lower), e_lo)
+    e_hi = np.where(ok[:, None], np.fmin(e_hi, upper), e_hi)
+    if quantity is Quantity.M:
+        with np.errstate(invalid="ignore", over="ignore"):
+            taylor = _taylor_upper(nat, at_c, n_entries, dx, offset, radius_hi, blocks, n)
+        e_hi[:, 0] = np.where(ok, np.fmin(e_hi[:, 0], taylor), e_hi[:, 0])
+    width = hi - lo
+    smear = np.where(ok[:, None] & np.isfinite(smear), smear, width)
+    smear = np.where((smear.max(axis=1) > 0)[:, None], smear, width)
+    fault = np.where(invalid, nat.fault, -1)
+    return _iv(e_lo, e_hi), invalid, fault, smear
+
+
+def _mean_value(
+    nat: IntervalBatch, at_c: IntervalBatch, ok: np.ndarray, n_entries: int, dx: Iv, offset: Iv,
+    radius_hi: np.ndarray, sm: int, blocks: int, n: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """The mean-value form's lower and upper ends of every entry (B, E) and the smear of
+    every variable (B, m), from the box program ``nat`` and the entries ``at_c`` at the
+    centre (see :func:`_entry_enclosures`)."""
+    m = dx.lo.shape[1]
     dx_mag = np.maximum(np.abs(dx.lo), np.abs(dx.hi))
     # Gradients of sinh or cosh over wide boxes can be near the top of binary64: a product
     # that overflows is inf (the rigorous parts round outward through it, and smear is only a
@@ -230,7 +254,7 @@ def _entry_enclosures(
     # shape (boxes, entries, variables).
     with np.errstate(invalid="ignore", over="ignore"):
         columns = slice(n_entries, n_entries + n_entries * m)
-        shape = (lo.shape[0], n_entries, m)
+        shape = (dx.lo.shape[0], n_entries, m)
         grad_lo, grad_hi = nat.lo[:, columns].reshape(shape), nat.hi[:, columns].reshape(shape)
         live = ok[:, None, None]
         g_mid = np.where(live, 0.5 * (grad_lo + grad_hi), 0.0)
@@ -252,17 +276,7 @@ def _entry_enclosures(
             down_terms.append(_parameter_term(g_iv, dx, sm, False)[..., None])
         upper = sum_up(np.concatenate(up_terms, axis=2), axis=2)
         lower = sum_down(np.concatenate(down_terms, axis=2), axis=2)
-        e_lo = np.where(ok[:, None], np.fmax(e_lo, lower), e_lo)
-        e_hi = np.where(ok[:, None], np.fmin(e_hi, upper), e_hi)
-    if quantity is Quantity.M:
-        with np.errstate(invalid="ignore", over="ignore"):
-            taylor = _taylor_upper(nat, at_c, n_entries, dx, offset, radius_hi, blocks, n)
-        e_hi[:, 0] = np.where(ok, np.fmin(e_hi[:, 0], taylor), e_hi[:, 0])
-    width = hi - lo
-    smear = np.where(ok[:, None] & np.isfinite(smear), smear, width)
-    smear = np.where((smear.max(axis=1) > 0)[:, None], smear, width)
-    fault = np.where(invalid, nat.fault, -1)
-    return _iv(e_lo, e_hi), invalid, fault, smear
+    return lower, upper, smear
 
 
 def _parameter_term(g: Iv, dx: Iv, sm: int, upper: bool) -> np.ndarray:

@@ -268,18 +268,29 @@ def build_certificate(
         + ([] if check.dt_ok else [{"agent": "", "condition": "dt < tau", "slack": None}]),
     }
     if design is not None:
-        cert["design_search"] = {
+        cert |= _design_search(network, design, radii, states)
+    cert["spec"] = spec
+    return cert
+
+
+def _design_search(
+    network: Network, design: DesignResult, radii: list[Any], states: float
+) -> dict[str, Any]:
+    """The informative fields of the design search: the objective per ell, the solves, and
+    the paper's default design for comparison."""
+    out: dict[str, Any] = {
+        "design_search": {
             "by_ell": {str(k): v for k, v in design.by_ell.items()},
             "solves": design.solves,
         }
-        if design.default is not None:
-            d0 = design.default.d_max[0]
-            default_states = product_log10_states(network, radii, list(design.default.d_max))
-            cert["default_design"] = {
-                "ell": design.default.ell,
-                "d_max": float(d0),
-                "product_log10_states": default_states,
-                "log10_ratio": default_states - states,
-            }
-    cert["spec"] = spec
-    return cert
+    }
+    if design.default is not None:
+        d0 = design.default.d_max[0]
+        default_states = product_log10_states(network, radii, list(design.default.d_max))
+        out["default_design"] = {
+            "ell": design.default.ell,
+            "d_max": float(d0),
+            "product_log10_states": default_states,
+            "log10_ratio": default_states - states,
+        }
+    return out

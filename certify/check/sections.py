@@ -355,12 +355,29 @@ def _check_reach(
     construction = cert.get("reach_construction", {})
     steps = int(construction.get("steps", 0))
     eps = exact(construction.get("epsilon"), "epsilon")
-    T, tau = network.T, network.tau
-    h = T / steps if steps > 0 else Fraction(0)
+    h = network.T / steps if steps > 0 else Fraction(0)
     zero = [Fraction(0)] * len(agents)
     if steps < 1 or eps <= 0:
         report.fail("", "reach sets", "the growth-ball construction needs steps >= 1, eps > 0.")
         return zero, zero
+    replayed = _replay_growth(report, network, agents, steps, eps, h, M)
+    if replayed is None:
+        return zero, zero
+    radius_at, rates, proof, trees = replayed
+    _claim_step_rates(report, covers, network, steps, rates, proof, trees)
+    return _check_reach_radii(report, network, agents, radius_at, rates, M, h, steps)
+
+
+#: Per agent and step: the growth balls' radii, the rates, the proof radii and the covers.
+_Growth = tuple[list[list[Fraction]], list[list[Fraction]], list[list[Fraction]], list[list[Any]]]
+
+
+def _replay_growth(
+    report: CheckReport, network: Network, agents: list[dict[str, Any]], steps: int,
+    eps: Fraction, h: Fraction, M: list[Fraction],
+) -> _Growth | None:  # fmt: skip
+    """Every agent's growth balls replayed from its steps' rates: the radii, rates, proof
+    radii and covers per step (None where the steps cannot be replayed)."""
     radius_at: list[list[Fraction]] = []
     rates: list[list[Fraction]] = []
     proof: list[list[Fraction]] = []
@@ -371,7 +388,7 @@ def _check_reach(
             report.fail(
                 spec_agent.name, "reach sets", f"{len(rows)} steps recorded, {steps} stated."
             )
-            return zero, zero
+            return None
         # The closed ball of initial states B(X_0; x0_radius) lies in the open growth ball.
         r = [eps + spec_agent.x0_radius]
         rr, pr, cv = [], [], []
@@ -391,7 +408,7 @@ def _check_reach(
                     f"reach step {s} rate",
                     f"the rate {float(rate):.17g} bounds the norm |f_i| and cannot be negative.",
                 )
-                return zero, zero
+                return None
             r.append(r[-1] + (rate + spec_agent.v_max) * h)
             p = exact(row["proof_radius"], "proof_radius")
             if p < r[-1]:
@@ -414,6 +431,15 @@ def _check_reach(
         rates.append(rr)
         proof.append(pr)
         trees.append(cv)
+    return radius_at, rates, proof, trees
+
+
+def _claim_step_rates(
+    report: CheckReport, covers: _Covers, network: Network, steps: int,
+    rates: list[list[Fraction]], proof: list[list[Fraction]], trees: list[list[Any]],
+) -> None:  # fmt: skip
+    """Each step's rate claimed as a bound of |f_i| over the proof balls (proven with the
+    other covers)."""
     # Each step's rate is a bound of |f_i| over the proof balls of i and its neighbours.
     for k, spec_agent in enumerate(network.agents):
         blocks = [k, *(network.index(j) for j in spec_agent.neighbors)]
@@ -440,6 +466,16 @@ def _check_reach(
                 str(cover.get("tree", "")),
                 _Claim(spec_agent.name, label, rates[k][s]),
             )
+
+
+def _check_reach_radii(
+    report: CheckReport, network: Network, agents: list[dict[str, Any]],
+    radius_at: list[list[Fraction]], rates: list[list[Fraction]], M: list[Fraction],
+    h: Fraction, steps: int,
+) -> tuple[list[Fraction], list[Fraction]]:  # fmt: skip
+    """R_i([0,T]) and the inflated ball: their centres X_0 and radii as the growth balls and
+    (eq. 3.6) give them."""
+    T, tau = network.T, network.tau
     radii_R, radii_inf = [], []
     for k, (a, spec_agent) in enumerate(zip(agents, network.agents, strict=True)):
         r_T = radius_at[k][-1]
@@ -563,88 +599,127 @@ def _check_conditions(
         nbrs = [network.index(j) for j in agent.neighbors]
         mb2 = sum((speed[j] ** 2 for j in nbrs), zero)
         mub2 = sum((_fq(mu.get((j, i), Fraction(0))) ** 2 for j in nbrs), zero)
-        tests = {
-            "dt_interval": _sqrt_sum_is(
-                operator.lt, l1 * dt_q, mb2, zero, zero, (1 - lm) * v - l2 * lm * v * dt_q
-            ),
-            "d_max_B1": di > 0
-            and _sqrt_sum_is(
-                operator.lt,
-                l1 * dt_q * di,
-                mub2,
-                zero,
-                zero,
-                2 * (1 - lm) * v * dt_q - di * (1 + l2 * dt_q),
-            ),
-            "d_max_B2": di > 0
-            and _sqrt_sum_is(
-                operator.lt,
-                l1 * dt_q * di,
-                mub2,
-                2 * l1 * dt_q * dt_q,
-                mb2,
-                2 * (1 - lm) * v * dt_q - 2 * l2 * lm * v * dt_q * dt_q - di,
-            ),
-        }
+        tests = _condition_tests(l1, l2, lm, v, dt_q, di, mb2, mub2)
         mb, mub = ball(mb2).sqrt(), ball(mub2).sqrt()
         for field, true in (("M_bold", mb), ("mu_bold", mub)):
             if not _close(a.get(field), true):
                 report.fail(name, field, f"the stated {a.get(field)!r} is not {_show(true)}.")
-        slack = {
-            "dt_interval": (ball((1 - lm) * v) / (ball(l1) * mb + ball(l2 * lm * v)) - ball(dt_q))
-            if (l1 > 0 and mb2 > 0) or l2 > 0
-            else None,
-            "d_max_B1": ball(2 * (1 - lm) * v * dt_q)
-            / (1 + (ball(l1) * mub + ball(l2)) * ball(dt_q))
-            - ball(di),
-            "d_max_B2": (
-                ball(2 * (1 - lm) * v * dt_q)
-                - 2 * (ball(l1) * mb + ball(l2 * lm * v)) * ball(dt_q * dt_q)
-            )
-            / (1 + ball(l1 * dt_q) * mub)
-            - ball(di),
-        }
-
+        slack = _condition_slacks(l1, l2, lm, v, dt_q, di, mb, mb2, mub)
         terms = _Terms(l1, l2, lm, v, dt_q, mb2, mub2)
         stored = a.get("conditions", {})
         for cname, holds in tests.items():
-            s = slack[cname]
-            shown = f"slack {float(s.mid()):.6g}" if s is not None else "no upper limit"
-            if not holds:
-                report.fail(name, cname, f"the strict inequality fails ({shown}).")
-                continue
             base = dt if cname == "dt_interval" else d[i]
-            # value <= (1 - m) limit  iff  value / (1 - m) <= limit (no limit depends on the
-            # value it bounds: dt_max not on dt, B1 and B2 not on d_max(i) at fixed dt and mu).
-            if margin and not terms.below_limit(cname, base / (1 - margin)):
-                report.fail(name, cname, _margin_failure(cname, margin, base, s))
-            entry = stored.get(cname, {})
-            if entry.get("holds") is not True:
-                report.fail(name, cname, f"the certificate states holds = {entry.get('holds')!r}.")
-            bound = entry.get("bound")
-            true_bound = (
-                None if s is None else s + (ball(dt) if cname == "dt_interval" else ball(d[i]))
-            )
-            if (bound is None) != (true_bound is None) or (
-                (bound is not None and not _real(bound)) or not terms.below_limit(cname, bound)
-            ):
-                report.fail(
-                    name,
-                    cname,
-                    f"the stated bound {bound!r} exceeds the true bound "
-                    f"{_show(true_bound) if true_bound is not None else 'none'}.",
-                )
-            claimed = entry.get("slack")
-            if (
-                claimed is not None
-                and s is not None
-                and (
-                    not _real(claimed)
-                    or not claimed > 0
-                    or not terms.below_limit(cname, Fraction(claimed) + base)
-                )
-            ):
-                report.fail(name, cname, f"the stated slack {claimed} exceeds the true {shown}.")
+            _check_condition(
+                report, name, cname, holds, slack[cname], base, stored.get(cname, {}), terms,
+                margin,
+            )  # fmt: skip
+
+
+#: The exact rationals of the conditions.
+_Q = flint.fmpq
+
+
+def _condition_tests(
+    l1: flint.fmpq,
+    l2: flint.fmpq,
+    lm: flint.fmpq,
+    v: flint.fmpq,
+    dt_q: flint.fmpq,
+    di: flint.fmpq,
+    mb2: flint.fmpq,
+    mub2: flint.fmpq,
+) -> dict[str, bool]:
+    """The three strict inequalities, decided exactly (eqs. 5.4-5.6)."""
+    zero = flint.fmpq(0)
+    return {
+        "dt_interval": _sqrt_sum_is(
+            operator.lt, l1 * dt_q, mb2, zero, zero, (1 - lm) * v - l2 * lm * v * dt_q
+        ),
+        "d_max_B1": di > 0
+        and _sqrt_sum_is(
+            operator.lt,
+            l1 * dt_q * di,
+            mub2,
+            zero,
+            zero,
+            2 * (1 - lm) * v * dt_q - di * (1 + l2 * dt_q),
+        ),
+        "d_max_B2": di > 0
+        and _sqrt_sum_is(
+            operator.lt,
+            l1 * dt_q * di,
+            mub2,
+            2 * l1 * dt_q * dt_q,
+            mb2,
+            2 * (1 - lm) * v * dt_q - 2 * l2 * lm * v * dt_q * dt_q - di,
+        ),
+    }
+
+
+def _condition_slacks(
+    l1: flint.fmpq,
+    l2: flint.fmpq,
+    lm: flint.fmpq,
+    v: flint.fmpq,
+    dt_q: flint.fmpq,
+    di: flint.fmpq,
+    mb: flint.arb,
+    mb2: flint.fmpq,
+    mub: flint.arb,
+) -> dict[str, flint.arb | None]:
+    """Each inequality's slack, limit - value, as an arb ball (None: no upper limit)."""
+    return {
+        "dt_interval": (ball((1 - lm) * v) / (ball(l1) * mb + ball(l2 * lm * v)) - ball(dt_q))
+        if (l1 > 0 and mb2 > 0) or l2 > 0
+        else None,
+        "d_max_B1": ball(2 * (1 - lm) * v * dt_q) / (1 + (ball(l1) * mub + ball(l2)) * ball(dt_q))
+        - ball(di),
+        "d_max_B2": (
+            ball(2 * (1 - lm) * v * dt_q)
+            - 2 * (ball(l1) * mb + ball(l2 * lm * v)) * ball(dt_q * dt_q)
+        )
+        / (1 + ball(l1 * dt_q) * mub)
+        - ball(di),
+    }
+
+
+def _check_condition(
+    report: CheckReport, name: str, cname: str, holds: bool, s: flint.arb | None, base: Fraction,
+    entry: dict[str, Any], terms: _Terms, margin: Fraction,
+) -> None:  # fmt: skip
+    """One condition: it holds (with the margin), and the certificate states it as it is."""
+    shown = f"slack {float(s.mid()):.6g}" if s is not None else "no upper limit"
+    if not holds:
+        report.fail(name, cname, f"the strict inequality fails ({shown}).")
+        return
+    # value <= (1 - m) limit  iff  value / (1 - m) <= limit (no limit depends on the
+    # value it bounds: dt_max not on dt, B1 and B2 not on d_max(i) at fixed dt and mu).
+    if margin and not terms.below_limit(cname, base / (1 - margin)):
+        report.fail(name, cname, _margin_failure(cname, margin, base, s))
+    if entry.get("holds") is not True:
+        report.fail(name, cname, f"the certificate states holds = {entry.get('holds')!r}.")
+    bound = entry.get("bound")
+    true_bound = None if s is None else s + ball(base)
+    if (bound is None) != (true_bound is None) or (
+        (bound is not None and not _real(bound)) or not terms.below_limit(cname, bound)
+    ):
+        report.fail(
+            name,
+            cname,
+            f"the stated bound {bound!r} exceeds the true bound "
+            f"{_show(true_bound) if true_bound is not None else 'none'}.",
+        )
+    claimed = entry.get("slack")
+    if (
+        claimed is not None
+        and s is not None
+        and (
+            not _real(claimed)
+            or not claimed > 0
+            or not terms.below_limit(cname, Fraction(claimed) + base)
+        )
+    ):
+        report.fail(name, cname, f"the stated slack {claimed} exceeds the true {shown}.")
 
 
 #: What each condition bounds, and its limit, in the checker's messages.
