@@ -18,7 +18,12 @@ from typing import Any
 import ival
 import numpy as np
 
-from certify.bounds.affine import affine_network, affine_reach_sets, lipschitz_bounds
+from certify.bounds.affine import (
+    AffineNetwork,
+    affine_network,
+    affine_reach_sets,
+    lipschitz_bounds,
+)
 from certify.bounds.bound import Bound
 from certify.bounds.confirmation import CheckerConfirmation, ConfirmedCover, CoverClaim
 from certify.bounds.domain_failure import is_domain_fault, undefined_message
@@ -378,28 +383,11 @@ def _bound_all(
         shapes = context.shapes(g)
         searched = members
         if shapes is not None:
-            searched = []
-            first: set[Any] = set()
-            for index in members:
-                shape = shapes[index]
-                key = (
-                    group.key,
-                    quantity.value,
-                    settings.tol,
-                    settings.max_boxes,
-                    settings.chunk,
-                    radii_of(group, index),
-                    shape.key,
-                )
-                hit = None if key in first or memory is None else memory.get(key)
-                if hit is not None:
-                    found[key] = hit
-                if key in first or hit is not None:
-                    following[index] = (key, shape.offset)
-                else:
-                    first.add(key)
-                    keys[index] = key
-                    searched.append(index)
+            head = (group.key, quantity.value, settings.tol, settings.max_boxes, settings.chunk)
+            radii = {index: radii_of(group, index) for index in members}
+            searched = _first_of_each_shape(
+                members, shapes, head, radii, memory, following, keys, found
+            )
         for start in range(0, len(searched), AGENT_BATCH):
             rows = searched[start : start + AGENT_BATCH]
             tasks.append(
@@ -427,6 +415,36 @@ def _bound_all(
         follow = {i: (found[key], offset) for i, (key, offset) in following.items()}
         _follow(context, executor, quantity, balls, own, follow, out, progress, confirm)
     return out
+
+
+def _first_of_each_shape(
+    members: list[int],
+    shapes: dict[int, Shape],
+    head: tuple[Any, ...],
+    radii: dict[int, tuple[Fraction, ...]],
+    memory: SearchMemory | None,
+    following: dict[int, tuple[Any, tuple[Fraction, ...]]],
+    keys: dict[int, Any],
+    found: dict[Any, Shared],
+) -> list[int]:
+    """The members to search: the first of each congruent neighbourhood not found in
+    ``memory``; the others follow a search (``following``), each searched one's key in
+    ``keys``, each search found in memory in ``found``."""
+    searched = []
+    first: set[Any] = set()
+    for index in members:
+        shape = shapes[index]
+        key = (*head, radii[index], shape.key)
+        hit = None if key in first or memory is None else memory.get(key)
+        if hit is not None:
+            found[key] = hit
+        if key in first or hit is not None:
+            following[index] = (key, shape.offset)
+        else:
+            first.add(key)
+            keys[index] = key
+            searched.append(index)
+    return searched
 
 
 def _follow(
@@ -545,150 +563,30 @@ def compute_bounds(
     (an earlier run's, for example the previous online horizon's; it then holds this run's).
     """
     settings = settings or BoundSettings()
-    executor = executor or InProcess()
     start, start_cpu = time.perf_counter(), time.process_time()
     groups = group_agents(network)
     until = None if settings.deadline is None else time.time() + settings.deadline
-    coarse = SearchSettings(tol=0.05, max_boxes=min(settings.max_boxes, 1000), deadline=until)
-    # Each step's rate is searched to 2 tol over the balls of the coarse post-fixed point:
-    # a rate 1% looser moves a radius by 1% of M h, which changes the sets (and the states)
-    # far less than the cover's size changes the cost of confirming it.
-    step = SearchSettings(tol=2 * settings.tol, max_boxes=settings.max_boxes, deadline=until)
-    fine = SearchSettings(tol=settings.tol, max_boxes=settings.max_boxes, deadline=until)
-    # M(i) is the largest step rate, proven over balls containing the final sets, and its
-    # lower end is attained inside them: the last step is searched tighter, over balls
-    # brought onto the final sets, so that M's stated gap stays within tol.
-    final = SearchSettings(
-        tol=POLISH_TOL * settings.tol, max_boxes=settings.max_boxes, deadline=until
-    )
-    centers = [a.x0 for a in network.agents]
-    total = len(network)
-    confirm = CheckerConfirmation(network)
     if settings.congruent:
         memory = memory if memory is not None else SearchMemory()
         memory.begin()
     else:
         memory = None
-    context = BoundsContext(network, groups, confirm, memory)
-
-    def tick(label: str) -> Callable[[int], None]:
-        done = [0]
-        if progress:
-            progress(label, 0, total)  # each search starts at 0, not at the last one's 100%
-
-        def step(k: int) -> None:
-            done[0] += k
-            if progress:
-                progress(label, done[0], total)
-
-        return step
-
-    def m_over(
-        radii: list[Fraction],
-        search: SearchSettings,
-        label: str | None = None,
-        agents: list[int] | None = None,
-    ) -> tuple[np.ndarray, list[str | None], list[Any]]:
-        balls = [Ball(c, r) for c, r in zip(centers, radii, strict=True)]
-        found = _bound_all(
-            context,
-            executor,
-            Quantity.M,
-            balls,
-            None,
-            search,
-            tick(label) if label else None,
-            only=None if agents is None else set(agents),
-        )
-        bounds = _every(found) if agents is None else found
-        upper = np.array([math.inf if b is None else b.upper for b in bounds])
-        rates = np.nextafter(upper * RATE_SLACK, np.inf)
-        return rates, [None if b is None else b.fault for b in bounds], list(bounds)
-
-    def confirm_rates(
-        agents: list[int], proofs: list[Any], rates: list[Fraction]
-    ) -> list[tuple[float, Any]]:
-        claims = [
-            CoverClaim(i, "M", p.radii, p.tree, float(binary64_above(r)))
-            for i, p, r in zip(agents, proofs, rates, strict=True)
-        ]
-        batches = [claims[k : k + AGENT_BATCH] for k in range(0, len(claims), AGENT_BATCH)]
-        step = tick("M: confirming covers")
-        confirmed = [
-            c
-            for part in executor.map(
-                _confirm_task, context, batches, [len(b) for b in batches], step
-            )
-            for c in part
-        ]
-        return [
-            (c.upper, Bound(p.lower, c.upper, p.witness, p.boxes, c.tree, p.fault, p.radii))
-            for p, c in zip(proofs, confirmed, strict=True)
-        ]
-
+    confirm = CheckerConfirmation(network)
+    searches = _Searches(
+        BoundsContext(network, groups, confirm, memory), executor or InProcess(), progress
+    )
     model = affine_network(network, groups)
-    warm = None
-    if memory is not None and settings.steps_hint is not None:
-        warm = memory.rate_guesses(network.names, settings.steps_hint, WARM_RAISE)
-
-    def announce(s: int) -> None:
-        if progress:
-            progress(f"reach sets: trying {s} step(s)", 0, 0)
-
-    reach = None
-    if model is not None:
-        reach = affine_reach_sets(
-            network, model, confirm_rates, settings.steps, announce, settings.steps_hint
-        )
-    try:
-        reach = reach or construct_reach_sets(
-            network,
-            lambda radii: m_over(radii, coarse),
-            settings.steps,
-            refine=SubsetBound(
-                lambda radii, agents: m_over(radii, step, "M (reach steps)", agents)
-            ),
-            close=0.05,
-            polish=lambda radii: m_over(radii, final, "M (last step, polished)"),
-            settle=settings.tol / 10,
-            confirm=confirm_rates,
-            announce=announce,
-            until=until,
-            hint=settings.steps_hint,
-            settled=_SettledM(network, groups, settings.tol, final.max_boxes),
-            warm=warm,
-        )
-    except NotCertifiableError as exc:
-        if "no reach-set enclosure" in str(exc) and settings.max_boxes < 1000:
-            # With a small budget the speed bounds are loose, so the balls grow faster.
-            raise NotCertifiableError(
-                f"{str(exc).rstrip('.')}; the bounds were searched with at most "
-                f"{settings.max_boxes} boxes, and a larger --max-boxes may help."
-            ) from None
-        raise
-    if memory is not None:
-        memory.remember_rates(network.names, reach.rates, reach.guesses)
+    reach = _reach(network, settings, until, searches, model, memory, groups)
     t_reach = time.perf_counter() - start
     cpu_reach = time.process_time() - start_cpu
+    total = len(network)
     balls = [reach.over(i, network.T) for i in range(total)]
-
     m_bounds = _m_bounds(network, groups, reach, balls, confirm)
     _check_finite(network, "M", m_bounds)
     m_bounds = [_with_status(b, settings.tol, settings.max_boxes, until) for b in m_bounds]
     inflated = [reach.inflated(i, network.tau, Fraction(m_bounds[i].upper)) for i in range(total)]
-    if model is not None:
-        own = [b.radius for b in inflated]
-        closed = lipschitz_bounds(network, model, own, [b.radius for b in balls])
-        rows = list(range(total))
-        l1 = _confirmed(confirm, Quantity.L1, rows, closed[0])
-        l2 = _confirmed(confirm, Quantity.L2, rows, closed[1])
-    else:
-        l1 = _every(
-            _bound_all(context, executor, Quantity.L1, balls, inflated, fine, tick("L1"), True)
-        )
-        l2 = _every(
-            _bound_all(context, executor, Quantity.L2, balls, inflated, fine, tick("L2"), True)
-        )
+    fine = SearchSettings(tol=settings.tol, max_boxes=settings.max_boxes, deadline=until)
+    l1, l2 = _lipschitz(network, model, searches, confirm, balls, inflated, fine)
     _check_finite(network, "L_1", l1)
     _check_finite(network, "L_2", l2)
     l1 = [_with_status(b, settings.tol, settings.max_boxes, until) for b in l1]
@@ -708,6 +606,172 @@ def compute_bounds(
     # A closed form has no search to cut short: its bounds are exact at any deadline.
     hit = until is not None and model is None and time.time() >= until
     return BoundsResult(network, agents, reach, settings, seconds, stats, confirm, hit)
+
+
+class _Searches:
+    """The run's searches of M over balls, and the confirmation of their covers, on the
+    executor, with progress per label."""
+
+    def __init__(
+        self,
+        context: BoundsContext,
+        executor: Executor,
+        progress: Callable[[str, int, int], None] | None,
+    ) -> None:
+        self.context, self.executor, self.progress = context, executor, progress
+        self.centers = [a.x0 for a in context.network.agents]
+        self.total = len(context.network)
+
+    def tick(self, label: str) -> Callable[[int], None]:
+        done = [0]
+        if self.progress:
+            self.progress(label, 0, self.total)  # each search starts at 0, not at 100%
+
+        def step(k: int) -> None:
+            done[0] += k
+            if self.progress:
+                self.progress(label, done[0], self.total)
+
+        return step
+
+    def m_over(
+        self,
+        radii: list[Fraction],
+        search: SearchSettings,
+        label: str | None = None,
+        agents: list[int] | None = None,
+    ) -> tuple[np.ndarray, list[str | None], list[Any]]:
+        """Every (or ``agents``') step rate over balls of ``radii``: the rates, the faults,
+        the bounds."""
+        balls = [Ball(c, r) for c, r in zip(self.centers, radii, strict=True)]
+        found = _bound_all(
+            self.context,
+            self.executor,
+            Quantity.M,
+            balls,
+            None,
+            search,
+            self.tick(label) if label else None,
+            only=None if agents is None else set(agents),
+        )
+        bounds = _every(found) if agents is None else found
+        upper = np.array([math.inf if b is None else b.upper for b in bounds])
+        rates = np.nextafter(upper * RATE_SLACK, np.inf)
+        return rates, [None if b is None else b.fault for b in bounds], list(bounds)
+
+    def confirm_rates(
+        self, agents: list[int], proofs: list[Any], rates: list[Fraction]
+    ) -> list[tuple[float, Any]]:
+        """The rates' covers confirmed by the checker's arithmetic: (upper, bound) each."""
+        claims = [
+            CoverClaim(i, "M", p.radii, p.tree, float(binary64_above(r)))
+            for i, p, r in zip(agents, proofs, rates, strict=True)
+        ]
+        batches = [claims[k : k + AGENT_BATCH] for k in range(0, len(claims), AGENT_BATCH)]
+        step = self.tick("M: confirming covers")
+        confirmed = [
+            c
+            for part in self.executor.map(
+                _confirm_task, self.context, batches, [len(b) for b in batches], step
+            )
+            for c in part
+        ]
+        return [
+            (c.upper, Bound(p.lower, c.upper, p.witness, p.boxes, c.tree, p.fault, p.radii))
+            for p, c in zip(proofs, confirmed, strict=True)
+        ]
+
+
+def _reach(
+    network: Network,
+    settings: BoundSettings,
+    until: float | None,
+    searches: _Searches,
+    model: AffineNetwork | None,
+    memory: SearchMemory | None,
+    groups: list[LocalProblem],
+) -> ReachSets:
+    """The reach sets: in closed form where f is affine, else by the growth balls' fixed
+    point with the searches at the precisions below."""
+    coarse = SearchSettings(tol=0.05, max_boxes=min(settings.max_boxes, 1000), deadline=until)
+    # Each step's rate is searched to 2 tol over the balls of the coarse post-fixed point:
+    # a rate 1% looser moves a radius by 1% of M h, which changes the sets (and the states)
+    # far less than the cover's size changes the cost of confirming it.
+    step = SearchSettings(tol=2 * settings.tol, max_boxes=settings.max_boxes, deadline=until)
+    # M(i) is the largest step rate, proven over balls containing the final sets, and its
+    # lower end is attained inside them: the last step is searched tighter, over balls
+    # brought onto the final sets, so that M's stated gap stays within tol.
+    final = SearchSettings(
+        tol=POLISH_TOL * settings.tol, max_boxes=settings.max_boxes, deadline=until
+    )
+    warm = None
+    if memory is not None and settings.steps_hint is not None:
+        warm = memory.rate_guesses(network.names, settings.steps_hint, WARM_RAISE)
+    progress = searches.progress
+
+    def announce(s: int) -> None:
+        if progress:
+            progress(f"reach sets: trying {s} step(s)", 0, 0)
+
+    reach = None
+    if model is not None:
+        reach = affine_reach_sets(
+            network, model, searches.confirm_rates, settings.steps, announce,
+            settings.steps_hint,
+        )  # fmt: skip
+    try:
+        reach = reach or construct_reach_sets(
+            network,
+            lambda radii: searches.m_over(radii, coarse),
+            settings.steps,
+            refine=SubsetBound(
+                lambda radii, agents: searches.m_over(radii, step, "M (reach steps)", agents)
+            ),
+            close=0.05,
+            polish=lambda radii: searches.m_over(radii, final, "M (last step, polished)"),
+            settle=settings.tol / 10,
+            confirm=searches.confirm_rates,
+            announce=announce,
+            until=until,
+            hint=settings.steps_hint,
+            settled=_SettledM(network, groups, settings.tol, final.max_boxes),
+            warm=warm,
+        )
+    except NotCertifiableError as exc:
+        if "no reach-set enclosure" in str(exc) and settings.max_boxes < 1000:
+            # With a small budget the speed bounds are loose, so the balls grow faster.
+            raise NotCertifiableError(
+                f"{str(exc).rstrip('.')}; the bounds were searched with at most "
+                f"{settings.max_boxes} boxes, and a larger --max-boxes may help."
+            ) from None
+        raise
+    if memory is not None:
+        memory.remember_rates(network.names, reach.rates, reach.guesses)
+    return reach
+
+
+def _lipschitz(
+    network: Network,
+    model: AffineNetwork | None,
+    searches: _Searches,
+    confirm: CheckerConfirmation,
+    balls: list[Ball],
+    inflated: list[Ball],
+    fine: SearchSettings,
+) -> tuple[list[Bound], list[Bound]]:
+    """L_1 and L_2 of every agent: in closed form where f is affine, else searched."""
+    if model is not None:
+        own = [b.radius for b in inflated]
+        closed = lipschitz_bounds(network, model, own, [b.radius for b in balls])
+        rows = list(range(len(network)))
+        return (
+            _confirmed(confirm, Quantity.L1, rows, closed[0]),
+            _confirmed(confirm, Quantity.L2, rows, closed[1]),
+        )
+    context, executor, tick = searches.context, searches.executor, searches.tick
+    l1 = _every(_bound_all(context, executor, Quantity.L1, balls, inflated, fine, tick("L1"), True))
+    l2 = _every(_bound_all(context, executor, Quantity.L2, balls, inflated, fine, tick("L2"), True))
+    return l1, l2
 
 
 def _m_bounds(
