@@ -10,7 +10,8 @@ import pytest
 import dynamics
 from certify.bounds.compute import BoundSettings, compute_bounds
 from certify.bounds.confirmation import ProvenCovers
-from certify.bounds.reach import POLISH_ROUNDS, SubsetBound, _step
+from certify.bounds.reach import POLISH_ROUNDS, SubsetBound
+from certify.bounds.reach_step import step as _step
 from certify.check import check_certificate
 from certify.cli import main
 from certify.format import certificate_json
