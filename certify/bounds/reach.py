@@ -227,6 +227,69 @@ def choose_steps(
     return choose_count(network, attempt, announce, budget, most, predict=predict)
 
 
+#: build(s, guesses) -> radii, rates, proof radii and proofs of s steps.
+_Build = Callable[
+    [int, tuple[tuple[Fraction, ...], ...]],
+    tuple[list[list[Fraction]], list[list[Fraction]], list[list[Fraction]], list[Any]],
+]
+_Built = tuple[
+    tuple[list[list[Fraction]], list[list[Fraction]], list[list[Fraction]], list[Any]],
+    str,
+    tuple[tuple[Fraction, ...], ...],
+]
+
+
+def _warm_start(
+    network: Network,
+    bound: RadiusBound,
+    hint: int,
+    warm: tuple[tuple[Fraction, ...], ...] | None,
+    build: _Build,
+) -> _Built | None:
+    """A warm start: the count an earlier horizon chose, without the choice's attempts
+    beyond it (guessed from ``warm``, else from the choice's attempts up to it); None if it
+    no longer gives an enclosure (the choice then runs as usual)."""
+    reason = f"{plural(hint)} (the previous horizon's choice, kept)"
+    for kept in (warm, None):
+        if kept is not None and len(kept) != hint:
+            continue
+        try:
+            guesses = kept if kept is not None else _chain_guesses(network, bound, hint)
+            return build(hint, guesses), reason, guesses
+        except NotCertifiableError as exc:
+            if incurable(exc):
+                raise
+    return None
+
+
+def _chosen(
+    network: Network,
+    bound: RadiusBound,
+    steps: int | None,
+    until: float | None,
+    announce: Callable[[int], None] | None,
+    build: _Build,
+) -> _Built:
+    """The sets with the count given, or chosen by :func:`choose_steps`."""
+    guesses: tuple[tuple[Fraction, ...], ...] = ()
+    if steps is None:
+        budget = STEP_BUDGET if until is None else min(STEP_BUDGET, until - time.time())
+        choice = choose_steps(network, bound, announce, budget)
+        s, reason, guesses = choice.steps, choice.reason, choice.guesses
+    else:
+        s, reason = steps, f"{plural(steps)} (given)"
+    try:
+        return build(s, guesses), reason, guesses
+    except NotCertifiableError as exc:
+        if steps is None or incurable(exc):
+            raise
+        raise NotCertifiableError(
+            f"{str(exc).rstrip('.')} with {plural(s)}: the coupling grows faster than the "
+            "reach sets can contain; try more --steps (or leave it out to let the tool "
+            "choose), shorten the horizon T, lower v_max or weaken the coupling."
+        ) from None
+
+
 def construct_reach_sets(
     network: Network,
     bound: RadiusBound,
@@ -268,7 +331,8 @@ def construct_reach_sets(
         Called with the step count of each attempt of the choice.
     polish, settle
         A tight bound whose rounds bring the last step's proof balls onto the final sets
-        (see :func:`_step`), and the relative fall of the rates below which they stop.
+        (see :func:`certify.bounds.reach_step.step`), and the relative fall of the rates
+        below which they stop.
     settled
         Stops the polish rounds as soon as the last step's bounds are within tol against
         its own sets (see :class:`Settled`); the fall measured for ``settle`` is then only
@@ -308,40 +372,12 @@ def construct_reach_sets(
         radii, rates, proof_radii, proofs = _grow(network, s, tight)
         return radii, rates, proof_radii, proofs
 
-    built = None
-    guesses: tuple[tuple[Fraction, ...], ...] = ()
+    got = None
     if steps is None and hint is not None:
-        # A warm start: the count an earlier horizon chose, without the choice's attempts
-        # beyond it; if it no longer gives an enclosure, the choice runs as usual.
-        s, reason = hint, f"{plural(hint)} (the previous horizon's choice, kept)"
-        for kept in (warm, None):
-            if kept is not None and len(kept) != hint:
-                continue
-            try:
-                guesses = kept if kept is not None else _chain_guesses(network, bound, hint)
-                built = build(hint, guesses)
-                break
-            except NotCertifiableError as exc:
-                if incurable(exc):
-                    raise
-    if built is None:
-        guesses = ()
-        if steps is None:
-            budget = STEP_BUDGET if until is None else min(STEP_BUDGET, until - time.time())
-            choice = choose_steps(network, bound, announce, budget)
-            s, reason, guesses = choice.steps, choice.reason, choice.guesses
-        else:
-            s, reason = steps, f"{plural(steps)} (given)"
-        try:
-            built = build(s, guesses)
-        except NotCertifiableError as exc:
-            if steps is None or incurable(exc):
-                raise
-            raise NotCertifiableError(
-                f"{str(exc).rstrip('.')} with {plural(s)}: the coupling grows faster than the "
-                "reach sets can contain; try more --steps (or leave it out to let the tool "
-                "choose), shorten the horizon T, lower v_max or weaken the coupling."
-            ) from None
+        got = _warm_start(network, bound, hint, warm, build)
+    if got is None:
+        got = _chosen(network, bound, steps, until, announce, build)
+    built, reason, guesses = got
     radii, rates, proof_radii, proofs = built
     return ReachSets(
         centers=tuple(a.x0 for a in network.agents),
