@@ -54,10 +54,49 @@ def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) ->
     large = len(view.agents) > FULL_TABLE_LIMIT
     ranked = sorted(view.agents, key=lambda a: (a.min_relative_slack, a.index))
     shown = ranked[:TIGHTEST_SHOWN] if large else list(view.agents)
+    _notes(doc, view, figs, len(shown), large)
+    # The radius of the initial states gets a column only when some agent has one.
+    radius = view.uncertain_start
+    m = view.margin
+    bounds_rows: list[list[CellValue]] = [
+        [
+            a.name, x0_text(a), *([x0_radius_text(a)] if radius else []),
+            exact_text(a.v_max, 4), exact_text(a.lam, 4),
+            up(a.reach_radius, 5), bound_cell(a.M), bound_cell(a.L1), bound_cell(a.L2),
+        ]
+        for a in shown
+    ]  # fmt: skip
+    design_rows: list[list[CellValue]] = [
+        [
+            a.name, up(a.M_bold, 5), up(a.mu_bold, 5), down(a.d_max, 6),
+            near(a.r, 4), power10(view.log10_cells(a)),
+            slack_cell(a, "dt_interval"), slack_cell(a, "d_max_B1"),
+            slack_cell(a, "d_max_B2"),
+            margin_cell(view.achieved_margin(a, "dt_interval"), m),
+            margin_cell(view.d_max_margin(a), m),
+        ]
+        for a in shown
+    ]  # fmt: skip
+    if large:
+        _summary_rows(view, bounds_rows, design_rows, radius)
+    _tables(doc, bounds_rows, design_rows, radius)
+    if figs.reach:
+        doc.add(Figure(figs.reach, reach_caption(view)))
+    if figs.slacks:
+        doc.add(Figure(figs.slacks, "Relative slack of each strict inequality, per agent."))
+    if figs.gaps:
+        doc.add(Figure(figs.gaps, "Gap of each bound to an attained value, per agent."))
+
+
+def _notes(
+    doc: Document, view: CertificateRecord, figs: ReportFigures, shown: int, large: bool
+) -> None:
+    """What the tables list, how their numbers are rounded, and what the margin says."""
+    m = view.margin
     if large:
         paragraph(
             doc,
-            f"The {len(shown)} agents with the smallest relative slack are listed in full, "
+            f"The {shown} agents with the smallest relative slack are listed in full, "
             f"tightest first; the min / median / max rows summarise all {len(view.agents)} "
             "agents. The full table is in ",
             Code(figs.csv or "agents.csv"),
@@ -102,59 +141,55 @@ def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) ->
             "The design is optimal, so for every agent one inequality is nearly tight by "
             f"construction: {tight}. A small slack here is expected, not a warning.",
         )
-    # The radius of the initial states gets a column only when some agent has one.
-    radius = view.uncertain_start
-    bounds_rows: list[list[CellValue]] = [
-        [
-            a.name, x0_text(a), *([x0_radius_text(a)] if radius else []),
-            exact_text(a.v_max, 4), exact_text(a.lam, 4),
-            up(a.reach_radius, 5), bound_cell(a.M), bound_cell(a.L1), bound_cell(a.L2),
-        ]
-        for a in shown
-    ]  # fmt: skip
-    design_rows: list[list[CellValue]] = [
-        [
-            a.name, up(a.M_bold, 5), up(a.mu_bold, 5), down(a.d_max, 6),
-            near(a.r, 4), power10(view.log10_cells(a)),
-            slack_cell(a, "dt_interval"), slack_cell(a, "d_max_B1"),
-            slack_cell(a, "d_max_B2"),
-            margin_cell(view.achieved_margin(a, "dt_interval"), m),
-            margin_cell(view.d_max_margin(a), m),
-        ]
-        for a in shown
-    ]  # fmt: skip
-    if large:
-        everyone = view.agents
-        bcols = [
-            [float(a.reach_radius) for a in everyone],
-            [a.M.upper for a in everyone],
-            [a.L1.upper for a in everyone],
-            [a.L2.upper for a in everyone],
-        ]
-        dcols = [
-            [a.M_bold for a in everyone],
-            [a.mu_bold for a in everyone],
-            [a.d_max for a in everyone],
-            [float(a.r) for a in everyone],
-            [view.log10_cells(a) for a in everyone],
-            *[
-                [s if (s := a.condition(n).slack) is not None else math.nan for a in everyone]
-                for n in ("dt_interval", "d_max_B1", "d_max_B2")
-            ],
-            *[
-                [math.nan if q is None else float(q) for q in margins]
-                for margins in (
-                    [view.achieved_margin(a, "dt_interval") for a in everyone],
-                    [view.d_max_margin(a) for a in everyone],
-                )
-            ],
-        ]
-        for label, agg in (("min", min), ("median", statistics.median), ("max", max)):
-            b = median_row(label, agg, bcols, ["up"] * 4)
-            bounds_rows.append([b[0], *[""] * (4 if radius else 3), *b[1:]])
-            d = median_row(label, agg, dcols, ["up", "up", "down", "near", "near"] + ["down"] * 5)
-            cells_cell: str | Math = d[5] if d[5] == "–" else power10(float(d[5]))
-            design_rows.append([*d[:5], cells_cell, *d[6:]])
+
+
+def _summary_rows(
+    view: CertificateRecord,
+    bounds_rows: list[list[CellValue]],
+    design_rows: list[list[CellValue]],
+    radius: bool,
+) -> None:
+    """The min / median / max rows of every agent, appended to both tables."""
+    everyone = view.agents
+    bcols = [
+        [float(a.reach_radius) for a in everyone],
+        [a.M.upper for a in everyone],
+        [a.L1.upper for a in everyone],
+        [a.L2.upper for a in everyone],
+    ]
+    dcols = [
+        [a.M_bold for a in everyone],
+        [a.mu_bold for a in everyone],
+        [a.d_max for a in everyone],
+        [float(a.r) for a in everyone],
+        [view.log10_cells(a) for a in everyone],
+        *[
+            [s if (s := a.condition(n).slack) is not None else math.nan for a in everyone]
+            for n in ("dt_interval", "d_max_B1", "d_max_B2")
+        ],
+        *[
+            [math.nan if q is None else float(q) for q in margins]
+            for margins in (
+                [view.achieved_margin(a, "dt_interval") for a in everyone],
+                [view.d_max_margin(a) for a in everyone],
+            )
+        ],
+    ]
+    for label, agg in (("min", min), ("median", statistics.median), ("max", max)):
+        b = median_row(label, agg, bcols, ["up"] * 4)
+        bounds_rows.append([b[0], *[""] * (4 if radius else 3), *b[1:]])
+        d = median_row(label, agg, dcols, ["up", "up", "down", "near", "near"] + ["down"] * 5)
+        cells_cell: str | Math = d[5] if d[5] == "–" else power10(float(d[5]))
+        design_rows.append([*d[:5], cells_cell, *d[6:]])
+
+
+def _tables(
+    doc: Document,
+    bounds_rows: list[list[CellValue]],
+    design_rows: list[list[CellValue]],
+    radius: bool,
+) -> None:
+    """The bounds table and the design table."""
     doc.add(
         Table.of(
             [
@@ -187,12 +222,6 @@ def agent_tables(doc: Document, view: CertificateRecord, figs: ReportFigures) ->
             "(limit − value) / limit of Δt and of the cell diameter against min{B₁, B₂}.",
         )
     )  # fmt: skip
-    if figs.reach:
-        doc.add(Figure(figs.reach, reach_caption(view)))
-    if figs.slacks:
-        doc.add(Figure(figs.slacks, "Relative slack of each strict inequality, per agent."))
-    if figs.gaps:
-        doc.add(Figure(figs.gaps, "Gap of each bound to an attained value, per agent."))
 
 
 def _stops(doc: Document, view: CertificateRecord) -> None:
