@@ -239,6 +239,39 @@ _Built = tuple[
 ]
 
 
+def _builder(
+    network: Network,
+    bound: RadiusBound,
+    refine: RadiusBound | None,
+    close: float,
+    confirm: RadiusConfirm | None,
+    estimate: RadiusBound | None,
+    polish: RadiusBound | None,
+    settle: float,
+    settled: Settled | None,
+) -> _Build:
+    """build(s, guesses): the s steps of [0, T], each from its guess, the last polished."""
+    v = [a.v_max for a in network.agents]
+
+    def build(
+        s: int, guesses: tuple[tuple[Fraction, ...], ...]
+    ) -> tuple[list[list[Fraction]], list[list[Fraction]], list[list[Fraction]], list[Any]]:
+        def tight(
+            r: list[Fraction], h: Fraction, k: int
+        ) -> tuple[list[Fraction], list[Fraction], list[Any]]:
+            guess = list(guesses[k]) if guesses else None
+            last = polish if k == s - 1 else None
+            return step(
+                r, v, h, bound, network, refine, close, confirm, estimate, guess, last, settle,
+                settled=settled,
+            )  # fmt: skip
+
+        radii, rates, proof_radii, proofs = _grow(network, s, tight)
+        return radii, rates, proof_radii, proofs
+
+    return build
+
+
 def _warm_start(
     network: Network,
     bound: RadiusBound,
@@ -314,16 +347,10 @@ def construct_reach_sets(
         The network.
     bound
         Rigorous per-agent upper bounds of |f_i| over balls of given radii around X_0.
-    refine
-        A tighter (costlier) such bound, used to lower each verified post-fixed point.
-    close
-        Refine a second time only when the first refinement lowers some rate by more than
-        this fraction.
-    confirm
-        Confirms (and may raise) the rates of the covers that are stated.
-    estimate
-        A bound between ``bound`` and ``refine`` in cost and tightness, used to place the
-        balls of the tight round; its covers are never stated.
+    refine, close, confirm, estimate
+        The tight bound, the fall of a rate that asks for another tight round, the
+        confirmation of every stated cover, and a stand-in for the tight bound's first round
+        (:class:`certify.bounds.reach_step.StepProblem`).
     steps
         Number of steps; ``None`` chooses it with :func:`choose_steps` (the reason is kept
         in :attr:`ReachSets.choice`).
@@ -355,23 +382,7 @@ def construct_reach_sets(
         When no enclosure exists, naming the agent and what to change.
     """
     v = [a.v_max for a in network.agents]
-
-    def build(
-        s: int, guesses: tuple[tuple[Fraction, ...], ...]
-    ) -> tuple[list[list[Fraction]], list[list[Fraction]], list[list[Fraction]], list[Any]]:
-        def tight(
-            r: list[Fraction], h: Fraction, k: int
-        ) -> tuple[list[Fraction], list[Fraction], list[Any]]:
-            guess = list(guesses[k]) if guesses else None
-            last = polish if k == s - 1 else None
-            return step(
-                r, v, h, bound, network, refine, close, confirm, estimate, guess, last, settle,
-                settled=settled,
-            )  # fmt: skip
-
-        radii, rates, proof_radii, proofs = _grow(network, s, tight)
-        return radii, rates, proof_radii, proofs
-
+    build = _builder(network, bound, refine, close, confirm, estimate, polish, settle, settled)
     got = None
     if steps is None and hint is not None:
         got = _warm_start(network, bound, hint, warm, build)
