@@ -22,9 +22,10 @@ from scipy.spatial import cKDTree
 
 from certify.abstraction.simulate import closed_loop
 from certify.abstraction.transition_system import Abstraction
+from certify.planning.field import signed_distance
 from certify.planning.planner import Choice
 from certify.planning.records import HorizonRecord, PlanResult, StepRecord, Violation
-from certify.planning.task import Region, Task
+from certify.planning.task import Task
 
 __all__ = [
     "KEPT_NODES",
@@ -32,7 +33,6 @@ __all__ = [
     "PlannedStep",
     "execute_horizon",
     "pair_distances",
-    "region_distance",
 ]
 
 
@@ -186,7 +186,7 @@ def _check_step(
         )
 
     for k, obstacle in enumerate(task.obstacles):
-        d = region_distance(path, obstacle)  # (nodes, N)
+        d = signed_distance(path, obstacle)  # (nodes, N)
         horizon.min_obstacle_distance = min(horizon.min_obstacle_distance, float(d.min()))
         for a in np.flatnonzero(d.min(axis=0) <= 0).tolist():
             bad(a, f"entered obstacles[{k}]", float(d[:, a].min()))
@@ -229,16 +229,3 @@ def pair_distances(
                 if dist < separation:
                     found[(i, j)] = min(found.get((i, j), math.inf), dist)
     return best, [(i, j, d) for (i, j), d in sorted(found.items())]
-
-
-def region_distance(p: np.ndarray, region: Region) -> np.ndarray:
-    """Binary64 distance of points (..., n) to a region: only for the continuous check."""
-    a = np.array([float(x) for x in region.a])
-    if region.kind == "ball":
-        out: np.ndarray = np.linalg.norm(p - a, axis=-1) - float(region.radius)
-        return out
-    b = np.array([float(x) for x in region.b])
-    outside = np.linalg.norm(np.maximum(np.maximum(a - p, p - b), 0.0), axis=-1)
-    inside = np.min(np.minimum(p - a, b - p), axis=-1)
-    signed: np.ndarray = np.where(outside > 0, outside, -inside)
-    return signed

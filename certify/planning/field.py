@@ -29,35 +29,29 @@ from scipy.sparse.csgraph import dijkstra
 
 from certify.planning.task import Region
 
-__all__ = ["DistanceField", "Workspace", "distance_fields"]
+__all__ = ["DistanceField", "Workspace", "distance_fields", "signed_distance"]
 
 #: Grid nodes per axis of the workspace's longest side.
 NODES_PER_AXIS = {1: 2000, 2: 160, 3: 48}
 
 
-def _depth(points: np.ndarray, region: Region) -> np.ndarray:
-    """How deep each point (rows) lies inside the region: its distance to the boundary
-    (binary64; <= 0 outside)."""
+def signed_distance(points: np.ndarray, region: Region) -> np.ndarray:
+    """Euclidean distance (binary64) of points (..., n) to a closed region, and minus the
+    depth (the distance to its boundary) inside it."""
     a = np.array([float(x) for x in region.a])
     if region.kind == "ball":
-        ball: np.ndarray = float(region.radius) - np.linalg.norm(points - a, axis=1)
+        ball: np.ndarray = np.linalg.norm(points - a, axis=-1) - float(region.radius)
         return ball
     b = np.array([float(x) for x in region.b])
-    box: np.ndarray = np.min(np.minimum(points - a, b - points), axis=1)
-    return box
+    outside = np.linalg.norm(np.maximum(np.maximum(a - points, points - b), 0.0), axis=-1)
+    inside = np.min(np.minimum(points - a, b - points), axis=-1)
+    signed: np.ndarray = np.where(outside > 0, outside, -inside)
+    return signed
 
 
 def _region_distance(points: np.ndarray, region: Region) -> np.ndarray:
-    """Euclidean distance (binary64) of every point (rows) to a closed region."""
-    a = np.array([float(x) for x in region.a])
-    if region.kind == "ball":
-        ball: np.ndarray = np.maximum(
-            np.linalg.norm(points - a, axis=1) - float(region.radius), 0.0
-        )
-        return ball
-    b = np.array([float(x) for x in region.b])
-    gap = np.maximum(np.maximum(a - points, points - b), 0.0)
-    out: np.ndarray = np.linalg.norm(gap, axis=1)
+    """Distance of points to the region, 0 inside."""
+    out: np.ndarray = np.maximum(signed_distance(points, region), 0.0)
     return out
 
 
@@ -165,7 +159,7 @@ class DistanceField:
         agent held at the goal's edge by a drift keeps going in until its cell is inside)."""
         points = np.atleast_2d(points)
         base = _region_distance(points, self.goal)
-        inside = np.minimum(-_depth(points, self.goal), 0.0)
+        inside = np.minimum(signed_distance(points, self.goal), 0.0)
         if self.values is None or self.workspace is None:
             plain: np.ndarray = np.where(base <= 0, inside, base)
             return plain

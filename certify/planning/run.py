@@ -345,9 +345,8 @@ class _Planning:
         yielder, other = (i, j) if value[0] >= value[1] else (j, i)
         clear = float(self.task.separation + rho[i] + rho[j] + 2 * (ab.d_max[i] + ab.d_max[j]))
         got = pocket(
-            self.task, yielder, other, fields[names[yielder]], fields[names[other]],
-            self.states, clear,
-        )  # fmt: skip
+            yielder, other, fields[names[yielder]], fields[names[other]], self.states, clear
+        )
         if got is None:
             return False
         lead, passed = got

@@ -122,7 +122,6 @@ def _descent(field: DistanceField, start: np.ndarray) -> np.ndarray:
 
 
 def pocket(
-    task: Task,
     yielder: int,
     other: int,
     mine: DistanceField,

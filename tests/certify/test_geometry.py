@@ -90,7 +90,7 @@ def test_a_box_is_clear_of_an_obstacle_exactly_when_it_is(
 def test_a_point_is_inside_a_ball_exactly_when_it_is(case: tuple[Box, Box, F]) -> None:
     p, q, d = case
     dist2 = sum(((a - b) ** 2 for a, b in zip(p.lo, q.hi, strict=True)), F(0))
-    radius = F(float(dist2) ** 0.5) + (d - d)  # a near-tie with the distance
+    radius = F(float(dist2) ** 0.5)  # a near-tie with the distance
     for r in (radius, radius + d * F(1, 10**15), d):
         assert inside_ball(p.lo, q.hi, r) == (dist2 < r * r)
 
