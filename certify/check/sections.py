@@ -599,13 +599,13 @@ def _check_conditions(
         nbrs = [network.index(j) for j in agent.neighbors]
         mb2 = sum((speed[j] ** 2 for j in nbrs), zero)
         mub2 = sum((_fq(mu.get((j, i), Fraction(0))) ** 2 for j in nbrs), zero)
-        tests = _condition_tests(l1, l2, lm, v, dt_q, di, mb2, mub2)
+        terms = _Terms(l1, l2, lm, v, dt_q, mb2, mub2)
+        tests = _condition_tests(terms, di)
         mb, mub = ball(mb2).sqrt(), ball(mub2).sqrt()
         for field, true in (("M_bold", mb), ("mu_bold", mub)):
             if not _close(a.get(field), true):
                 report.fail(name, field, f"the stated {a.get(field)!r} is not {_show(true)}.")
-        slack = _condition_slacks(l1, l2, lm, v, dt_q, di, mb, mb2, mub)
-        terms = _Terms(l1, l2, lm, v, dt_q, mb2, mub2)
+        slack = _condition_slacks(terms, di, mb, mub)
         stored = a.get("conditions", {})
         for cname, holds in tests.items():
             base = dt if cname == "dt_interval" else d[i]
@@ -615,21 +615,9 @@ def _check_conditions(
             )  # fmt: skip
 
 
-#: The exact rationals of the conditions.
-_Q = flint.fmpq
-
-
-def _condition_tests(
-    l1: flint.fmpq,
-    l2: flint.fmpq,
-    lm: flint.fmpq,
-    v: flint.fmpq,
-    dt_q: flint.fmpq,
-    di: flint.fmpq,
-    mb2: flint.fmpq,
-    mub2: flint.fmpq,
-) -> dict[str, bool]:
+def _condition_tests(t: _Terms, di: flint.fmpq) -> dict[str, bool]:
     """The three strict inequalities, decided exactly (eqs. 5.4-5.6)."""
+    l1, l2, lm, v, dt_q, mb2, mub2 = t.l1, t.l2, t.lm, t.v, t.dt, t.mb2, t.mub2
     zero = flint.fmpq(0)
     return {
         "dt_interval": _sqrt_sum_is(
@@ -657,17 +645,10 @@ def _condition_tests(
 
 
 def _condition_slacks(
-    l1: flint.fmpq,
-    l2: flint.fmpq,
-    lm: flint.fmpq,
-    v: flint.fmpq,
-    dt_q: flint.fmpq,
-    di: flint.fmpq,
-    mb: flint.arb,
-    mb2: flint.fmpq,
-    mub: flint.arb,
+    t: _Terms, di: flint.fmpq, mb: flint.arb, mub: flint.arb
 ) -> dict[str, flint.arb | None]:
     """Each inequality's slack, limit - value, as an arb ball (None: no upper limit)."""
+    l1, l2, lm, v, dt_q, mb2 = t.l1, t.l2, t.lm, t.v, t.dt, t.mb2
     return {
         "dt_interval": (ball((1 - lm) * v) / (ball(l1) * mb + ball(l2 * lm * v)) - ball(dt_q))
         if (l1 > 0 and mb2 > 0) or l2 > 0
