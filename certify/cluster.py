@@ -340,6 +340,24 @@ def max_local_workers() -> int:
     return 4 * local_cores()
 
 
+def _require_dask(option: str) -> None:
+    """Refuse ``option`` in one line when the cluster extra is not installed.
+
+    Raises
+    ------
+    UsageError
+        When ``dask.distributed`` cannot be imported (the message names the extra).
+    """
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise UsageError(
+            f"{option}: work beyond one process needs Dask, which is not installed; install "
+            "the cluster extra (pip install 'certify[cluster]', or pip install '.[cluster]' "
+            "from a checkout)."
+        ) from None
+
+
 @contextmanager
 def open_executor(workers: int | None = None, scheduler: str | None = None) -> Iterator[Executor]:
     """The executor a command asked for, closed (and its cluster stopped) on exit.
@@ -375,6 +393,7 @@ def open_executor(workers: int | None = None, scheduler: str | None = None) -> I
     if scheduler is None and (workers or 1) == 1:
         yield InProcess()
         return
+    _require_dask(f"{source}{scheduler}" if scheduler is not None else f"--workers {workers}")
     _quiet()
     if scheduler is not None:
         client, cluster, address = _connect(scheduler, source), None, scheduler

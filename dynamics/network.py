@@ -272,11 +272,6 @@ class Network:
         """Agent names in order."""
         return tuple(a.name for a in self.agents)
 
-    @property
-    def is_robust(self) -> bool:
-        """Whether some parameter is uncertain (a range rather than a number)."""
-        return bool(self.ranges)
-
     def realised(self, values: Mapping[str, Fraction], inside: bool = True) -> Network:
         """The network with each uncertain parameter fixed to its value in ``values``.
 

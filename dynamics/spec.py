@@ -269,12 +269,6 @@ def _list(value: object, where: str, what: str) -> list[Any]:
     return value
 
 
-def _join(prefix: str, field: str) -> str:
-    if not field:
-        return prefix
-    return f"{prefix}{field}" if field.startswith("[") else f"{prefix}.{field}"
-
-
 def _rational(value: Fraction) -> sympy.Rational:
     return sympy.Rational(value.numerator, value.denominator)
 

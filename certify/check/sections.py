@@ -279,10 +279,6 @@ def _margin(report: CheckReport, cert: dict[str, Any]) -> Fraction:
     return m
 
 
-def _square(q: Fraction) -> flint.arb:
-    return ball(q) * ball(q)
-
-
 def _log10_states(n: int, radii: list[Fraction], d: list[Fraction]) -> flint.arb:
     """log10 of the product of per-agent cell counts, vol(R_i) / (d_i / sqrt(n))^n each."""
     half = flint.arb(n) / 2

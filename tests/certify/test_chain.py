@@ -33,6 +33,9 @@ REGRESSIONS = Path(__file__).parent / "regressions"
 BUDGETS = st.sampled_from([4, 12, 40, 400, 2000])
 
 OUTCOMES: Counter[str] = Counter()
+#: What the quick properties' networks came to (a property all of whose networks are refused
+#: would prove nothing about the checker: test_the_quick_profiles_certify_networks).
+QUICK: Counter[str] = Counter()
 
 
 def _dump(spec: dict[str, Any], budget: int, what: str) -> None:
@@ -86,7 +89,7 @@ PHASES = [Phase.explicit, Phase.reuse, Phase.generate]
 )
 @given(chain_spec(), BUDGETS)
 def test_every_certificate_checks(spec: dict[str, Any], budget: int) -> None:
-    _chain(spec, budget, QUICK_DEADLINE)
+    QUICK[_chain(spec, budget, QUICK_DEADLINE)] += 1
 
 
 def _tally(spec: dict[str, Any], budget: int) -> None:
@@ -110,7 +113,13 @@ def _tally(spec: dict[str, Any], budget: int) -> None:
 @given(robust_chain_spec(), BUDGETS)
 def test_every_robust_certificate_checks(spec: dict[str, Any], budget: int) -> None:
     """Random networks with a parameter range and random balls of initial states."""
-    _chain(spec, budget, QUICK_DEADLINE)
+    QUICK["robust " + _chain(spec, budget, QUICK_DEADLINE)] += 1
+
+
+def test_the_quick_profiles_certify_networks() -> None:
+    """Most drawn networks reach the checker (it runs after the two quick properties)."""
+    assert QUICK["certified and checked"] >= 7, dict(QUICK)
+    assert QUICK["robust certified and checked"] >= 2, dict(QUICK)
 
 
 @pytest.mark.slow
@@ -129,8 +138,9 @@ def test_every_certificate_checks_slow(spec: dict[str, Any], budget: int) -> Non
 
 @pytest.mark.slow
 def test_slow_profile_figures() -> None:
-    """Prints the slow run's figures (run after the slow property test)."""
+    """Prints the slow run's figures (run after the slow property tests, which tally)."""
     print(dict(OUTCOMES))
+    assert sum(OUTCOMES.values()) >= 400, f"the slow profiles did not run: {dict(OUTCOMES)}"
     assert not [k for k in OUTCOMES if k.startswith("FAILED")], dict(OUTCOMES)
 
 

@@ -301,3 +301,22 @@ def test_workers_flag_starts_a_local_cluster(tmp_path: Path, capsys: Any) -> Non
     err = capsys.readouterr().err
     assert "Dask cluster started on this machine, 2 worker(s)" in err
     assert _without_created((tmp_path / "certificate.json").read_text()) == _without_created(first)
+
+
+def test_workers_without_the_cluster_extra_name_the_extra(tmp_path: Path) -> None:
+    # Dask made unimportable, as on a core install without the cluster extra.
+    code = (
+        "import sys\n"
+        "sys.modules['distributed'] = None\n"
+        "from certify.cli import main_exit\n"
+        f"sys.argv = ['certify', 'run', 'example:consensus', '-o', {str(tmp_path / 'out')!r}, "
+        "'--workers', '2']\n"
+        "main_exit()\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "CERTIFY_SCHEDULER"}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert done.returncode == 2, done.stderr[-2000:]
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in done.stderr, done.stderr
+    assert "--workers 2" in lines[0] and "certify[cluster]" in lines[0]
+    assert not (tmp_path / "out").exists()

@@ -229,4 +229,5 @@ def test_no_certificate_where_f_is_undefined_slow(spec: dict[str, Any]) -> None:
 def test_domain_profile_figures() -> None:
     """Prints the slow run's figures (run after the slow property test)."""
     print(dict(OUTCOMES))
+    assert sum(OUTCOMES.values()) >= 300, f"the slow profile did not run: {dict(OUTCOMES)}"
     assert not [k for k in OUTCOMES if k.startswith("FAILED")], dict(OUTCOMES)

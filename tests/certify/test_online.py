@@ -30,14 +30,21 @@ def test_the_handed_over_ball_holds_every_point_the_agent_can_reach() -> None:
         assert t == (Fraction(b.M.upper) + a.v_max) * net.T
     states = np.array([[float(v) + 1e-7 for v in a.x0] for a in net.agents])
     nxt = handed_over(net, states, travel)
-    rng = np.random.default_rng(1)
+    # Exact unit vectors (Pythagorean triples, every sign and order): the points lie exactly
+    # at distance t from the state, on the edge of what the agent can reach.
+    triples = [(1, 0, 1), (3, 4, 5), (5, 12, 13), (8, 15, 17), (7, 24, 25), (20, 21, 29)]
+    units = {
+        (sx * Fraction(p, c), sy * Fraction(q, c))
+        for p, q, c in triples
+        for p, q in ((p, q), (q, p))
+        for sx in (-1, 1)
+        for sy in (-1, 1)
+    }
     for a, s, t in zip(nxt.agents, states, travel, strict=True):
         state = [Fraction(float(v)) for v in s]
-        for _ in range(20):
-            step = [Fraction(float(x)) for x in rng.normal(size=2)]
-            # |step|_2 <= |step|_1, so the point is at most t away from the state.
-            scale = t / (abs(step[0]) + abs(step[1]))
-            point = [v + scale * d for v, d in zip(state, step, strict=True)]
+        for u in units:
+            assert u[0] ** 2 + u[1] ** 2 == 1
+            point = [v + t * d for v, d in zip(state, u, strict=True)]
             assert sum((p - c) ** 2 for p, c in zip(point, a.x0, strict=True)) <= a.x0_radius**2
 
 

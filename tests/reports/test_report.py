@@ -54,9 +54,13 @@ def _pdf_text(path: Path) -> tuple[str, int]:
     return " ".join(text.split()), len(reader.pages)
 
 
-def test_files_written(report_dir: Path) -> None:
+def test_files_written(report_dir: Path, certified: dict[str, Any]) -> None:
     for name in ("report.md", "report.pdf", "agents.csv"):
         assert (report_dir / name).stat().st_size > 0
+    rows = (report_dir / "agents.csv").read_text().splitlines()
+    names = [a["name"] for a in certified["agents"]]
+    assert rows[0].startswith("agent,") and [r.split(",")[0] for r in rows[1:]] == names
+    assert pypdf.PdfReader(report_dir / "report.pdf").pages
     assert not [p for p in report_dir.iterdir() if p.name.startswith(".")]
 
 
