@@ -317,6 +317,8 @@ def test_workers_without_the_cluster_extra_name_the_extra(tmp_path: Path) -> Non
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert done.returncode == 2, done.stderr[-2000:]
     lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in done.stderr, done.stderr
-    assert "--workers 2" in lines[0] and "certify[cluster]" in lines[0]
+    assert len(lines) == 1, done.stderr
+    assert "Traceback" not in done.stderr
+    assert "--workers 2" in lines[0]
+    assert "certify[cluster]" in lines[0]
     assert not (tmp_path / "out").exists()

@@ -59,7 +59,8 @@ def test_files_written(report_dir: Path, certified: dict[str, Any]) -> None:
         assert (report_dir / name).stat().st_size > 0
     rows = (report_dir / "agents.csv").read_text().splitlines()
     names = [a["name"] for a in certified["agents"]]
-    assert rows[0].startswith("agent,") and [r.split(",")[0] for r in rows[1:]] == names
+    assert rows[0].startswith("agent,")
+    assert [r.split(",")[0] for r in rows[1:]] == names
     assert pypdf.PdfReader(report_dir / "report.pdf").pages
     assert not [p for p in report_dir.iterdir() if p.name.startswith(".")]
 
