@@ -32,7 +32,11 @@ BASE = {
 }
 #: The one deliberate call against the stage order: the producer runs the checker's cover
 #: verification before it states a bound (docs/architecture.md).
-DELIBERATE = {("certify.bounds.confirmation", "certify.check")}
+DELIBERATE = {
+    ("certify.bounds.confirmation", "certify.check"),
+    ("certify.bounds.provable", "certify.check"),
+    ("certify.bounds.provable", "certify.check.cover_trees"),
+}
 
 
 def _stage(module: str) -> int | None:

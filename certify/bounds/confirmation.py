@@ -26,6 +26,7 @@ from fractions import Fraction
 
 import flint
 
+from certify.bounds.provable import proven_claim, proven_lower, repaired_tree
 from certify.check import (
     AgentPrograms,
     CoverOutcome,
@@ -33,9 +34,6 @@ from certify.check import (
     CoverTask,
     attained_phi,
     prove_covers,
-    proven_claim,
-    proven_lower,
-    repaired_tree,
     root_box,
     spec_hash,
 )

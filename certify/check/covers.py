@@ -1,68 +1,44 @@
 """Replay of recorded covers: every leaf box proven, every pruned box shown to miss the set.
 
-A cover is a bisection tree in preorder over the bounding box of a product of balls (one
-ball per variable block: the agent's, then each neighbour's), times the box of the agent's
-uncertain parameters when it has any (their ranges, in the order of their names): ``L`` is
-a leaf, ``P`` a pruned box, ``<d>.`` a split of variable d at the midpoint of the box (left
-half first).
-The root box is the checker's own: each exact ball end rounded outward to binary64.
-
-:func:`prove_covers` verifies many covers at once. Covers of agents with the same canonical
-f_i and quantity are batched: their leaves are enclosed together, cheapest form first
-(:data:`certify.check.enclosures.FORMS`), and only the leaves a form did not prove are
-passed to the next. A cover proves a claim c when every leaf has a form with phi <= c^2
-(or, failing that, when each of the leaf's 8 parts has: the checker may bisect a leaf for
-its own proof).
-For a claim that is not proven, the outcome carries the largest phi upper bound over the
-leaves no form proved (each leaf taking its best form), so that :func:`proven_claim` gives
-the smallest binary64 claim the same cover does prove.
+The trees are read by :mod:`certify.check.cover_trees`. :func:`prove_covers` verifies many
+covers at once. Covers of agents with the same canonical f_i and quantity are batched: their
+leaves are enclosed together, cheapest form first (:data:`certify.check.enclosures.FORMS`),
+and only the leaves a form did not prove are passed to the next. A cover proves a claim c
+when every leaf has a form with phi <= c^2 (or, failing that, when each of the leaf's 8 parts
+has: the checker may bisect a leaf for its own proof). For a claim that is not proven, the
+outcome carries the largest phi upper bound over the leaves no form proved (each leaf taking
+its best form) and those leaves, so that a producer can state the claim the cover does prove.
 """
 
 from __future__ import annotations
 
-import functools
-import math
-import re
-import sys
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Any
 
 import flint
-import ival
 import numpy as np
 
-from certify.check import interval_batch as ib
 from certify.check.congruence import congruence_key, neighbourhood_shape
-from certify.check.enclosures import FORMS, BoxBatch, form_upper
+from certify.check.cover_trees import (
+    MalformedCoverError,
+    enclosure,
+    leaves_of,
+    misses,
+    root_box,
+    square_below,
+)
+from certify.check.enclosures import FORMS, BoxBatch, domain_holds, form_upper
 from certify.check.quantities import AgentPrograms, QuantityPrograms
 from dynamics import Network
 
-__all__ = [
-    "CoverOutcome",
-    "CoverTask",
-    "MalformedCoverError",
-    "leaves_of",
-    "prove_covers",
-    "proven_claim",
-    "repaired_tree",
-    "root_box",
-]
+__all__ = ["CoverOutcome", "CoverTask", "prove_covers"]
 
 #: Leaves enclosed per vectorised evaluation (bounds the memory of one batch).
 CHUNK = 4096
 
 #: A leaf no form proves whole is bisected this many times (into 8 parts) and proven in parts.
 PARTS_DEPTH = 3
-
-_TOKEN = re.compile(r"L|P|(\d+)\.")
-_TOKENS = re.compile(r"L|P|\d+\.")
-_TREE_TEXT = re.compile(r"(?:L|P|\d+\.)*")
-
-
-class MalformedCoverError(ValueError):
-    """A cover tree that is not a complete binary tree over the stated variables."""
 
 
 @dataclass(frozen=True)
@@ -110,207 +86,6 @@ class CoverOutcome:
         return self.problem is None and self.worst is None
 
 
-def root_box(
-    centers: Sequence[Sequence[Fraction]],
-    radii: Sequence[Fraction],
-    parameters: Sequence[tuple[Fraction, Fraction]] = (),
-) -> tuple[list[float], list[float]]:
-    """The bounding box of the product of balls times the parameter box, each end rounded
-    outward to binary64."""
-    lo, hi = [], []
-    for c, r in zip(centers, radii, strict=True):
-        for x in c:
-            down, up = _outward(x, r)
-            lo.append(down)
-            hi.append(up)
-    for p_lo, p_hi in parameters:
-        lo.append(math.nextafter(float(p_lo), -math.inf))
-        hi.append(math.nextafter(float(p_hi), math.inf))
-    return lo, hi
-
-
-@functools.lru_cache(maxsize=1 << 16)
-def _outward(x: Fraction, r: Fraction) -> tuple[float, float]:
-    """The ends of [x - r, x + r], each rounded outward (kept: the covers of one horizon
-    share their balls, and a certificate's check meets the confirmation's)."""
-    return math.nextafter(float(x - r), -math.inf), math.nextafter(float(x + r), math.inf)
-
-
-@functools.lru_cache(maxsize=1 << 16)
-def _enclosure(q: Fraction) -> tuple[float, float]:
-    """The binary64 numbers just below and above q (both float(q) when it is one):
-    ``float`` of a Fraction divides two integers, correctly rounded."""
-    try:
-        f = float(q)
-    except OverflowError:
-        return (sys.float_info.max, math.inf) if q > 0 else (-math.inf, -sys.float_info.max)
-    exact = Fraction(f)
-    if exact == q:
-        return f, f
-    return (f, math.nextafter(f, math.inf)) if exact < q else (math.nextafter(f, -math.inf), f)
-
-
-def leaves_of(
-    tree: str, lo0: list[float], hi0: list[float]
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The leaves of a preorder bisection tree: (lo, hi, pruned) arrays, one row per leaf.
-
-    One walk down the tree with the current node's box kept in two lists: a split saves the
-    ends of its variable and halves the box there (left half first); a leaf records the box
-    and hands over to the right half of the innermost split still in its left half, undoing
-    the splits whose right halves are done. Each split halves the box of its own node at
-    the midpoint, computed once for both halves, so the leaves tile the root box.
-
-    Raises
-    ------
-    MalformedCoverError
-        When the text is not a complete binary tree over ``len(lo0)`` variables.
-    """
-    m = len(lo0)
-    prefix = _TREE_TEXT.match(tree)
-    end = prefix.end() if prefix is not None else 0  # the text is tokens up to here
-    lo, hi = list(lo0), list(hi0)
-    los: list[tuple[float, ...]] = []
-    his: list[tuple[float, ...]] = []
-    pruned: list[bool] = []
-    # The splits on the path to the current node: [variable, its lower end, its upper end,
-    # the midpoint, whether the current node lies in the right half].
-    path: list[list[Any]] = []
-    complete = False
-    for token in _TOKENS.findall(tree, 0, end):
-        if complete:
-            raise MalformedCoverError("the cover tree has more nodes than a binary tree allows.")
-        if token in ("L", "P"):
-            los.append(tuple(lo))
-            his.append(tuple(hi))
-            pruned.append(token == "P")  # noqa: S105 - a tree token
-            while path and path[-1][4]:
-                d, lo_d, hi_d, _, _ = path.pop()
-                lo[d], hi[d] = lo_d, hi_d
-            if not path:
-                complete = True
-                continue
-            top = path[-1]
-            top[4] = True
-            lo[top[0]], hi[top[0]] = top[3], top[2]
-            continue
-        d = int(token[:-1])
-        if d >= m:
-            raise MalformedCoverError(f"the cover tree splits variable {d} of {m}.")
-        mid = 0.5 * (lo[d] + hi[d])
-        path.append([d, lo[d], hi[d], mid, False])
-        hi[d] = mid
-    if end != len(tree):
-        raise MalformedCoverError(f"unexpected text at position {end} of the cover tree.")
-    if not complete:
-        raise MalformedCoverError("the cover tree is incomplete.")
-    shape = (len(los), m)
-    return (
-        np.array(los, dtype=float).reshape(shape),
-        np.array(his, dtype=float).reshape(shape),
-        np.array(pruned, dtype=bool),
-    )
-
-
-def _misses(
-    lo: np.ndarray,
-    hi: np.ndarray,
-    centers: Sequence[Sequence[Fraction]],
-    radii: Sequence[Fraction],
-    n: int,
-) -> np.ndarray:
-    """Which boxes (rows of lo, hi) provably miss the product of balls.
-
-    A box misses when, for some block b, the distance from the ball's centre to the box,
-    sqrt(sum_k max(0, lo_k - c_k, c_k - hi_k)^2), exceeds the radius R_b: here a lower
-    bound of the squared distance (interval arithmetic) exceeds an upper bound of R_b^2.
-    """
-    count = lo.shape[0]
-    out = np.zeros(count, dtype=bool)
-    for b, (c, r) in enumerate(zip(centers, radii, strict=True)):
-        limit = _square_above(r)
-        dist2 = ival.Interval(np.zeros(count), np.zeros(count))
-        for k in range(n):
-            ck = ival.Interval(c[k])
-            below = np.asarray((ib.point(lo[:, b * n + k]) - ck).lo)
-            above = np.asarray((ck - ib.point(hi[:, b * n + k])).lo)
-            gap = np.maximum(np.maximum(below, above), 0.0)
-            dist2 = dist2 + ival.sqr(ib.point(gap))
-        out |= np.asarray(dist2.lo) > limit
-    return out
-
-
-def _square_above(q: Fraction) -> float:
-    """The smallest binary64 number >= q^2 (inf beyond the largest)."""
-    square = q * q
-    try:
-        f = float(square)  # correctly rounded (a quotient of two integers)
-    except OverflowError:
-        return math.inf
-    return f if Fraction(f) >= square else math.nextafter(f, math.inf)
-
-
-def _square_below(q: Fraction) -> float:
-    """The largest binary64 number <= q^2 (the largest finite one beyond it)."""
-    square = q * q
-    try:
-        f = float(square)
-    except OverflowError:
-        return sys.float_info.max
-    if math.isinf(f):
-        return sys.float_info.max
-    return f if Fraction(f) <= square else math.nextafter(f, -math.inf)
-
-
-def repaired_tree(
-    tree: str, lo0: list[float], hi0: list[float], bad: Sequence[int]
-) -> tuple[str, frozenset[int]]:
-    """``tree`` with its leaves at the positions ``bad`` made provable, if they can be.
-
-    A pruned box becomes a leaf (it is then enclosed instead); a leaf becomes a split of its
-    widest variable into two leaves. Returns the new tree and the positions of the changed
-    leaves in it.
-    """
-    lo, hi, _ = leaves_of(tree, lo0, hi0)
-    wanted = set(bad)
-    parts: list[str] = []
-    changed: set[int] = set()
-    k = new = 0
-    for match in _TOKEN.finditer(tree):
-        token = match.group(0)
-        if token in ("L", "P"):
-            if k in wanted and token == "P":  # noqa: S105
-                token = "L"  # noqa: S105
-                changed.add(new)
-                new += 1
-            elif k in wanted:
-                token = f"{int(np.argmax(hi[k] - lo[k]))}.LL"
-                changed.update((new, new + 1))
-                new += 2
-            else:
-                new += 1
-            k += 1
-        parts.append(token)
-    return "".join(parts), frozenset(changed)
-
-
-def proven_claim(worst: flint.arb) -> float:
-    """The smallest binary64 c >= 0 with c^2 >= worst (so a cover bounded by worst proves c).
-
-    ``worst`` is an exact point (a phi upper bound); the comparison is exact.
-    """
-    if not worst > 0:
-        return 0.0
-    man, exp = worst.upper().mid().man_exp()
-    target = Fraction(int(man)) * Fraction(2) ** int(exp)
-    c = math.sqrt(float(target))
-    while Fraction(c) ** 2 < target:
-        c = math.nextafter(c, math.inf)
-    while c > 0 and Fraction(math.nextafter(c, -math.inf)) ** 2 >= target:
-        c = math.nextafter(c, -math.inf)
-    return c
-
-
 @dataclass
 class _Leaves:
     task: int
@@ -323,7 +98,7 @@ class _Leaves:
 
 
 def _ends(values: Sequence[Fraction]) -> tuple[np.ndarray, np.ndarray]:
-    pairs = [_enclosure(v) for v in values]
+    pairs = [enclosure(v) for v in values]
     return (
         np.array([p[0] for p in pairs], dtype=float),
         np.array([p[1] for p in pairs], dtype=float),
@@ -434,7 +209,7 @@ def _prove(
             selected[[k for k in task.only if 0 <= k < lo.shape[0]]] = True
         marked = np.flatnonzero(pruned & selected)
         if marked.shape[0]:
-            missing = _misses(lo[marked], hi[marked], centers, task.radii, n)
+            missing = misses(lo[marked], hi[marked], centers, task.radii, n)
             for k in marked[~missing].tolist():
                 outcomes[t].problem = "a box marked pruned meets the set."
                 outcomes[t].bad_leaves.append(k)
@@ -454,25 +229,6 @@ def _prove(
     for group, members in groups.items():
         _prove_group(programs[group], members, tasks, outcomes, network)
     return outcomes
-
-
-def _domain_holds(q: QuantityPrograms, batch: BoxBatch) -> np.ndarray:
-    """Index of the first domain condition not proven on each box, -1 where all hold."""
-    failed = np.full(batch.lo.shape[0], -1, dtype=np.int64)
-    if q.domain is None:
-        return failed
-    values = q.domain.values.evaluate_intervals(batch.box)
-    for k, (condition, v) in enumerate(zip(q.domain.conditions, values, strict=True)):
-        low, high = np.asarray(v.lo), np.asarray(v.hi)
-        if condition.relation == ">":
-            test = low > 0
-        elif condition.relation == ">=":
-            test = low >= 0
-        else:
-            test = (low > 0) | (high < 0)
-        bad = ~test & (failed < 0)
-        failed[bad] = k
-    return failed
 
 
 def _bound_in_parts(q: QuantityPrograms, batch: BoxBatch, depth: int) -> np.ndarray:
@@ -525,7 +281,7 @@ def _prove_group(
     r_hi = np.stack([mb.radii[1] for mb in members])
     # A leaf proves the claim c when its phi bound is at most c^2 (here: at most the largest
     # binary64 number below c^2).
-    targets = np.array([_square_below(tasks[mb.task].claim) for mb in members], dtype=float)
+    targets = np.array([square_below(tasks[mb.task].claim) for mb in members], dtype=float)
     for start in range(0, lo.shape[0], CHUNK):
         stop = min(start + CHUNK, lo.shape[0])
         own = owner[start:stop]
@@ -537,7 +293,7 @@ def _prove_group(
         best = np.full(stop - start, np.nan)
         # f must be defined on every box: a box where a domain condition is not proven
         # proves nothing.
-        undefined = _domain_holds(q, batch)
+        undefined = domain_holds(q, batch)
         for r in np.flatnonzero(undefined >= 0).tolist():
             t = int(own[r])
             out = outcomes[t]

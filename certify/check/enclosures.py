@@ -44,7 +44,7 @@ from certify.check import interval_batch as ib
 from certify.check.quantities import QuantityPrograms
 from certify.check.spectral import lambda_max_upper
 
-__all__ = ["FORMS", "BoxBatch", "form_upper"]
+__all__ = ["FORMS", "BoxBatch", "domain_holds", "form_upper"]
 
 #: The forms, cheapest first; a box is proven by the first one that bounds it low enough
 #: (the norm form, two short programs, before the mean-value and Taylor forms, which need
@@ -226,3 +226,22 @@ def form_upper(q: QuantityPrograms, form: str, batch: BoxBatch) -> np.ndarray:
         out = ups[0] if q.kind == "M" else lambda_max_upper(q.n, lows, ups)
     out = np.asarray(out, dtype=float)
     return np.where(np.isfinite(out), out, np.nan)
+
+
+def domain_holds(q: QuantityPrograms, batch: BoxBatch) -> np.ndarray:
+    """Index of the first domain condition not proven on each box, -1 where all hold."""
+    failed = np.full(batch.lo.shape[0], -1, dtype=np.int64)
+    if q.domain is None:
+        return failed
+    values = q.domain.values.evaluate_intervals(batch.box)
+    for k, (condition, v) in enumerate(zip(q.domain.conditions, values, strict=True)):
+        low, high = np.asarray(v.lo), np.asarray(v.hi)
+        if condition.relation == ">":
+            test = low > 0
+        elif condition.relation == ">=":
+            test = low >= 0
+        else:
+            test = (low > 0) | (high < 0)
+        bad = ~test & (failed < 0)
+        failed[bad] = k
+    return failed

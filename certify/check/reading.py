@@ -5,14 +5,14 @@ from __future__ import annotations
 import math
 from fractions import Fraction
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeGuard
 
 import flint
 
 from certify.check.errors import CertificateError
 from certify.check.structure import parse_certificate_text
 
-__all__ = ["FORMAT", "ball", "exact", "load_certificate"]
+__all__ = ["FORMAT", "ball", "close", "exact", "fq", "load_certificate", "real", "show"]
 
 #: The format this checker reads (the checker's own copy: it shares no code with the writer).
 FORMAT = "certify-certificate/1"
@@ -78,3 +78,28 @@ def exact(value: object, where: str) -> Fraction:
 def ball(q: Fraction | flint.fmpq) -> flint.arb:
     """The arb ball of an exact rational (exact when q is dyadic, else 1 ulp at 96 bits)."""
     return flint.arb(q.numerator) / q.denominator
+
+
+def fq(q: Fraction) -> flint.fmpq:
+    """An exact rational as python-flint's (the conditions' arithmetic, several times faster
+    than :class:`~fractions.Fraction`'s on the long binary64 denominators they meet)."""
+    return flint.fmpq(q.numerator, q.denominator)
+
+
+def real(value: object) -> TypeGuard[int | float]:
+    """A finite JSON number (not a boolean)."""
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def show(x: flint.arb) -> str:
+    """A ball's midpoint, to 17 digits (messages)."""
+    return f"{float(x.mid()):.17g}"
+
+
+def close(stated: object, true: flint.arb) -> bool:
+    """An informative binary64 value within 8 ulps of the true one."""
+    if not real(stated):
+        return False
+    value = ball(Fraction(stated))
+    tolerance = ball(Fraction(8 * math.ulp(max(float(true.mid()), 1e-300))))
+    return bool(abs(value - true) <= tolerance)

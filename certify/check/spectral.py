@@ -26,7 +26,7 @@ import ival
 import numpy as np
 
 from certify.check import interval_batch as ib
-from certify.check.arb_program import power
+from certify.check.arb_functions import power
 
 __all__ = ["entry_index", "lambda_max_lower", "lambda_max_upper", "smaller"]
 

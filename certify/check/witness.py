@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from fractions import Fraction
 
@@ -13,7 +12,7 @@ from certify.check.quantities import AgentPrograms
 from certify.check.spectral import lambda_max_lower
 from dynamics import Network
 
-__all__ = ["attained_phi", "proven_lower"]
+__all__ = ["attained_phi"]
 
 
 def attained_phi(
@@ -40,20 +39,5 @@ def attained_phi(
         if not all(v.is_finite() for v in values):
             return None
         return values[0].lower() if kind == "M" else lambda_max_lower(network.n, values)
-    finally:
-        flint.ctx.prec = saved
-
-
-def proven_lower(phi: flint.arb) -> float:
-    """The largest binary64 w >= 0 with w^2 <= phi in arb (so ``phi`` attains w)."""
-    saved = flint.ctx.prec
-    flint.ctx.prec = 96
-    try:
-        if not phi > 0:
-            return 0.0
-        w = float(phi.sqrt().lower().mid())
-        while w > 0 and not phi >= flint.arb(w) * flint.arb(w):
-            w = math.nextafter(w, -math.inf)
-        return max(w, 0.0)
     finally:
         flint.ctx.prec = saved

@@ -11,7 +11,8 @@ import sympy
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from certify.check.arb_program import ArbProgram, interval_product, power
+from certify.check.arb_functions import interval_product, power
+from certify.check.arb_program import ArbProgram
 from dynamics.errors import ExpressionError
 from dynamics.expressions import parse_expression
 from tests.strategies import full_expression_text

@@ -11,7 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import dynamics
-from certify.check import CoverTask, prove_covers, proven_claim
+from certify.bounds.provable import proven_claim
+from certify.check import CoverTask, prove_covers
 from certify.check.congruence import shift_invariance
 from certify.check.quantities import AgentPrograms
 

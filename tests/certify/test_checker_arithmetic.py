@@ -21,8 +21,10 @@ import sympy
 from hypothesis import assume, example, given
 from hypothesis import strategies as st
 
-from certify.check.covers import MalformedCoverError, _domain_holds, _misses, leaves_of
+from certify.check.cover_trees import MalformedCoverError, leaves_of
+from certify.check.cover_trees import misses as _misses
 from certify.check.enclosures import FORMS, BoxBatch, form_upper
+from certify.check.enclosures import domain_holds as _domain_holds
 from certify.check.quantities import canonical_symbols, quantity_programs
 from certify.check.spectral import lambda_max_lower, lambda_max_upper
 from dynamics import real_diff
@@ -374,7 +376,8 @@ def _numerical(
 
 @given(st.fractions(0, 10**200, max_denominator=10**6))
 def test_squares_bracket_q_squared_exactly(q: Fraction) -> None:
-    from certify.check.covers import _square_above, _square_below
+    from certify.check.cover_trees import _square_above
+    from certify.check.cover_trees import square_below as _square_below
 
     below, above = _square_below(q), _square_above(q)
     assert Fraction(below) <= q * q

@@ -24,8 +24,7 @@ from certify.abstraction.simulate import simulate
 from certify.abstraction.transition_system import Abstraction
 from certify.bounds.compute import BoundSettings, compute_bounds
 from certify.certificate.schema import validate_certificate
-from certify.check import check_certificate
-from certify.check.sections import spec_hash
+from certify.check import check_certificate, spec_hash
 from certify.cli.commands import main
 from certify.kernel.local_problem import Quantity, group_agents
 from certify.pipeline import certify_network

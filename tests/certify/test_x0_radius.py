@@ -14,8 +14,7 @@ import pytest
 
 from certify.bounds.compute import BoundSettings
 from certify.bounds.reach import EPSILON
-from certify.check import check_certificate
-from certify.check.sections import spec_hash
+from certify.check import check_certificate, spec_hash
 from certify.cli.commands import main
 from certify.format import certificate_json
 from certify.pipeline import Certification, certify_network
