@@ -23,6 +23,7 @@ from matplotlib.figure import Figure
 
 from certify.certificate.record import AgentRecord, CertificateRecord
 from certify.format import CONDITIONS
+from certify.theorem import INEQUALITIES
 from reports.reach_figure import COLOURS, draw_reach_sets
 
 __all__ = [
@@ -36,11 +37,7 @@ __all__ = [
 ]
 
 #: Plot labels of the per-agent conditions.
-CONDITION_LABELS = {
-    "dt_interval": r"$\Delta t < (1-\lambda)\, v_{\max} / (L_1 \mathbf{M} + L_2 \lambda v_{\max})$",
-    "d_max_B1": r"$d_{\max} < B_1$",
-    "d_max_B2": r"$d_{\max} < B_2$",
-}
+CONDITION_LABELS = {c.key: c.latex for c in INEQUALITIES}
 
 _DPI = 150
 

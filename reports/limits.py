@@ -14,17 +14,14 @@ import math
 from dataclasses import dataclass
 
 from certify.certificate.record import AgentRecord, CertificateRecord
+from certify.theorem import INEQUALITIES
 
 __all__ = ["ENUMERABLE", "DesignLimits", "design_limits", "limits_line"]
 
 #: Configurations of a transition system TS_i that ``certify abstraction`` lists by default.
 ENUMERABLE = 100_000
 
-_CONDITION = {
-    "dt_interval": "the time-step interval (eq. 5.5)",
-    "d_max_B1": "the cell-diameter interval, B₁ (eq. 5.6)",
-    "d_max_B2": "the cell-diameter interval, B₂ (eq. 5.6)",
-}
+_CONDITION = {c.key: f"{c.title} (eq. {c.number})" for c in INEQUALITIES}
 
 
 @dataclass(frozen=True)

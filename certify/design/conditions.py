@@ -23,8 +23,8 @@ from typing import Any
 import flint
 
 from certify.errors import MarginError
-from certify.format import D_MAX_B1, D_MAX_B2, DT_INTERVAL
 from certify.numbers import to_arb
+from certify.theorem import INEQUALITIES, Terms, sum_sqrt_at_most, sum_sqrt_less
 
 __all__ = [
     "AgentData",
@@ -189,29 +189,6 @@ def _exact(q: Fraction) -> flint.fmpq:
     return flint.fmpq(q.numerator, q.denominator)
 
 
-def sum_sqrt_less(x: Any, A: Any, y: Any, B: Any, C: Any) -> bool:
-    """Exactly decide x sqrt(A) + y sqrt(B) < C for rationals x, y, A, B >= 0
-    (:class:`~fractions.Fraction` or ``flint.fmpq``)."""
-    if C <= 0:
-        return False
-    u, w = x * x * A, y * y * B
-    rest = C * C - u - w
-    if rest <= 0:
-        return False
-    return bool(4 * u * w < rest * rest)
-
-
-def sum_sqrt_at_most(x: Any, A: Any, y: Any, B: Any, C: Any) -> bool:
-    """Exactly decide x sqrt(A) + y sqrt(B) <= C for rationals x, y, A, B >= 0."""
-    if C < 0:
-        return False
-    u, w = x * x * A, y * y * B
-    rest = C * C - u - w
-    if rest < 0:
-        return False
-    return bool(4 * u * w <= rest * rest)
-
-
 def verify_design(
     point: DesignPoint,
     data: Sequence[AgentData],
@@ -241,44 +218,23 @@ def verify_design(
     decide: Callable[[Any, Any, Any, Any, Any], bool] = (
         sum_sqrt_at_most if margin else sum_sqrt_less
     )
-    checks: list[ConditionCheck] = []
     edges_ok = all(
         point.d_max[j] <= mu * point.d_max[i] for (j, i), mu in point.mu.items()
     ) and all((j, i) in point.mu for i, a in enumerate(data) for j in a.neighbors)
     speed = [_exact(a.M + a.v_max) for a in data]
     zero = flint.fmpq(0)
+    checks: list[ConditionCheck] = []
     for i, a in enumerate(data):
-        lam, v, l1, l2 = _exact(point.lam[i]), _exact(a.v_max), _exact(a.L1), _exact(a.L2)
-        d = _exact(point.d_max[i])
-        ds, dts = d / keep, dt / keep
+        lam, d = _exact(point.lam[i]), _exact(point.d_max[i])
         mb2 = sum((speed[j] ** 2 for j in a.neighbors), zero)
         mub2 = sum((_exact(point.mu.get((j, i), Fraction(0))) ** 2 for j in a.neighbors), zero)
-        mb, mub = flint.arb(mb2).sqrt(), flint.arb(mub2).sqrt()
-        # (deltat:interval): dt (L1 Mb + L2 lam v) < (1 - lam) v
-        limit = (1 - lam) * v - l2 * lam * v * dts
-        holds = 0 < lam < 1 and decide(l1 * dts, mb2, zero, zero, limit)
-        den = flint.arb(l1) * mb + flint.arb(l2 * lam * v)
-        bound = flint.arb((1 - lam) * v) / den if den > 0 else flint.arb("inf")
-        checks.append(
-            ConditionCheck(a.name, DT_INTERVAL, holds and dt > 0, flint.arb(dt), bound, margin)
-        )
-        # (dmax:interval) B1: d (1 + L2 dt) + L1 dt mub d < 2 (1 - lam) v dt
-        holds = decide(l1 * dt * ds, mub2, zero, zero, 2 * (1 - lam) * v * dt - ds * (1 + l2 * dt))
-        b1 = flint.arb(2 * (1 - lam) * v * dt) / (
-            1 + (flint.arb(l1) * mub + flint.arb(l2)) * flint.arb(dt)
-        )
-        checks.append(ConditionCheck(a.name, D_MAX_B1, holds and d > 0, flint.arb(d), b1, margin))
-        # (dmax:interval) B2: d + L1 dt mub d + 2 L1 Mb dt^2 < 2 (1 - lam) v dt - 2 L2 lam v dt^2
-        holds = decide(
-            l1 * dt * ds,
-            mub2,
-            2 * l1 * dt * dt,
-            mb2,
-            2 * (1 - lam) * v * dt - 2 * l2 * lam * v * dt * dt - ds,
-        )
-        rate = flint.arb(l1) * mb + flint.arb(l2 * lam * v)
-        num = flint.arb(2 * (1 - lam) * v * dt) - 2 * rate * flint.arb(dt * dt)
-        b2 = num / (1 + flint.arb(l1 * dt) * mub)
-        checks.append(ConditionCheck(a.name, D_MAX_B2, holds and d > 0, flint.arb(d), b2, margin))
+        terms = Terms(_exact(a.L1), _exact(a.L2), lam, _exact(a.v_max), dt, mb2, mub2)
+        for c in INEQUALITIES:
+            value = c.value(dt, d)
+            holds = value > 0 and decide(*c.sides(terms, value / keep))
+            if c.what == "dt":
+                holds = holds and 0 < lam < 1
+            limit = c.limit(terms)
+            checks.append(ConditionCheck(a.name, c.key, holds, flint.arb(value), limit, margin))
     dt_ok = point.dt > 0 and (tau is None or point.dt < tau)
     return DesignCheck(checks, edges_ok, dt_ok, margin)

@@ -38,6 +38,8 @@ from certify.design.conditions import (
 )
 from certify.design.cone import OBJECTIVES, DesignSearch
 from certify.errors import NotCertifiableError
+from certify.format import DT_INTERVAL
+from certify.theorem import INEQUALITIES, by_key
 from dynamics import Network
 
 __all__ = [
@@ -111,12 +113,13 @@ def _m_bold(data: list[AgentData]) -> np.ndarray:
 
 def dt_limits(data: list[AgentData]) -> np.ndarray:
     """dt_max(i) = (1 - lambda) v_max / (L_1 M_bold + L_2 lambda v_max) (deltat:interval)."""
-    mb = _m_bold(data)
-    out = []
-    for a, m in zip(data, mb, strict=True):
-        den = float(a.L1) * m + float(a.L2) * float(a.lam) * float(a.v_max)
-        out.append(math.inf if den == 0 else float((1 - a.lam) * a.v_max) / den)
-    return np.array(out)
+    limit = by_key(DT_INTERVAL).limit_float
+    return np.array(
+        [
+            limit(a.L1, a.L2, a.v_max, a.lam, 0.0, m, 0.0)
+            for a, m in zip(data, _m_bold(data), strict=True)
+        ]
+    )
 
 
 def _objective_value(objective: str, d: Sequence[Fraction], data: list[AgentData], n: int) -> float:
@@ -171,14 +174,14 @@ def default_design(
     (each times 1 - ``margin``), found by bisection on exact checks.
     """
     dt = float(T / ell)
-    caps = []
-    for i, a in enumerate(data):
-        mub = math.sqrt(len(a.neighbors))
-        mb = m_bold_float(data, i)
-        l1, l2, v, lam = float(a.L1), float(a.L2), float(a.v_max), float(a.lam)
-        b1 = 2 * (1 - lam) * v * dt / (1 + (l1 * mub + l2) * dt)
-        b2 = (2 * (1 - lam) * v * dt - 2 * (l1 * mb + l2 * lam * v) * dt**2) / (1 + l1 * mub * dt)
-        caps.append(min(b1, b2))
+    bounds = [c.limit_float for c in INEQUALITIES if c.what == "d_max"]
+    caps = [
+        min(
+            b(a.L1, a.L2, a.v_max, a.lam, dt, m_bold_float(data, i), math.sqrt(len(a.neighbors)))
+            for b in bounds
+        )
+        for i, a in enumerate(data)
+    ]
     common = min(caps) * float(1 - margin)
     if common <= 0:
         return None

@@ -9,6 +9,8 @@ from fractions import Fraction
 import flint
 
 from certify.certificate.record import AgentRecord, CertificateRecord
+from certify.paper import cite
+from certify.theorem import INEQUALITIES
 from dynamics import format_exact
 from reports.document import (
     Code,
@@ -60,11 +62,7 @@ CYCLE_AGENTS = 16
 MAX_CYCLES = 30
 
 
-CONDITION_TEXT = {
-    "dt_interval": "(eq. 5.5, the time-step interval) Δt < (1 − λ) v_max / (L₁ M + L₂ λ v_max)",
-    "d_max_B1": "(eq. 5.6, the cell-diameter interval) d_max < B₁",
-    "d_max_B2": "(eq. 5.6, the cell-diameter interval) d_max < B₂",
-}
+CONDITION_TEXT = {c.key: f"({cite(c.label)}) {c.statement}" for c in INEQUALITIES}
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ import flint
 
 from certify.certificate.record import AgentRecord, CertificateRecord
 from certify.numbers import to_arb
+from certify.theorem import INEQUALITIES, Terms
 from reports.document import (
     Document,
     Table,
@@ -26,17 +27,10 @@ def proof(doc: Document, view: CertificateRecord, agent: AgentRecord, tightest: 
     why = "the agent with the smallest relative slack" if tightest else "named by the user"
     doc.heading(2, f"Agent {agent.name} ({why})")
     nbrs = [view.agent(j) for j in agent.neighbors]
-    lam, v, dt = to_arb(agent.lam), to_arb(agent.v_max), to_arb(view.dt)
-    l1, l2 = to_arb(agent.L1.upper), to_arb(agent.L2.upper)
-    terms = [(to_arb(b.M.upper) + to_arb(b.v_max)) ** 2 for b in nbrs]
-    m_bold = sum(terms, flint.arb(0)).sqrt()
     mus = [to_arb(view.mu[(b.name, agent.name)]) for b in nbrs]
-    mu_bold = sum((m**2 for m in mus), flint.arb(0)).sqrt()
-    dt_rhs = (1 - lam) * v / (l1 * m_bold + l2 * lam * v)
-    b1 = 2 * (1 - lam) * v * dt / (1 + (l1 * mu_bold + l2) * dt)
-    b2 = (2 * (1 - lam) * v * dt - 2 * (l1 * m_bold + l2 * lam * v) * dt**2) / (
-        1 + l1 * mu_bold * dt
-    )
+    terms = _terms(view, agent, nbrs)
+    m_bold, mu_bold = terms.mb, terms.mub
+    dt_rhs, b1, b2 = (c.limit(terms) for c in INEQUALITIES)
 
     def n6(x: flint.arb | float | Fraction) -> str:
         return near(midpoint(x) if isinstance(x, flint.arb) else x, 6)
@@ -102,6 +96,20 @@ def proof(doc: Document, view: CertificateRecord, agent: AgentRecord, tightest: 
     )
     if nbrs:
         _edge_table(doc, view, agent, nbrs, mus)
+
+
+def _terms(view: CertificateRecord, agent: AgentRecord, nbrs: list[AgentRecord]) -> Terms:
+    """The agent's exact quantities of the theorem, read from the certificate."""
+
+    def q(x: Fraction | float) -> flint.fmpq:
+        f = Fraction(x)
+        return flint.fmpq(f.numerator, f.denominator)
+
+    mb2 = sum((q(b.M.upper) + q(b.v_max)) ** 2 for b in nbrs) if nbrs else q(0)
+    mub2 = sum(q(view.mu[(b.name, agent.name)]) ** 2 for b in nbrs) if nbrs else q(0)
+    return Terms(
+        q(agent.L1.upper), q(agent.L2.upper), q(agent.lam), q(agent.v_max), q(view.dt), mb2, mub2
+    )
 
 
 def _bold_equations(
