@@ -108,18 +108,12 @@ def certify_network(
         For an invalid design file.
     """
     m = exact_margin(margin)
-    clock, cpu = time.perf_counter(), time.process_time()
-    bounds = compute_bounds(network, settings, progress, executor, memory)
-    reach = bounds.stats.get("reach_seconds", 0.0)
-    reach_cpu = bounds.stats.get("reach_cpu_seconds", 0.0)
-    seconds = {"reach": reach, "bounds": time.perf_counter() - clock - reach}
-    cpu_seconds = {"reach": reach_cpu, "bounds": time.process_time() - cpu - reach_cpu}
+    bounds, seconds, cpu_seconds = _bounds_stage(network, settings, progress, executor, memory)
     clock, cpu = time.perf_counter(), time.process_time()
     data = _design_data(network, bounds)
     design: DesignResult | None = None
     if design_file is not None:
-        point = load_design(design_file, network, data)
-        objective = "given"
+        point, objective = load_design(design_file, network, data), "given"
     else:
         design = design_network(network, data, objective, rho, margin=m)
         point = design.point
@@ -132,15 +126,38 @@ def certify_network(
     cpu_seconds["certificate"] = time.process_time() - cpu
     if network.ranges and design is not None:
         clock = time.perf_counter()
-        try:
-            cert["nominal_design"] = nominal_design(
-                network, cert["product_log10_states"], settings, objective, rho, executor, m
-            )
-            cert["informative"].append("nominal_design")
-        except NotCertifiableError:  # the comparison is informative; the claim stands alone
-            pass
+        _add_nominal(cert, network, settings, objective, rho, executor, m)
         seconds["nominal"] = time.perf_counter() - clock
     return Certification(network, bounds, data, point, check, design, cert, seconds, cpu_seconds)
+
+
+def _bounds_stage(
+    network: Network, settings: BoundSettings | None,
+    progress: Callable[[str, int, int], None] | None, executor: Executor | None,
+    memory: SearchMemory | None,
+) -> tuple[BoundsResult, dict[str, float], dict[str, float]]:  # fmt: skip
+    """The bounds, with the wall and CPU seconds of the reach sets and of the rest."""
+    clock, cpu = time.perf_counter(), time.process_time()
+    bounds = compute_bounds(network, settings, progress, executor, memory)
+    reach = bounds.stats.get("reach_seconds", 0.0)
+    reach_cpu = bounds.stats.get("reach_cpu_seconds", 0.0)
+    seconds = {"reach": reach, "bounds": time.perf_counter() - clock - reach}
+    cpu_seconds = {"reach": reach_cpu, "bounds": time.process_time() - cpu - reach_cpu}
+    return bounds, seconds, cpu_seconds
+
+
+def _add_nominal(
+    cert: dict[str, Any], network: Network, settings: BoundSettings | None, objective: str,
+    rho: float | None, executor: Executor | None, m: Fraction,
+) -> None:  # fmt: skip
+    """The nominal design for comparison (informative; the claim stands without it)."""
+    try:
+        cert["nominal_design"] = nominal_design(
+            network, cert["product_log10_states"], settings, objective, rho, executor, m
+        )
+        cert["informative"].append("nominal_design")
+    except NotCertifiableError:
+        pass
 
 
 def _design_data(network: Network, bounds: BoundsResult) -> list[AgentData]:

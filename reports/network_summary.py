@@ -8,7 +8,7 @@ from rich.console import Group
 from rich.table import Table
 from rich.text import Text
 
-from dynamics import DomainCondition, Network, expression_text
+from dynamics import Agent, DomainCondition, Network, expression_text
 from dynamics.network import DEFAULT_LAMBDA
 
 __all__ = ["format_number", "network_summary"]
@@ -34,6 +34,20 @@ def network_summary(network: Network, max_agents: int = 20) -> Group:
     max_agents
         Agents listed in the table; the rest are counted. Use 0 for all.
     """
+    table, shown = _agents_table(network, max_agents)
+    parts: list[Table | Text] = [_head(network), table]
+    if len(shown) < len(network):
+        parts.append(
+            Text(
+                f"... and {len(network) - len(shown)} more agents (use --all to list every agent)",
+                style="dim",
+            )
+        )
+    return Group(*parts)
+
+
+def _head(network: Network) -> Table:
+    """The network's name, size, horizon, parameters, lambda and coupling template."""
     g = network.graph
     degrees = [len(a.neighbors) for a in network.agents]
     head = Table.grid(padding=(0, 2))
@@ -79,6 +93,11 @@ def network_summary(network: Network, max_agents: int = 20) -> Group:
         head.add_row("  s", Text("[" + ", ".join(expression_text(e) for e in c.self_term) + "]"))
         if _where(c.domain):
             head.add_row("  where", Text(_where(c.domain).strip().removeprefix("where ")))
+    return head
+
+
+def _agents_table(network: Network, max_agents: int) -> tuple[Table, tuple[Agent, ...]]:
+    """The first ``max_agents`` agents (all for 0) and their dynamics."""
     table = Table(show_lines=False, header_style="bold")
     # The radius of the initial states gets a column only when some agent has one.
     radius = any(a.x0_radius != 0 for a in network.agents)
@@ -102,15 +121,7 @@ def network_summary(network: Network, max_agents: int = 20) -> Group:
             ", ".join(agent.neighbors) or "(none)",
             Text(f),
         )
-    parts: list[Table | Text] = [head, table]
-    if len(shown) < len(network):
-        parts.append(
-            Text(
-                f"... and {len(network) - len(shown)} more agents (use --all to list every agent)",
-                style="dim",
-            )
-        )
-    return Group(*parts)
+    return table, shown
 
 
 def _evident(condition: DomainCondition) -> bool:

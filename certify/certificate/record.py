@@ -426,33 +426,10 @@ def read_certificate(cert: Mapping[str, Any], source: str = "certificate") -> Ce
     if not agents:
         raise rd.fail("agents", "the certificate lists no agents.")
     names = {a.name for a in agents}
-    mu: dict[tuple[str, str], Fraction] = {}
-    for k, m in enumerate(rd.items(g(cert, "mu", ""), "mu")):
-        where = f"mu[{k}]"
-        j = rd.text(g(m, "from", where), f"{where}.from")
-        i = rd.text(g(m, "to", where), f"{where}.to")
-        if j not in names or i not in names:
-            raise rd.fail(where, f"names an agent that is not in the certificate: {j!r} -> {i!r}.")
-        mu[(j, i)] = rd.exact(g(m, "value", where), f"{where}.value")
-    failed = tuple(
-        FailureRecord(
-            str(f.get("agent", "")) if isinstance(f, Mapping) else "",
-            rd.text(g(f, "condition", f"failed[{k}]"), f"failed[{k}].condition"),
-            None
-            if not isinstance(f, Mapping) or f.get("slack") is None
-            else rd.real(f["slack"], f"failed[{k}].slack"),
-        )
-        for k, f in enumerate(rd.items(g(cert, "failed", ""), "failed"))
-    )
+    mu = _mu(rd, cert, names)
+    failed = _failed(rd, cert)
     search = cert.get("design_search") or {}
-    by_ell: dict[int, float | None] = {}
-    for key, value in (search.get("by_ell") or {}).items() if isinstance(search, Mapping) else ():
-        try:
-            ell = int(key)
-        except ValueError:
-            raise rd.fail(f"design_search.by_ell.{key}", "keys are integers ell.") from None
-        by_ell[ell] = None if value is None else rd.real(value, f"design_search.by_ell.{key}")
-    default = cert.get("default_design")
+    by_ell = _by_ell(rd, search)
     reach = g(cert, "reach_construction", "")
     settings = g(cert, "bounds_settings", "")
     tool = g(cert, "tool", "")
@@ -488,24 +465,67 @@ def read_certificate(cert: Mapping[str, Any], source: str = "certificate") -> Ce
         failed=failed,
         by_ell=dict(sorted(by_ell.items())),
         solves=int(search.get("solves", 0)) if isinstance(search, Mapping) else 0,
-        default_ell=default.get("ell") if isinstance(default, Mapping) else None,
-        default_d_max=(
-            rd.real(default["d_max"], "default_design.d_max")
-            if isinstance(default, Mapping) and "d_max" in default
-            else None
-        ),
-        default_log10_states=(
-            rd.real(default["product_log10_states"], "default_design.product_log10_states")
-            if isinstance(default, Mapping) and "product_log10_states" in default
-            else None
-        ),
-        default_log10_ratio=(
-            rd.real(default["log10_ratio"], "default_design.log10_ratio")
-            if isinstance(default, Mapping) and "log10_ratio" in default
-            else None
-        ),
+        **_default_fields(rd, cert.get("default_design")),
         **_robust_fields(rd, cert),
     )
+
+
+def _mu(rd: _Reader, cert: Mapping[str, Any], names: set[str]) -> dict[tuple[str, str], Fraction]:
+    """The ratios mu(j, i) by edge (j, i), exactly."""
+    g = rd.get
+    mu: dict[tuple[str, str], Fraction] = {}
+    for k, m in enumerate(rd.items(g(cert, "mu", ""), "mu")):
+        where = f"mu[{k}]"
+        j = rd.text(g(m, "from", where), f"{where}.from")
+        i = rd.text(g(m, "to", where), f"{where}.to")
+        if j not in names or i not in names:
+            raise rd.fail(where, f"names an agent that is not in the certificate: {j!r} -> {i!r}.")
+        mu[(j, i)] = rd.exact(g(m, "value", where), f"{where}.value")
+    return mu
+
+
+def _failed(rd: _Reader, cert: Mapping[str, Any]) -> tuple[FailureRecord, ...]:
+    """The failed conditions the certificate lists."""
+    g = rd.get
+    return tuple(
+        FailureRecord(
+            str(f.get("agent", "")) if isinstance(f, Mapping) else "",
+            rd.text(g(f, "condition", f"failed[{k}]"), f"failed[{k}].condition"),
+            None
+            if not isinstance(f, Mapping) or f.get("slack") is None
+            else rd.real(f["slack"], f"failed[{k}].slack"),
+        )
+        for k, f in enumerate(rd.items(g(cert, "failed", ""), "failed"))
+    )
+
+
+def _by_ell(rd: _Reader, search: object) -> dict[int, float | None]:
+    """The design search's objective by ell (None where infeasible)."""
+    by_ell: dict[int, float | None] = {}
+    for key, value in (search.get("by_ell") or {}).items() if isinstance(search, Mapping) else ():
+        try:
+            ell = int(key)
+        except ValueError:
+            raise rd.fail(f"design_search.by_ell.{key}", "keys are integers ell.") from None
+        by_ell[ell] = None if value is None else rd.real(value, f"design_search.by_ell.{key}")
+    return by_ell
+
+
+def _default_fields(rd: _Reader, default: object) -> dict[str, Any]:
+    """The paper's default design (informative): its ell, d_max, states and ratio."""
+    if not isinstance(default, Mapping):
+        return {"default_ell": None, "default_d_max": None, "default_log10_states": None,
+                "default_log10_ratio": None}  # fmt: skip
+
+    def real(key: str) -> float | None:
+        return rd.real(default[key], f"default_design.{key}") if key in default else None
+
+    return {
+        "default_ell": default.get("ell"),
+        "default_d_max": real("d_max"),
+        "default_log10_states": real("product_log10_states"),
+        "default_log10_ratio": real("log10_ratio"),
+    }
 
 
 def _robust_fields(rd: _Reader, cert: Mapping[str, Any]) -> dict[str, Any]:

@@ -13,7 +13,7 @@ from rich.table import Table
 
 if TYPE_CHECKING:
     from certify.bounds.compute import BoundsResult
-    from certify.certificate.record import CertificateRecord
+    from certify.certificate.record import AgentRecord, CertificateRecord
     from certify.check import CheckReport
 
 __all__ = [
@@ -98,6 +98,39 @@ def print_run(
         f"dt = T/{run.point.ell} = {float(run.point.dt):.6g}   objective: "
         f"{record.objective}   product states ~ 10^{record.product_log10_states:.1f}"
     )
+    table, rows = _agent_table(record)
+    console.print(table)
+    if record.margin:
+        console.print(margin_text(record))
+    if len(record.agents) > len(rows):
+        n_more = len(record.agents) - len(rows)
+        console.print(f"... {n_more} more agents in {path or 'the report'}")
+    if record.by_ell:
+        console.print(ell_line(record.by_ell, record.ell, record.solves))
+    _comparisons(console, record)
+    for line in bounds_notes(run.bounds):
+        console.print(line, markup=False)
+    from reports.limits import limits_line
+
+    limit = limits_line(record)
+    if limit:
+        console.print(limit, markup=False)
+    for f in record.failed:
+        console.print(f"[red]failed[/red] {f.agent} {f.condition} (slack {f.slack})")
+    if path is not None:
+        console.print(f"wrote {path}")
+    if checked is not None:
+        print_check(console, checked, str(path or "the certificate"))
+    times = dict(run.seconds)
+    if checked is not None:
+        times["check"] = checked.seconds
+    if times:
+        shown = ", ".join(f"{k} {v:.1f} s" for k, v in times.items())
+        console.print(f"times: {shown} (total {sum(times.values()):.1f} s)")
+
+
+def _agent_table(record: CertificateRecord) -> tuple[Table, tuple[AgentRecord, ...]]:
+    """The first 20 agents' bounds, design and smallest slack."""
     table = Table(header_style="bold")
     for col in ("agent", "M", "L_1", "L_2", "lambda", "d_max", "r", "min slack"):
         table.add_column(col, justify="right" if col != "agent" else "left", no_wrap=True)
@@ -114,14 +147,11 @@ def print_run(
             f"{float(a.r):.4g}",
             f"{min(slacks):.3g}" if slacks else "-",
         )
-    console.print(table)
-    if record.margin:
-        console.print(margin_text(record))
-    if len(record.agents) > len(rows):
-        n_more = len(record.agents) - len(rows)
-        console.print(f"... {n_more} more agents in {path or 'the report'}")
-    if record.by_ell:
-        console.print(ell_line(record.by_ell, record.ell, record.solves))
+    return table, rows
+
+
+def _comparisons(console: Console, record: CertificateRecord) -> None:
+    """The paper's default, the parameter box and the nominal design, when stated."""
     if record.default_d_max is not None and record.default_log10_states is not None:
         ratio = record.default_log10_ratio or 0.0
         compare = (
@@ -146,25 +176,6 @@ def print_run(
             f"10^{record.nominal_log10_states:.1f}; "
             f"this robust design has 10^{record.nominal_log10_ratio:.1f} times more states"
         )
-    for line in bounds_notes(run.bounds):
-        console.print(line, markup=False)
-    from reports.limits import limits_line
-
-    limit = limits_line(record)
-    if limit:
-        console.print(limit, markup=False)
-    for f in record.failed:
-        console.print(f"[red]failed[/red] {f.agent} {f.condition} (slack {f.slack})")
-    if path is not None:
-        console.print(f"wrote {path}")
-    if checked is not None:
-        print_check(console, checked, str(path or "the certificate"))
-    times = dict(run.seconds)
-    if checked is not None:
-        times["check"] = checked.seconds
-    if times:
-        shown = ", ".join(f"{k} {v:.1f} s" for k, v in times.items())
-        console.print(f"times: {shown} (total {sum(times.values()):.1f} s)")
 
 
 def bounds_notes(bounds: BoundsResult, limit: int = 8) -> list[str]:

@@ -245,9 +245,15 @@ class IntervalProgram:
         if empty.any():
             lo, hi = np.where(empty, np.nan, lo), np.where(empty, np.nan, hi)
         rows = Rows(self._slots, batch)
+        faults = self._run(rows, lo, hi)
+        return self._outputs(rows.values, faults, batch)
+
+    def _run(self, rows: Rows, lo: FloatArray, hi: FloatArray) -> list[np.ndarray | None]:
+        """Every operation on the rows of the boxes; per slot, the index of the first
+        subexpression that failed on each box (-1: none), or None for a slot that is valid
+        everywhere (constants, variables)."""
+        batch = lo.shape[0]
         w = rows.values
-        # Per slot: index of the first subexpression that failed on each box (-1: none), or
-        # None for a slot that is valid everywhere (constants, variables).
         faults: list[np.ndarray | None] = []
 
         def inherit(args: tuple[int, ...]) -> np.ndarray | None:
@@ -311,6 +317,10 @@ class IntervalProgram:
             else:  # unary
                 rows.unary(UNARY[str(data)], args[0], index)
             faults.append(fault)
+        return faults
+
+    def _outputs(self, w: FloatArray, faults: list[np.ndarray | None], batch: int) -> IntervalBatch:
+        """The outputs' rows, invalid where a subexpression failed or a guard is not proven."""
         n_out = len(self.outputs)
         out_lo = np.empty((batch, n_out))
         out_hi = np.empty((batch, n_out))

@@ -30,6 +30,34 @@ __all__ = ["as_many", "failures", "margin_text", "objective_text", "summary"]
 
 
 def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None:
+    """The verdict, the summary table and the graph and objective figures."""
+    _verdict(doc, view)
+    doc.heading(1, "Summary")
+    rows = _design_rows(view) + _comparison_rows(view) + _run_rows(view)
+    doc.add(
+        Table.of(
+            ["item", "value"],
+            [[k, rich(v) if isinstance(v, str) else v] for k, v in rows],
+            "ll",
+        )
+    )
+    if figs.graph:
+        doc.add(
+            Figure(figs.graph, "Communication graph: an arrow j → i means agent i reads j.", 70)
+        )
+    if figs.objective:
+        doc.add(
+            Figure(
+                figs.objective,
+                f"Design objective for each ℓ tried ({view.solves} convex solves); the "
+                "circled point is the certified design.",
+                75,
+            )
+        )
+
+
+def _verdict(doc: Document, view: CertificateRecord) -> None:
+    """What the certificate claims, in one paragraph (and the uncertain parts of the model)."""
     n_agents = len(view.agents)
     verdict = "CERTIFIED" if view.certified else "REJECTED"
     if view.certified:
@@ -72,11 +100,14 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
             f"{len(view.failed)} condition(s) fail (listed in the next section). Nothing below "
             "is a guarantee about this network.",
         )
-    doc.heading(1, "Summary")
+
+
+def _design_rows(view: CertificateRecord) -> list[tuple[str, str | tuple[Inline, ...]]]:
+    """The network and its design: agents, state, horizon, time step, cells, states."""
     cells = [view.log10_cells(a) for a in view.agents]
-    rows: list[tuple[str, str | tuple[Inline, ...]]] = [
+    return [
         ("network", view.name),
-        ("agents, edges", f"{n_agents} agents, {len(view.edges)} edges (i reads j)"),
+        ("agents, edges", f"{len(view.agents)} agents, {len(view.edges)} edges (i reads j)"),
         ("state", f"dimension n = {view.n}: ({', '.join(view.state)})"),
         ("horizon", f"T = {exact_text(view.T)}, τ = {exact_text(view.tau)}"),
         ("time step", f"Δt = T/ℓ = {exact_text(view.dt)} with ℓ = {view.ell}"),
@@ -98,6 +129,11 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
             (Text("about "), power10(view.product_log10_states, 4), Text(" states")),
         ),
     ]
+
+
+def _comparison_rows(view: CertificateRecord) -> list[tuple[str, str | tuple[Inline, ...]]]:
+    """The paper's default, the parameter box and the nominal design (informative)."""
+    rows: list[tuple[str, str | tuple[Inline, ...]]] = []
     if view.default_d_max is not None and view.default_log10_states is not None:
         ratio = view.default_log10_ratio or 0.0
         default_cells = [view.log10_cells(a, view.default_d_max) for a in view.agents]
@@ -141,8 +177,13 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
                 ),
             )
         )
+    return rows
+
+
+def _run_rows(view: CertificateRecord) -> list[tuple[str, str | tuple[Inline, ...]]]:
+    """How the certificate was made and what is informative."""
     start = " from B(x0, x0_radius + ε)" if view.uncertain_start else ""
-    rows += [
+    return [
         (
             "reach sets",
             f"growth balls{start}, {view.steps} step{'' if view.steps == 1 else 's'}, "
@@ -160,26 +201,6 @@ def summary(doc: Document, view: CertificateRecord, figs: ReportFigures) -> None
             "describe the run and are not checked; certify check re-verifies every other number",
         ),
     ]
-    doc.add(
-        Table.of(
-            ["item", "value"],
-            [[k, rich(v) if isinstance(v, str) else v] for k, v in rows],
-            "ll",
-        )
-    )
-    if figs.graph:
-        doc.add(
-            Figure(figs.graph, "Communication graph: an arrow j → i means agent i reads j.", 70)
-        )
-    if figs.objective:
-        doc.add(
-            Figure(
-                figs.objective,
-                f"Design objective for each ℓ tried ({view.solves} convex solves); the "
-                "circled point is the certified design.",
-                75,
-            )
-        )
 
 
 def margin_text(view: CertificateRecord) -> str:

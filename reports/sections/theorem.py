@@ -15,7 +15,15 @@ __all__ = ["theorem"]
 
 
 def theorem(doc: Document) -> None:
+    """Theorem 5.1 as the certificate applies it: the setting, the conditions, the claim."""
     doc.heading(1, "The theorem being certified")
+    _setting(doc)
+    _conditions(doc)
+    _conclusion(doc)
+
+
+def _setting(doc: Document) -> None:
+    """The dynamics, the reach sets and the bounds the conditions use."""
     paragraph(
         doc,
         "Theorem 5.1 of Boskos and Dimarogonas, “Online "
@@ -58,6 +66,10 @@ def theorem(doc: Document) -> None:
             ),
         ]
     )
+
+
+def _conditions(doc: Document) -> None:
+    """(diameters:restrictions), the cycle condition, (deltat:interval), (dmax:interval)."""
     paragraph(
         doc, "Let λ(i) ∈ (0, 1), T = ℓ Δt and Δt < τ. If for every agent i and every edge (j, i):"
     )
@@ -97,6 +109,10 @@ def theorem(doc: Document) -> None:
         "B_2 (i) = (2 (1 - lambda(i)) v_max (i) Delta t - 2 (L_1 (i) bold(M)(i) + "
         "L_2 (i) lambda(i) v_max (i)) Delta t^2) / (1 + L_1 (i) bold(mu)(i) Delta t)",
     )
+
+
+def _conclusion(doc: Document) -> None:
+    """What the conditions give: the well-posed transitions."""
     paragraph(
         doc,
         "then the space-time discretization with cells of diameter at most d_max(i) and time "
