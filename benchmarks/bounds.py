@@ -19,7 +19,8 @@ from _rings import ring
 
 import dynamics
 from certify.bounds.compute import BoundSettings, BoundsResult, _domain, compute_bounds
-from certify.bounds.search import _entry_enclosures, initial_boxes
+from certify.bounds.forms import entry_enclosures as _entry_enclosures
+from certify.bounds.search import initial_boxes
 from certify.kernel.local_problem import Quantity, group_agents
 
 

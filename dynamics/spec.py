@@ -36,9 +36,7 @@ from __future__ import annotations
 import difflib
 import json
 import re
-import tomllib
 from collections.abc import Callable, Mapping, Sequence
-from decimal import Decimal, InvalidOperation
 from fractions import Fraction
 from importlib import resources
 from pathlib import Path
@@ -54,6 +52,7 @@ from dynamics.errors import ModelError, SpecError
 from dynamics.expressions import expression_text, parse_condition, parse_expression
 from dynamics.network import Network, check_state
 from dynamics.numbers import as_written, format_exact, to_exact
+from dynamics.spec_text import FORMATS, read_file, read_mapping, read_text
 from dynamics.symbols import TEMPLATE_NEIGHBOR, neighbor_symbols, own_symbols, symbol, symbol_name
 
 __all__ = [
@@ -72,119 +71,15 @@ __all__ = [
 
 #: Prefix naming a built-in example instead of a file: ``example:ring4``.
 EXAMPLE_PREFIX = "example:"
-#: Spec formats by file extension.
-FORMATS = {".yaml": "yaml", ".yml": "yaml", ".json": "json", ".toml": "toml"}
-#: Largest spec file read, in bytes.
-MAX_SPEC_BYTES = 64 * 1024 * 1024
 
 _TOP_KEYS = ("name", "state", "horizon", "parameters", "design", "coupling", "agents")
 _AGENT_KEYS = ("name", "x0", "x0_radius", "v_max", "neighbors", "f", "domain", "lambda")
 _COUPLING_KEYS = ("pair", "self", "domain")
 
 
-# -- reading the three formats --------------------------------------------------------
-
-
-class _ExactYamlLoader(yaml.SafeLoader):
-    """SafeLoader that keeps float literals exact (Decimal) and rejects duplicate keys."""
-
-
-def _yaml_float(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> object:
-    text = str(node.value).replace("_", "")
-    if ":" in text:  # YAML 1.1 sexagesimal; no exact reading is worth supporting
-        return loader.construct_yaml_float(node)
-    try:
-        return Decimal(text.lower().replace(".inf", "Infinity").replace(".nan", "NaN"))
-    except InvalidOperation:
-        return loader.construct_yaml_float(node)
-
-
-def _yaml_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode) -> dict[Any, Any]:
-    loader.flatten_mapping(node)
-    result: dict[Any, Any] = {}
-    for key_node, value_node in node.value:
-        key = loader.construct_object(key_node, deep=True)
-        if key in result:
-            mark = key_node.start_mark
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r} at line {mark.line + 1}", mark
-            )
-        result[key] = loader.construct_object(value_node, deep=True)
-    return result
-
-
-_ExactYamlLoader.add_constructor("tag:yaml.org,2002:float", _yaml_float)
-_ExactYamlLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _yaml_mapping)
-
-
-def _json_pairs(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    result: dict[str, Any] = {}
-    for key, value in pairs:
-        if key in result:
-            raise ValueError(f"duplicate key {key!r}")
-        result[key] = value
-    return result
-
-
-def _read_text(text: str, fmt: str, source: str) -> object:
-    try:
-        if fmt == "yaml":
-            return yaml.load(text, Loader=_ExactYamlLoader)  # noqa: S506 - a SafeLoader subclass
-        if fmt == "json":
-            return json.loads(
-                text, parse_float=Decimal, parse_constant=float, object_pairs_hook=_json_pairs
-            )
-        if fmt == "toml":
-            return tomllib.loads(text, parse_float=Decimal)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise SpecError(source, "", f"malformed YAML{where}: {problem}.") from None
-    except json.JSONDecodeError as exc:
-        raise SpecError(
-            source, "", f"malformed JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}."
-        ) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(source, "", f"malformed TOML: {exc}.") from None
-    except (ValueError, RecursionError) as exc:
-        raise SpecError(source, "", f"malformed {fmt.upper()}: {exc}.") from None
-    raise SpecError(source, "", f"unknown spec format {fmt!r}; use yaml, json or toml.")
-
-
-def _read_file(path: Path) -> tuple[str, str]:
-    """The text and format of a spec-like file, or a SpecError naming the file."""
-    fmt = FORMATS.get(path.suffix.lower())
-    if fmt is None:
-        raise SpecError(
-            str(path),
-            "",
-            f"unknown file extension {path.suffix!r}; use .yaml, .yml, .json or .toml.",
-        )
-    try:
-        if path.stat().st_size > MAX_SPEC_BYTES:
-            raise SpecError(str(path), "", f"the file is larger than {MAX_SPEC_BYTES} bytes.")
-        text = path.read_text("utf-8")
-    except FileNotFoundError:
-        raise SpecError(str(path), "", "no such file.") from None
-    except IsADirectoryError:
-        raise SpecError(str(path), "", "is a directory, not a spec file.") from None
-    except UnicodeDecodeError:
-        raise SpecError(str(path), "", "the file is not UTF-8 text.") from None
-    except OSError as exc:
-        raise SpecError(str(path), "", f"cannot read the file ({exc.strerror}).") from None
-    return text, fmt
-
-
-def read_mapping(path: str | Path) -> object:
-    """Read a YAML, JSON or TOML file with the spec files' exact reading of numbers."""
-    text, fmt = _read_file(Path(path))
-    return _read_text(text, fmt, str(path))
-
-
 def parse_spec_text(text: str, fmt: str = "yaml", source: str = "<string>") -> Network:
     """Build a network from spec text in format ``fmt`` (``yaml``, ``json`` or ``toml``)."""
-    return network_from_mapping(_read_text(text, fmt, source), source)
+    return network_from_mapping(read_text(text, fmt, source), source)
 
 
 def example_names() -> list[str]:
@@ -217,7 +112,7 @@ def load_network(spec: str | Path) -> Network:
         name = text_spec[len(EXAMPLE_PREFIX) :]
         return parse_spec_text(example_text(name), "yaml", text_spec)
     path = Path(spec)
-    text, fmt = _read_file(path)
+    text, fmt = read_file(path)
     return parse_spec_text(text, fmt, str(path))
 
 

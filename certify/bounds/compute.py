@@ -8,14 +8,12 @@ Each bound is reported as an interval [lower, upper]: ``upper`` from the branch 
 from __future__ import annotations
 
 import math
-import re
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
 
-import ival
 import numpy as np
 
 from certify.bounds.affine import (
@@ -24,22 +22,29 @@ from certify.bounds.affine import (
     affine_reach_sets,
     lipschitz_bounds,
 )
+from certify.bounds.batch import (
+    AGENT_BATCH,
+    BoundsContext,
+    ball_domain,
+    bound_all,
+    confirm_task,
+    confirmed,
+    every,
+    sqrt_down,
+    with_status,
+)
 from certify.bounds.bound import Bound
-from certify.bounds.confirmation import CheckerConfirmation, ConfirmedCover, CoverClaim
+from certify.bounds.confirmation import CheckerConfirmation, CoverClaim
 from certify.bounds.domain_failure import is_domain_fault, undefined_message
 from certify.bounds.reach import ReachSets, SubsetBound, construct_reach_sets
-from certify.bounds.search import BallDomain, SearchSettings, attained, maximise
-from certify.bounds.sharing import SearchMemory, Shape, Shared, neighbourhood_shapes, shift_of
-from certify.cluster import Executor, InProcess, SharedNetwork
+from certify.bounds.search import SearchSettings, attained
+from certify.bounds.sharing import SearchMemory
+from certify.cluster import Executor, InProcess
 from certify.errors import NotCertifiableError
 from certify.kernel.local_problem import LocalProblem, Quantity, group_agents
 from certify.kernel.sets import Ball
-from certify.numbers import binary64_above, binary64_enclosure
+from certify.numbers import binary64_above
 from dynamics import Network
-from dynamics.symbols import symbol_name
-
-#: Most agents searched in one vectorised branch and bound.
-AGENT_BATCH = 1024
 
 #: A reach step's rate is taken this factor above the bound its search found (rounded up),
 #: so that the checker's confirmation proves it as claimed: its enclosures of the cover's
@@ -131,412 +136,6 @@ class BoundsResult:
     deadline_hit: bool = False
 
 
-def _sqrt_up(x: np.ndarray) -> np.ndarray:
-    return np.asarray(ival.sqrt(ival.Interval(np.maximum(x, 0.0))).hi)
-
-
-def _sqrt_down(x: np.ndarray) -> np.ndarray:
-    return np.where(x > 0, np.asarray(ival.sqrt(ival.Interval(np.maximum(x, 0.0))).lo), 0.0)
-
-
-def _domain(
-    network: Network,
-    group: LocalProblem,
-    balls: list[Ball],
-    own: list[Ball] | None,
-    rows: list[int] | None = None,
-) -> BallDomain:
-    """The balls of ``rows`` (default: all the group's agents) and of their neighbours."""
-    rows = group.agents if rows is None else rows
-    n = network.n
-    a = len(rows)
-    blocks = group.degree + 1
-    c_lo = np.empty((a, blocks, n))
-    c_hi = np.empty((a, blocks, n))
-    r_lo = np.empty((a, blocks))
-    r_hi = np.empty((a, blocks))
-    for row, index in enumerate(rows):
-        for b, j in enumerate(group.blocks[index]):
-            ball = own[index] if (own is not None and b == 0) else balls[j]
-            for d, value in enumerate(ball.center):
-                c_lo[row, b, d], c_hi[row, b, d] = binary64_enclosure(value)
-            r_lo[row, b], r_hi[row, b] = binary64_enclosure(ball.radius)
-    if not group.parameters:
-        return BallDomain(c_lo, c_hi, r_lo, r_hi)
-    boxes = np.empty((4, a, group.parameters))
-    for row, index in enumerate(rows):
-        for k, name in enumerate(group.parameter_names[index]):
-            lo, hi = network.ranges[name]
-            (boxes[0, row, k], boxes[2, row, k]), (boxes[3, row, k], boxes[1, row, k]) = (
-                binary64_enclosure(lo),
-                binary64_enclosure(hi),
-            )
-    return BallDomain(c_lo, c_hi, r_lo, r_hi, *boxes)
-
-
-def _agent_names(network: Network, index: int, label: str) -> str:
-    """Spell a subexpression in the agent's own symbol names instead of canonical ones."""
-    agent = network.agents[index]
-    state = agent.state
-
-    def name(match: re.Match[str]) -> str:
-        if match.group(1) is not None:
-            return state[int(match.group(1))]
-        return f"{state[int(match.group(3))]}_{symbol_name(agent.neighbors[int(match.group(2))])}"
-
-    return re.sub(r"_o(\d+)|_n(\d+)_(\d+)", name, label)
-
-
-@dataclass(frozen=True)
-class _SearchTask:
-    """One batch of a group's agents: their balls, the quantity and the search settings."""
-
-    group: int
-    quantity: Quantity
-    rows: tuple[int, ...]
-    domain: BallDomain
-    radii: tuple[tuple[Fraction, ...], ...]
-    settings: SearchSettings
-    confirm: bool
-
-
-class BoundsContext(SharedNetwork):
-    """What a bounds task needs besides its own data: the network and what is compiled from it.
-
-    Sent to each worker once; the interval programs of the groups and the checker's view
-    (for the confirmation) are compiled on a worker's first task and kept for the others.
-    """
-
-    network: Network
-
-    def __init__(
-        self,
-        network: Network,
-        groups: list[LocalProblem] | None = None,
-        confirm: CheckerConfirmation | None = None,
-        memory: SearchMemory | None = None,
-    ) -> None:
-        super().__init__(network)
-        self._groups = groups
-        self._confirm = confirm
-        #: Shared searches (:mod:`certify.bounds.sharing`); None searches every agent. Like
-        #: everything but the network, it stays in the process that builds the tasks.
-        self.memory = memory
-        self._shapes: list[dict[int, Shape] | None] | None = None
-
-    def shapes(self, g: int) -> dict[int, Shape] | None:
-        """The neighbourhood shapes of group ``g``'s agents (None: no sharing for it)."""
-        if self.memory is None:
-            return None
-        if self._shapes is None:
-            self._shapes = [neighbourhood_shapes(self.network, gr) for gr in self.groups]
-        return self._shapes[g]
-
-    @property
-    def groups(self) -> list[LocalProblem]:
-        """The groups of agents sharing a canonical f, with their interval programs."""
-        if self._groups is None:
-            self._groups = group_agents(self.network)
-        return self._groups
-
-    @property
-    def confirm(self) -> CheckerConfirmation:
-        """The checker's confirmation of the covers."""
-        if self._confirm is None:
-            self._confirm = CheckerConfirmation(self.network)
-        return self._confirm
-
-
-def _search_task(context: BoundsContext, task: _SearchTask) -> list[Bound]:
-    """The bounds of one batch of agents (searched together), confirmed if asked."""
-    network = context.network
-    group = context.groups[task.group]
-    result = maximise(group, task.quantity, task.domain, task.settings)
-    upper = _sqrt_up(result.phi_upper)
-    lower = _sqrt_down(result.phi_lower)
-    full, _, _ = group.programs(task.quantity)
-    rows = list(task.rows)
-    batch = [
-        Bound(
-            float(lower[row]),
-            float(upper[row]),
-            tuple(float(v) for v in result.witness[row]),
-            int(result.boxes[row]),
-            result.tree[row],
-            _agent_names(network, index, full.labels[f]) if (f := result.fault[row]) >= 0 else None,
-            task.radii[row],
-        )
-        for row, index in enumerate(rows)
-    ]
-    if task.confirm:
-        batch = _confirmed(context.confirm, task.quantity, rows, batch)
-    return batch
-
-
-def _confirm_task(context: BoundsContext, claims: list[CoverClaim]) -> list[ConfirmedCover]:
-    """The checker's confirmation of a batch of covers."""
-    return context.confirm.covers(claims)
-
-
-@dataclass(frozen=True)
-class _FollowTask:
-    """Agents whose bounds come from a congruent neighbourhood's search (``sources``): each
-    witness is translated by ``shifts`` into the agent's balls and evaluated there."""
-
-    group: int
-    quantity: Quantity
-    rows: tuple[int, ...]
-    domain: BallDomain
-    radii: tuple[tuple[Fraction, ...], ...]
-    sources: tuple[Bound, ...]
-    shifts: tuple[tuple[float, ...], ...]
-    confirm: bool
-
-
-def _rows_of(domain: BallDomain, rows: list[int]) -> BallDomain:
-    """The part of ``domain`` of the given rows."""
-    p_lo, p_hi, in_lo, in_hi = domain.parameter_box()
-    return BallDomain(
-        domain.center_lo[rows],
-        domain.center_hi[rows],
-        domain.radius_lo[rows],
-        domain.radius_hi[rows],
-        p_lo[rows] if domain.param_lo is not None else None,
-        p_hi[rows] if domain.param_hi is not None else None,
-        in_lo[rows] if domain.inner_lo is not None else None,
-        in_hi[rows] if domain.inner_hi is not None else None,
-    )
-
-
-def _follow_task(context: BoundsContext, task: _FollowTask) -> list[Bound]:
-    """The bounds of agents sharing a congruent neighbourhood's search (see
-    :mod:`certify.bounds.sharing`): its upper end and tree, a lower end of their own."""
-    network = context.network
-    group = context.groups[task.group]
-    rows = list(task.rows)
-    lower = [0.0] * len(rows)
-    witness: list[tuple[float, ...]] = [()] * len(rows)
-    have = [k for k, b in enumerate(task.sources) if b.witness and b.lower > 0]
-    if have:
-        n, blocks = network.n, group.degree + 1
-        points = np.array([task.sources[k].witness for k in have], dtype=float)
-        shift = np.array([task.shifts[k] for k in have], dtype=float)
-        points[:, : n * blocks] += np.tile(shift, blocks)
-        values, moved = attained(group, task.quantity, _rows_of(task.domain, have), points)
-        found = _sqrt_down(np.maximum(values, 0.0))
-        for pos, k in enumerate(have):
-            lower[k] = min(float(found[pos]), task.sources[k].upper)
-            witness[k] = tuple(float(v) for v in moved[pos])
-    batch = [
-        Bound(lower[k], b.upper, witness[k], b.boxes, b.tree, b.fault, task.radii[k])
-        for k, b in enumerate(task.sources)
-    ]
-    if task.confirm:
-        batch = _confirmed(context.confirm, task.quantity, rows, batch)
-    return batch
-
-
-def _bound_all(
-    context: BoundsContext,
-    executor: Executor,
-    quantity: Quantity,
-    balls: list[Ball],
-    own: list[Ball] | None,
-    settings: SearchSettings,
-    progress: Callable[[int], None] | None = None,
-    confirm: bool = False,
-    only: set[int] | None = None,
-) -> list[Bound | None]:
-    """Every agent's bound of ``quantity`` (with ``only``, those agents' alone; the others
-    are None); with ``confirm``, as the checker confirms it.
-
-    Large groups are searched in batches of AGENT_BATCH agents (one vectorised search per
-    batch keeps the open boxes of a round, which every round copies, proportional to the
-    batch); the batches are the executor's tasks. They are cut the same way whatever the
-    executor, so the results do not depend on where they were computed. With the context's
-    memory, an agent whose neighbourhood is congruent to one searched before (in this call,
-    or stored by an earlier one) is not searched: its bound follows that search
-    (:mod:`certify.bounds.sharing`).
-    """
-    network = context.network
-    out: list[Bound | None] = [None] * len(network)
-    memory = context.memory
-
-    def radii_of(group: LocalProblem, index: int) -> tuple[Fraction, ...]:
-        return tuple(b.radius for b in _blocks(group, index, balls, own))
-
-    tasks: list[_SearchTask] = []
-    # Per agent following a search: (the key of the search, the agent's offset).
-    following: dict[int, tuple[Any, tuple[Fraction, ...]]] = {}
-    keys: dict[int, Any] = {}
-    found: dict[Any, Shared] = {}
-    for g, group in enumerate(context.groups):
-        members = [i for i in group.agents if only is None or i in only]
-        if not members:
-            continue
-        if group.is_trivial(quantity):
-            for index in members:
-                out[index] = Bound(0.0, 0.0, (), 0, "", None, radii_of(group, index))
-            if progress:
-                progress(len(members))
-            continue
-        shapes = context.shapes(g)
-        searched = members
-        if shapes is not None:
-            head = (group.key, quantity.value, settings.tol, settings.max_boxes, settings.chunk)
-            radii = {index: radii_of(group, index) for index in members}
-            searched = _first_of_each_shape(
-                members, shapes, head, radii, memory, following, keys, found
-            )
-        for start in range(0, len(searched), AGENT_BATCH):
-            rows = searched[start : start + AGENT_BATCH]
-            tasks.append(
-                _SearchTask(
-                    g,
-                    quantity,
-                    tuple(rows),
-                    _domain(network, group, balls, own, rows),
-                    tuple(radii_of(group, index) for index in rows),
-                    settings,
-                    confirm,
-                )
-            )
-    results = executor.map(_search_task, context, tasks, [len(t.rows) for t in tasks], progress)
-    cut = settings.deadline is not None and time.time() >= settings.deadline
-    for task, batch in zip(tasks, results, strict=True):
-        shapes = context.shapes(task.group)
-        for index, b in zip(task.rows, batch, strict=True):
-            out[index] = b
-            if shapes is not None and index in keys:
-                found[keys[index]] = shared = Shared(b, shapes[index].offset)
-                if memory is not None and not cut and math.isfinite(b.upper):
-                    memory.put(keys[index], shared)
-    if following:
-        follow = {i: (found[key], offset) for i, (key, offset) in following.items()}
-        _follow(context, executor, quantity, balls, own, follow, out, progress, confirm)
-    return out
-
-
-def _first_of_each_shape(
-    members: list[int],
-    shapes: dict[int, Shape],
-    head: tuple[Any, ...],
-    radii: dict[int, tuple[Fraction, ...]],
-    memory: SearchMemory | None,
-    following: dict[int, tuple[Any, tuple[Fraction, ...]]],
-    keys: dict[int, Any],
-    found: dict[Any, Shared],
-) -> list[int]:
-    """The members to search: the first of each congruent neighbourhood not found in
-    ``memory``; the others follow a search (``following``), each searched one's key in
-    ``keys``, each search found in memory in ``found``."""
-    searched = []
-    first: set[Any] = set()
-    for index in members:
-        shape = shapes[index]
-        key = (*head, radii[index], shape.key)
-        hit = None if key in first or memory is None else memory.get(key)
-        if hit is not None:
-            found[key] = hit
-        if key in first or hit is not None:
-            following[index] = (key, shape.offset)
-        else:
-            first.add(key)
-            keys[index] = key
-            searched.append(index)
-    return searched
-
-
-def _follow(
-    context: BoundsContext,
-    executor: Executor,
-    quantity: Quantity,
-    balls: list[Ball],
-    own: list[Ball] | None,
-    following: dict[int, tuple[Shared, tuple[Fraction, ...]]],
-    out: list[Bound | None],
-    progress: Callable[[int], None] | None,
-    confirm: bool,
-) -> None:
-    """Fill ``out`` for the agents following a shared search, in batches per group."""
-    if context.memory is not None:
-        context.memory.hits += len(following)
-    tasks: list[_FollowTask] = []
-    for g, group in enumerate(context.groups):
-        rows = [i for i in group.agents if i in following]
-        for start in range(0, len(rows), AGENT_BATCH):
-            part = rows[start : start + AGENT_BATCH]
-            sources = []
-            shifts = []
-            for index in part:
-                shared, offset = following[index]
-                sources.append(shared.bound)
-                shifts.append(shift_of(offset, shared.offset))
-            tasks.append(
-                _FollowTask(
-                    g,
-                    quantity,
-                    tuple(part),
-                    _domain(context.network, group, balls, own, part),
-                    tuple(tuple(b.radius for b in _blocks(group, i, balls, own)) for i in part),
-                    tuple(sources),
-                    tuple(shifts),
-                    confirm,
-                )
-            )
-    results = executor.map(_follow_task, context, tasks, [len(t.rows) for t in tasks], progress)
-    for task, batch in zip(tasks, results, strict=True):
-        for index, b in zip(task.rows, batch, strict=True):
-            out[index] = b
-
-
-def _blocks(
-    group: LocalProblem, index: int, balls: list[Ball], own: list[Ball] | None
-) -> list[Ball]:
-    """The balls of agent ``index``'s blocks (its own, then its neighbours')."""
-    return [
-        own[index] if own is not None and b == 0 else balls[j]
-        for b, j in enumerate(group.blocks[index])
-    ]
-
-
-def _every(bounds: list[Bound | None]) -> list[Bound]:
-    """The bounds of every agent (a search over all of them leaves none out)."""
-    assert all(b is not None for b in bounds)  # noqa: S101
-    return [b for b in bounds if b is not None]
-
-
-def _with_status(b: Bound, tol: float, max_boxes: int, until: float | None = None) -> Bound:
-    """``b`` with the reason its search stopped (see :attr:`Bound.stopped`)."""
-    if Fraction(b.upper) <= Fraction(b.lower) * (1 + Fraction(tol)):  # exactly, as checked
-        stopped = "tol"
-    elif b.boxes >= max_boxes:
-        stopped = "budget"
-    elif until is not None and time.time() >= until:
-        stopped = "deadline"
-    else:
-        stopped = "widened"
-    return replace(b, stopped=stopped)
-
-
-def _confirmed(
-    confirm: CheckerConfirmation, quantity: Quantity, rows: list[int], bounds: list[Bound]
-) -> list[Bound]:
-    """The bounds as the independent checker confirms them (upper raised, lower lowered)."""
-    finite = [k for k, b in enumerate(bounds) if math.isfinite(b.upper)]
-    claims = [
-        CoverClaim(rows[k], quantity.value, bounds[k].radii, bounds[k].tree, bounds[k].upper)
-        for k in finite
-    ]
-    out = list(bounds)
-    for k, c in zip(finite, confirm.covers(claims), strict=True):
-        b = bounds[k]
-        fault = b.fault if math.isfinite(c.upper) else "the checker's enclosure of a box"
-        lower = confirm.lower(rows[k], quantity.value, b.witness, b.lower)
-        out[k] = Bound(lower, c.upper, b.witness, b.boxes + c.repaired, c.tree, fault, b.radii)
-    return out
-
-
 def compute_bounds(
     network: Network,
     settings: BoundSettings | None = None,
@@ -583,14 +182,14 @@ def compute_bounds(
     balls = [reach.over(i, network.T) for i in range(total)]
     m_bounds = _m_bounds(network, groups, reach, balls, confirm)
     _check_finite(network, "M", m_bounds)
-    m_bounds = [_with_status(b, settings.tol, settings.max_boxes, until) for b in m_bounds]
+    m_bounds = [with_status(b, settings.tol, settings.max_boxes, until) for b in m_bounds]
     inflated = [reach.inflated(i, network.tau, Fraction(m_bounds[i].upper)) for i in range(total)]
     fine = SearchSettings(tol=settings.tol, max_boxes=settings.max_boxes, deadline=until)
     l1, l2 = _lipschitz(network, model, searches, confirm, balls, inflated, fine)
     _check_finite(network, "L_1", l1)
     _check_finite(network, "L_2", l2)
-    l1 = [_with_status(b, settings.tol, settings.max_boxes, until) for b in l1]
-    l2 = [_with_status(b, settings.tol, settings.max_boxes, until) for b in l2]
+    l1 = [with_status(b, settings.tol, settings.max_boxes, until) for b in l1]
+    l2 = [with_status(b, settings.tol, settings.max_boxes, until) for b in l2]
     agents = tuple(
         AgentBounds(a.name, m_bounds[i], l1[i], l2[i], balls[i], inflated[i])
         for i, a in enumerate(network.agents)
@@ -644,7 +243,7 @@ class _Searches:
         """Every (or ``agents``') step rate over balls of ``radii``: the rates, the faults,
         the bounds."""
         balls = [Ball(c, r) for c, r in zip(self.centers, radii, strict=True)]
-        found = _bound_all(
+        found = bound_all(
             self.context,
             self.executor,
             Quantity.M,
@@ -654,7 +253,7 @@ class _Searches:
             self.tick(label) if label else None,
             only=None if agents is None else set(agents),
         )
-        bounds = _every(found) if agents is None else found
+        bounds = every(found) if agents is None else found
         upper = np.array([math.inf if b is None else b.upper for b in bounds])
         rates = np.nextafter(upper * RATE_SLACK, np.inf)
         return rates, [None if b is None else b.fault for b in bounds], list(bounds)
@@ -672,7 +271,7 @@ class _Searches:
         confirmed = [
             c
             for part in self.executor.map(
-                _confirm_task, self.context, batches, [len(b) for b in batches], step
+                confirm_task, self.context, batches, [len(b) for b in batches], step
             )
             for c in part
         ]
@@ -765,12 +364,12 @@ def _lipschitz(
         closed = lipschitz_bounds(network, model, own, [b.radius for b in balls])
         rows = list(range(len(network)))
         return (
-            _confirmed(confirm, Quantity.L1, rows, closed[0]),
-            _confirmed(confirm, Quantity.L2, rows, closed[1]),
+            confirmed(confirm, Quantity.L1, rows, closed[0]),
+            confirmed(confirm, Quantity.L2, rows, closed[1]),
         )
     context, executor, tick = searches.context, searches.executor, searches.tick
-    l1 = _every(_bound_all(context, executor, Quantity.L1, balls, inflated, fine, tick("L1"), True))
-    l2 = _every(_bound_all(context, executor, Quantity.L2, balls, inflated, fine, tick("L2"), True))
+    l1 = every(bound_all(context, executor, Quantity.L1, balls, inflated, fine, tick("L1"), True))
+    l2 = every(bound_all(context, executor, Quantity.L2, balls, inflated, fine, tick("L2"), True))
     return l1, l2
 
 
@@ -795,10 +394,10 @@ def _m_bounds(
             for i, u in zip(rows, upper, strict=True):
                 out[i] = Bound(0.0, u, (), 0, "", None, ())
             continue
-        domain = _domain(network, group, balls, None)
+        domain = ball_domain(network, group, balls, None)
         points = np.array([p.witness for p in proofs], dtype=float)
         values, moved = attained(group, Quantity.M, domain, points)
-        lower = _sqrt_down(np.maximum(values, 0.0))
+        lower = sqrt_down(np.maximum(values, 0.0))
         for row, i in enumerate(rows):
             p = proofs[row]
             low = confirm.lower(i, "M", tuple(float(v) for v in moved[row]), float(lower[row]))
@@ -839,10 +438,10 @@ class _SettledM:
             rows = [i for i in group.agents if self.reached(proofs[i]) and proofs[i].witness]
             if group.is_trivial(Quantity.M) or not rows:
                 continue
-            domain = _domain(self.network, group, balls, None, rows)
+            domain = ball_domain(self.network, group, balls, None, rows)
             points = np.array([proofs[i].witness for i in rows], dtype=float)
             values, _ = attained(group, Quantity.M, domain, points)
-            lower = _sqrt_down(np.maximum(values, 0.0))
+            lower = sqrt_down(np.maximum(values, 0.0))
             for i, low in zip(rows, lower, strict=True):
                 if not proofs[i].upper <= float(low) * limit:
                     return False

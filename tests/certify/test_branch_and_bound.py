@@ -131,7 +131,7 @@ def test_tree_is_a_full_binary_tree() -> None:
 def test_lambda_max_bound_is_sound_and_converges(n: int, seed: int, width: float) -> None:
     import ival
 
-    from certify.bounds.search import _lambda_max_upper
+    from certify.bounds.forms import _lambda_max_upper
 
     rng = np.random.default_rng(seed)
     A = rng.normal(size=(n, n))
@@ -153,7 +153,7 @@ def test_lambda_max_bound_is_sound_and_converges(n: int, seed: int, width: float
 def test_rigorous_sums_bracket_the_exact_sum(values: list[float]) -> None:
     from fractions import Fraction
 
-    from certify.bounds.search import sum_down, sum_up
+    from certify.kernel.outward import sum_down, sum_up
 
     x = np.array([values])
     exact = sum(Fraction(v) for v in values)
