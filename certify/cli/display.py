@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 __all__ = [
     "bounds_notes",
     "gap_text",
-    "margin_text",
+    "margin_line",
     "print_check",
     "print_run",
     "progress_bar",
@@ -101,7 +101,7 @@ def print_run(
     table, rows = _agent_table(record)
     console.print(table)
     if record.margin:
-        console.print(margin_text(record))
+        console.print(margin_line(record))
     if len(record.agents) > len(rows):
         n_more = len(record.agents) - len(rows)
         console.print(f"... {n_more} more agents in {path or 'the report'}")
@@ -240,8 +240,9 @@ def ell_line(by_ell: Mapping[int, float | None], chosen: int, solves: int, width
     return f"objective by ell: {before}{shown}{after}{total}"
 
 
-def margin_text(record: CertificateRecord) -> str:
-    """The required safety margin and the smallest relative slack each condition has."""
+def margin_line(record: CertificateRecord) -> str:
+    """One terminal line: the required safety margin and the smallest relative slack kept
+    (the report says the same at more length: reports.sections.summary.margin_text)."""
     from reports.rounding import down
 
     dt, dm = record.smallest_margins()

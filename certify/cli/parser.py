@@ -192,28 +192,27 @@ def _add_examples(sub: Any, handlers: Mapping[str, Handler]) -> None:
     examples.set_defaults(run=handlers["examples"])
 
 
+def _add_search(parser: Any, steps_default: str) -> None:
+    """The bounds' search settings, as every verb that searches takes them."""
+    parser.add_argument(
+        "--tol", type=_positive_float, default=0.01,
+        help="target relative gap upper/lower - 1 of each bound (default 0.01)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--max-boxes", type=_positive_int, default=20_000,
+        help="branch-and-bound budget per agent and bound (default 20000)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--steps", type=_positive_int, default=None,
+        help=f"steps of [0, T] for the reach sets (default: {steps_default})",
+    )  # fmt: skip
+
+
 def _add_bounds(sub: Any, handlers: Mapping[str, Handler]) -> None:
     bounds = sub.add_parser("bounds", help="reach sets and rigorous bounds M, L_1, L_2")
     bounds.add_argument("spec", metavar="SPEC", help="spec file or example:NAME")
-    bounds.add_argument(
-        "--tol",
-        type=_positive_float,
-        default=0.01,
-        help="target relative gap upper/lower - 1 (default 0.01)",
-    )
     bounds.add_argument("--json", metavar="FILE", help="also write the bounds as JSON")
-    bounds.add_argument(
-        "--max-boxes",
-        type=_positive_int,
-        default=20_000,
-        help="branch-and-bound budget per agent and bound (default 20000)",
-    )
-    bounds.add_argument(
-        "--steps",
-        type=_positive_int,
-        default=None,
-        help="steps of [0, T] for the reach sets (default: doubled while the sets still shrink)",
-    )
+    _add_search(bounds, "doubled while the sets still shrink")
     bounds.add_argument("--all", action="store_true", help="list every agent")
     _add_cluster(bounds)
     bounds.set_defaults(run=handlers["bounds"])
@@ -248,19 +247,7 @@ def _add_run(sub: Any, handlers: Mapping[str, Handler]) -> None:
         default=None,
         help="verify this design (dt or ell, d_max, lambda, mu) instead of optimising",
     )
-    run.add_argument("--tol", type=_positive_float, default=0.01, help="bounds' target gap")
-    run.add_argument(
-        "--max-boxes",
-        type=_positive_int,
-        default=20_000,
-        help="branch-and-bound budget per agent and bound",
-    )
-    run.add_argument(
-        "--steps",
-        type=_positive_int,
-        default=None,
-        help="reach-set steps (default: doubled while the sets still shrink)",
-    )
+    _add_search(run, "doubled while the sets still shrink")
     _add_deadline(run)
     _add_margin(run)
     run.add_argument(
@@ -381,16 +368,7 @@ def _add_online(sub: Any, handlers: Mapping[str, Handler]) -> None:
     )  # fmt: skip
     online.add_argument("--seed", type=_seed, default=0, help="seed of the random plan")
     online.add_argument("--objective", default="product", help="as for run")
-    online.add_argument("--tol", type=_positive_float, default=0.01, help="bounds' target gap")
-    online.add_argument(
-        "--max-boxes", type=_positive_int, default=20_000, help="branch-and-bound budget"
-    )
-    online.add_argument(
-        "--steps",
-        type=_positive_int,
-        default=None,
-        help="reach-set steps of every horizon (default: chosen per horizon)",
-    )
+    _add_search(online, "chosen per horizon")
     _add_states(online)
     _add_cold(online)
     _add_deadline(online)
@@ -427,16 +405,7 @@ def _add_plan(sub: Any, handlers: Mapping[str, Handler]) -> None:
     )  # fmt: skip
     plan.add_argument("--seed", type=_seed, default=0, help="draws the plant in parameter ranges")
     plan.add_argument("--objective", default="product", help="as for run")
-    plan.add_argument("--tol", type=_positive_float, default=0.01, help="bounds' target gap")
-    plan.add_argument(
-        "--max-boxes", type=_positive_int, default=20_000, help="branch-and-bound budget"
-    )
-    plan.add_argument(
-        "--steps",
-        type=_positive_int,
-        default=None,
-        help="reach-set steps of every horizon (default: chosen per horizon)",
-    )
+    _add_search(plan, "chosen per horizon")
     _add_states(plan)
     _add_cold(plan)
     _add_deadline(plan)
