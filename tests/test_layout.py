@@ -1,4 +1,5 @@
-"""The layout is the pipeline: no stage imports a later one, the checker and reports stay small."""
+"""The layout is the pipeline: no stage imports a later one, every module has its place, and
+no room grows past the sizes docs/architecture.md promises."""
 
 from __future__ import annotations
 
@@ -9,7 +10,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
-#: Stage order; a module may import its own stage, earlier ones and the base modules.
+#: Stage order; a module may import its own stage, earlier ones and the base modules. Every
+#: module of certify is either ranked here or a base module (test_every_module_has_a_place).
 STAGES = {
     "certify.kernel": 1,
     "certify.bounds": 2,
@@ -18,9 +20,13 @@ STAGES = {
     "certify.check": 5,
     "certify.abstraction": 6,
     "certify.pipeline": 7,
-    "certify.online": 7,
     "certify.check_tasks": 7,
-    "certify.cli": 8,
+    "certify.readiness": 7,
+    "certify.receding": 8,
+    "certify.online": 9,
+    "certify.planning": 9,
+    "certify.cli": 10,
+    "certify.__main__": 11,
 }
 BASE = {
     "certify",
@@ -29,6 +35,8 @@ BASE = {
     "certify.format",
     "certify.files",
     "certify.cluster",
+    "certify.paper",
+    "certify.theorem",
 }
 #: The one deliberate call against the stage order: the producer runs the checker's cover
 #: verification before it states a bound (docs/architecture.md).
@@ -105,5 +113,68 @@ def test_no_module_cites_a_file_the_repository_lacks() -> None:
         if ".venv" in path.parts or ".ci-venv" in path.parts:
             continue
         assert "THEORY" + ".md" not in path.read_text("utf-8"), path
-    for doc in ("docs/theory.md", "docs/architecture.md"):
+    for doc in ("docs/theory.md", "docs/architecture.md", "docs/checker.md"):
         assert (ROOT / doc).exists()
+
+
+def _modules(package: str) -> list[Path]:
+    return sorted((ROOT / package).rglob("*.py"))
+
+
+def test_every_module_has_a_place() -> None:
+    unplaced = [
+        _module_of(p)
+        for p in _modules("certify")
+        if _module_of(p) not in BASE and _stage(_module_of(p)) is None
+    ]
+    assert not unplaced, f"rank these in STAGES or BASE (and docs/architecture.md): {unplaced}"
+
+
+def test_the_model_and_the_reports_keep_their_side() -> None:
+    """dynamics imports neither certify nor reports; of certify only the CLI imports reports."""
+    for path in _modules("dynamics"):
+        tree = ast.parse(path.read_text("utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module:
+                assert not node.module.startswith(("certify", "reports")), (path, node.module)
+    for path in _modules("certify"):
+        text = path.read_text("utf-8")
+        if "from reports" in text or "import reports" in text:
+            assert _module_of(path).startswith("certify.cli"), path
+
+
+def _functions(path: Path) -> list[tuple[str, int]]:
+    tree = ast.parse(path.read_text("utf-8"))
+    return [
+        (f"{path.relative_to(ROOT)}:{node.name}", node.end_lineno - node.lineno + 1)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.end_lineno
+    ]
+
+
+#: The sizes the code is held to (docs/architecture.md, "Sizes").
+MAX_FUNCTION_LINES = 80
+MAX_MODULE_LINES = 600
+MAX_CHECKER_FILE_LINES = 350
+#: The checker as a whole: its size when last measured, so that it does not grow unseen.
+MAX_CHECKER_LINES = 3_550
+
+
+def _lines(path: Path) -> int:
+    return len(path.read_text("utf-8").splitlines())
+
+
+def test_no_function_or_module_outgrows_its_room() -> None:
+    paths = [p for package in ("dynamics", "certify", "reports") for p in _modules(package)]
+    long_functions = [(f, n) for p in paths for f, n in _functions(p) if n > MAX_FUNCTION_LINES]
+    assert not long_functions, long_functions
+    big = [(str(p.relative_to(ROOT)), _lines(p)) for p in paths if _lines(p) > MAX_MODULE_LINES]
+    assert not big, big
+
+
+def test_the_checker_stays_readable() -> None:
+    files = _modules("certify/check")
+    big = [(p.name, _lines(p)) for p in files if _lines(p) > MAX_CHECKER_FILE_LINES]
+    assert not big, big
+    total = sum(_lines(p) for p in files)
+    assert total <= MAX_CHECKER_LINES, total
