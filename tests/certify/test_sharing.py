@@ -12,7 +12,7 @@ import sympy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import certify.bounds.compute as compute
+import certify.bounds.batch as batch
 import dynamics
 from certify.bounds.compute import BoundSettings
 from certify.bounds.sharing import SearchMemory
@@ -104,13 +104,13 @@ def test_a_coordinate_said_invariant_is_invariant(pair: list[str], sx: float, sy
 
 def _count_searches(monkeypatch: pytest.MonkeyPatch) -> list[int]:
     calls = [0]
-    real = compute.maximise
+    real = batch.maximise
 
     def counting(*args: Any, **kwargs: Any) -> Any:
         calls[0] += args[2].center_lo.shape[0]
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(compute, "maximise", counting)
+    monkeypatch.setattr(batch, "maximise", counting)
     return calls
 
 
