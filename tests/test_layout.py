@@ -156,8 +156,9 @@ def _functions(path: Path) -> list[tuple[str, int]]:
 MAX_FUNCTION_LINES = 80
 MAX_MODULE_LINES = 600
 MAX_CHECKER_FILE_LINES = 350
-#: The checker as a whole: its size when last measured, so that it does not grow unseen.
-MAX_CHECKER_LINES = 3_550
+#: The checker as a whole: its size when last measured (with the bounds by parts), so that
+#: it does not grow unseen.
+MAX_CHECKER_LINES = 3_750
 
 
 def _lines(path: Path) -> int:

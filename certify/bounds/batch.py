@@ -72,8 +72,7 @@ def ball_domain(
     r_lo = np.empty((a, blocks))
     r_hi = np.empty((a, blocks))
     for row, index in enumerate(rows):
-        for b, j in enumerate(group.blocks[index]):
-            ball = own[index] if (own is not None and b == 0) else balls[j]
+        for b, ball in enumerate(group.block_balls(index, balls, own)):
             for d, value in enumerate(ball.center):
                 c_lo[row, b, d], c_hi[row, b, d] = binary64_enclosure(value)
             r_lo[row, b], r_hi[row, b] = binary64_enclosure(ball.radius)
@@ -185,7 +184,7 @@ def _search_task(context: BoundsContext, task: _SearchTask) -> list[Bound]:
         for row, index in enumerate(rows)
     ]
     if task.confirm:
-        batch = confirmed(context.confirm, task.quantity, rows, batch)
+        batch = confirmed(context.confirm, group.cover_kind(task.quantity), rows, batch)
     return batch
 
 
@@ -248,7 +247,7 @@ def _follow_task(context: BoundsContext, task: _FollowTask) -> list[Bound]:
         for k, b in enumerate(task.sources)
     ]
     if task.confirm:
-        batch = confirmed(context.confirm, task.quantity, rows, batch)
+        batch = confirmed(context.confirm, group.cover_kind(task.quantity), rows, batch)
     return batch
 
 
@@ -410,10 +409,7 @@ def _blocks(
     group: LocalProblem, index: int, balls: list[Ball], own: list[Ball] | None
 ) -> list[Ball]:
     """The balls of agent ``index``'s blocks (its own, then its neighbours')."""
-    return [
-        own[index] if own is not None and b == 0 else balls[j]
-        for b, j in enumerate(group.blocks[index])
-    ]
+    return group.block_balls(index, balls, own)
 
 
 def every(bounds: list[Bound | None]) -> list[Bound]:
@@ -436,18 +432,18 @@ def with_status(b: Bound, tol: float, max_boxes: int, until: float | None = None
 
 
 def confirmed(
-    confirm: CheckerConfirmation, quantity: Quantity, rows: list[int], bounds: list[Bound]
+    confirm: CheckerConfirmation, kind: str, rows: list[int], bounds: list[Bound]
 ) -> list[Bound]:
-    """The bounds as the independent checker confirms them (upper raised, lower lowered)."""
+    """The bounds as the independent checker confirms them (upper raised, lower lowered);
+    ``kind`` is the quantity as a cover names it (``L1``, ``L1#k`` for a block row)."""
     finite = [k for k, b in enumerate(bounds) if math.isfinite(b.upper)]
     claims = [
-        CoverClaim(rows[k], quantity.value, bounds[k].radii, bounds[k].tree, bounds[k].upper)
-        for k in finite
+        CoverClaim(rows[k], kind, bounds[k].radii, bounds[k].tree, bounds[k].upper) for k in finite
     ]
     out = list(bounds)
     for k, c in zip(finite, confirm.covers(claims), strict=True):
         b = bounds[k]
         fault = b.fault if math.isfinite(c.upper) else "the checker's enclosure of a box"
-        lower = confirm.lower(rows[k], quantity.value, b.witness, b.lower)
+        lower = confirm.lower(rows[k], kind, b.witness, b.lower)
         out[k] = Bound(lower, c.upper, b.witness, b.boxes + c.repaired, c.tree, fault, b.radii)
     return out

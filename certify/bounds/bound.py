@@ -31,6 +31,13 @@ class Bound:
     #: because the checker's confirmation raised it or, for M, because it is proven over
     #: balls a little larger than the final sets).
     stopped: str = "tol"
+    #: How the upper end is proven: ``"joint"`` (by ``tree``, over the whole neighbourhood)
+    #: or ``"block_rows"`` (L_1 only: upper^2 >= the sum of ``blocks``' squared upper ends,
+    #: each proven by its own tree over the agent and one neighbour; ``tree`` is then empty
+    #: and ``witness``, ``lower`` are the joint search's). A block's own form is the quantity
+    #: its cover proves: ``L1#k`` over (x_i, x_k), ``L1~k`` over the difference x_k - x_i.
+    form: str = "joint"
+    blocks: tuple[Bound, ...] = ()
 
     @property
     def gap(self) -> float:

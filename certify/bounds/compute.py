@@ -36,6 +36,7 @@ from certify.bounds.batch import (
 from certify.bounds.bound import Bound
 from certify.bounds.confirmation import CheckerConfirmation, CoverClaim
 from certify.bounds.domain_failure import is_domain_fault, undefined_message
+from certify.bounds.parts import part_bounds
 from certify.bounds.reach import ReachSets, SubsetBound, construct_reach_sets
 from certify.bounds.search import SearchSettings, attained
 from certify.bounds.sharing import SearchMemory
@@ -364,12 +365,14 @@ def _lipschitz(
         closed = lipschitz_bounds(network, model, own, [b.radius for b in balls])
         rows = list(range(len(network)))
         return (
-            confirmed(confirm, Quantity.L1, rows, closed[0]),
-            confirmed(confirm, Quantity.L2, rows, closed[1]),
+            confirmed(confirm, Quantity.L1.value, rows, closed[0]),
+            confirmed(confirm, Quantity.L2.value, rows, closed[1]),
         )
     context, executor, tick = searches.context, searches.executor, searches.tick
     l1 = every(bound_all(context, executor, Quantity.L1, balls, inflated, fine, tick("L1"), True))
+    l1 = part_bounds(context, executor, Quantity.L1, balls, inflated, fine, l1, tick)
     l2 = every(bound_all(context, executor, Quantity.L2, balls, inflated, fine, tick("L2"), True))
+    l2 = part_bounds(context, executor, Quantity.L2, balls, inflated, fine, l2, tick)
     return l1, l2
 
 
@@ -474,6 +477,11 @@ def _bound_json(b: Bound) -> dict[str, object]:
         "boxes": b.boxes,
         "stopped": b.stopped,
         "tree": b.tree,
+        "form": b.form,
+        "blocks": [
+            {"upper": r.upper, "domain_radii": [str(x) for x in r.radii], "tree": r.tree}
+            for r in b.blocks
+        ],
     }
 
 

@@ -33,6 +33,7 @@ from certify.check import (
     CoverProver,
     CoverTask,
     attained_phi,
+    cover_centers,
     prove_covers,
     root_box,
     spec_hash,
@@ -162,9 +163,7 @@ class CheckerConfirmation:
         return min(lower, proven_lower(phi))
 
     def _root(self, claim: CoverClaim) -> tuple[list[float], list[float]]:
-        agent = self.network.agents[claim.agent]
-        blocks = [claim.agent, *(self.network.index(j) for j in agent.neighbors)]
-        centers = [list(self.network.agents[b].x0) for b in blocks]
+        centers = cover_centers(self.network, claim.agent, claim.kind)
         return root_box(centers, claim.radii, self.programs.parameter_box(claim.agent))
 
 

@@ -41,6 +41,8 @@ class BoundRecord:
     boxes: int
     #: Why the search stopped (``tol``, ``budget``, ``widened``; empty when not recorded).
     stopped: str = ""
+    #: How the upper end is proven: ``joint`` or (L_1) ``block_rows``.
+    form: str = "joint"
 
 
 @dataclass(frozen=True)
@@ -328,12 +330,14 @@ def _bound(rd: _Reader, obj: Any, where: str) -> BoundRecord:
     gap = math.inf if gap_raw is None else rd.real(gap_raw, f"{where}.gap")
     boxes = obj.get("boxes", 0) if isinstance(obj, Mapping) else 0
     stopped = obj.get("stopped", "") if isinstance(obj, Mapping) else ""
+    form = obj.get("form", "joint") if isinstance(obj, Mapping) else "joint"
     return BoundRecord(
         lower,
         upper,
         gap,
         boxes if isinstance(boxes, int) else 0,
         stopped if isinstance(stopped, str) else "",
+        form if isinstance(form, str) else "joint",
     )
 
 

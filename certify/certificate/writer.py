@@ -16,6 +16,7 @@ import functools
 import math
 import platform
 import sys
+from collections.abc import Sequence
 from datetime import UTC, datetime
 from fractions import Fraction
 from importlib.metadata import PackageNotFoundError, version
@@ -96,16 +97,31 @@ def _cover(b: Bound, box: _Box) -> dict[str, Any]:
     return out
 
 
-def _bound(b: Bound, box: _Box) -> dict[str, Any]:
-    return {
+def _bound(b: Bound, box: _Box, neighbors: Sequence[str] = ()) -> dict[str, Any]:
+    """A bound's record: its ends, witness and stop, and what proves its upper end (its
+    cover, or for L_1 by block rows and L_2 by term sums each neighbour's part with its own
+    cover)."""
+    out: dict[str, Any] = {
         "lower": b.lower,
         "upper": b.upper,
         "gap": _float(b.gap),
         "witness": list(b.witness),
         "boxes": b.boxes,
         "stopped": b.stopped,
-        "cover": _cover(b, box),
     }
+    if b.form == "joint":
+        return out | {"cover": _cover(b, box)}
+    blocks = [
+        {
+            "neighbor": j,
+            "variables": "difference" if "~" in row.form else "states",
+            "upper": row.upper,
+            "boxes": row.boxes,
+            "cover": _cover(row, box),
+        }
+        for j, row in zip(neighbors, b.blocks, strict=True)
+    ]
+    return out | {"form": b.form, "blocks": blocks}
 
 
 def parameter_box(network: Network, agent: Agent) -> _Box:
@@ -191,8 +207,8 @@ def _agent_record(
         "reach": {"R": ab.reach.to_json(), "inflated": ab.inflated.to_json()},
         "reach_steps": steps,
         "M": _bound(ab.M, box),
-        "L1": _bound(ab.L1, box),
-        "L2": _bound(ab.L2, box),
+        "L1": _bound(ab.L1, box, agent.neighbors),
+        "L2": _bound(ab.L2, box, agent.neighbors),
         "M_bold": mb,
         "mu_bold": mub,
         "conditions": _conditions(check, agent.name),

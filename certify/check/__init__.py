@@ -30,6 +30,7 @@ from certify.check.covers import CoverOutcome, CoverTask, prove_covers
 from certify.check.design import check_conditions, check_edges
 from certify.check.errors import CertificateError
 from certify.check.header import spec_hash
+from certify.check.parts import cover_centers
 from certify.check.quantities import AgentPrograms
 from certify.check.reach import check_reach
 from certify.check.reading import FORMAT, exact, load_certificate
@@ -49,6 +50,7 @@ __all__ = [
     "Failure",
     "attained_phi",
     "check_certificate",
+    "cover_centers",
     "leaves_of",
     "load_certificate",
     "parse_certificate_text",

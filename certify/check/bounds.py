@@ -32,59 +32,124 @@ def check_bounds(
     radii_inf: list[Fraction],
     tol: Fraction,
 ) -> None:
-    for k, (a, agent) in enumerate(zip(agents, network.agents, strict=True)):
-        blocks = [k, *(network.index(j) for j in agent.neighbors)]
-        centers = [list(network.agents[b].x0) for b in blocks]
+    """Every agent's M, L_1 and L_2 (their covers are claimed in ``covers``)."""
+    for k, a in enumerate(agents):
         for label in ("M", "L1", "L2"):
-            b = a[label]
-            upper = exact(b["upper"], f"{label}.upper")
-            lower = exact(b["lower"], f"{label}.lower")
-            if upper < 0 or lower < 0:
-                # M bounds |f_i|, L_1 and L_2 bound operator norms: each end is >= 0.
-                report.fail(
-                    agent.name,
-                    label,
-                    f"the bounds [{float(lower):.17g}, {float(upper):.17g}] of a norm are not "
-                    ">= 0.",
-                )
-                continue
-            if lower > upper:
-                report.fail(
-                    agent.name, label, f"lower {float(lower):g} exceeds upper {float(upper):g}."
-                )
-            _check_gap(report, agent.name, label, b.get("gap"), lower, upper)
-            if b.get("stopped") == "tol" and upper > lower * (1 + tol):
-                report.fail(
-                    agent.name,
-                    label,
-                    f"it claims to have stopped at tol {float(tol):g}, but upper / lower - 1 = "
-                    f"{float(upper / lower - 1) if lower > 0 else float('inf'):.6g}.",
-                )
-            if covers.programs.programs(k, label).trivial:
-                continue  # phi = 0 everywhere: every upper end >= 0 is proven
-            needed = [
-                radii_inf[k] if (label != "M" and n == 0) else radii_R[bk]
-                for n, bk in enumerate(blocks)
-            ]
-            cover = b.get("cover") or {}
-            radii = tuple(exact(x, "domain_radii") for x in cover.get("domain_radii", []))
-            if len(radii) != len(needed) or any(
-                r < nd for r, nd in zip(radii, needed, strict=True)
-            ):
-                report.fail(agent.name, label, "the cover's domain does not contain the sets.")
-                continue
-            if not over_ranges(report, agent, network, cover, label):
-                continue
-            covers.add(
-                k,
-                label,
-                radii,
-                str(cover.get("tree", "")),
-                Claim(agent.name, f"{label} upper", upper),
-            )
-            _check_witness(
-                report, covers.programs, k, label, lower, b.get("witness", []), centers, needed
-            )
+            _check_bound(report, covers, network, k, label, a[label], radii_R, radii_inf, tol)
+
+
+def _check_bound(
+    report: CheckReport, covers: Covers, network: Network, k: int, label: str,
+    b: dict[str, Any], radii_R: list[Fraction], radii_inf: list[Fraction], tol: Fraction,
+) -> None:  # fmt: skip
+    """One bound: its ends, gap and stop, the claim of its cover(s), its witness."""
+    agent = network.agents[k]
+    upper = exact(b["upper"], f"{label}.upper")
+    lower = exact(b["lower"], f"{label}.lower")
+    if upper < 0 or lower < 0:
+        # M bounds |f_i|, L_1 and L_2 bound operator norms: each end is >= 0.
+        report.fail(
+            agent.name,
+            label,
+            f"the bounds [{float(lower):.17g}, {float(upper):.17g}] of a norm are not >= 0.",
+        )
+        return
+    if lower > upper:
+        report.fail(agent.name, label, f"lower {float(lower):g} exceeds upper {float(upper):g}.")
+    _check_gap(report, agent.name, label, b.get("gap"), lower, upper)
+    if b.get("stopped") == "tol" and upper > lower * (1 + tol):
+        report.fail(
+            agent.name,
+            label,
+            f"it claims to have stopped at tol {float(tol):g}, but upper / lower - 1 = "
+            f"{float(upper / lower - 1) if lower > 0 else float('inf'):.6g}.",
+        )
+    if covers.programs.programs(k, label).trivial:
+        return  # phi = 0 everywhere: every upper end >= 0 is proven
+    blocks = [k, *(network.index(j) for j in agent.neighbors)]
+    needed = [
+        radii_inf[k] if (label != "M" and n == 0) else radii_R[bk] for n, bk in enumerate(blocks)
+    ]
+    form = b.get("form", "joint")
+    if form != "joint":
+        if _PARTS.get(label) != form:
+            report.fail(agent.name, label, f"{label} has no form {form!r}.")
+            return
+        if not _claim_parts(report, covers, network, k, label, b, upper, needed):
+            return
+    elif not _claim_cover(report, covers, network, k, label, b.get("cover") or {}, upper, needed):
+        return
+    centers = [list(network.agents[bk].x0) for bk in blocks]
+    _check_witness(report, covers.programs, k, label, lower, b.get("witness", []), centers, needed)
+
+
+def _claim_cover(
+    report: CheckReport, covers: Covers, network: Network, k: int, kind: str,
+    cover: dict[str, Any], claim: Fraction, needed: list[Fraction], label: str = "",
+) -> bool:  # fmt: skip
+    """Claim ``cover`` proves sqrt(phi) <= ``claim`` for agent k's ``kind``, once its domain
+    contains the balls of radii ``needed`` and it is over the spec's parameter box."""
+    agent = network.agents[k]
+    label = label or kind
+    radii = tuple(exact(x, "domain_radii") for x in cover.get("domain_radii", []))
+    if len(radii) != len(needed) or any(r < nd for r, nd in zip(radii, needed, strict=True)):
+        report.fail(agent.name, label, "the cover's domain does not contain the sets.")
+        return False
+    if not over_ranges(report, agent, network, cover, label):
+        return False
+    tree = str(cover.get("tree", ""))
+    covers.add(k, kind, radii, tree, Claim(agent.name, f"{label} upper", claim))
+    return True
+
+
+#: Why a stated part is not one (over the two states; over their difference).
+_NOT_A_PART = {
+    False: "depends on another neighbour's state: it has no bound over two sets",
+    True: "does not depend on the two states through x_j - x_i alone: it has no bound over "
+    "their difference",
+}
+
+#: The forms by parts: L_1 by block rows, L_2 by term sums.
+_PARTS = {"L1": "block_rows", "L2": "term_sums"}
+
+
+def _claim_parts(
+    report: CheckReport, covers: Covers, network: Network, k: int, label: str,
+    b: dict[str, Any], upper: Fraction, needed: list[Fraction],
+) -> bool:  # fmt: skip
+    """L_1 by block rows or L_2 by term sums: one part per neighbour, in order, each a part
+    that depends on the agent's and that neighbour's states alone (decided on the checker's
+    own derivative and split, :meth:`~certify.check.quantities.AgentPrograms.part`), each
+    claimed over those two sets (or over the ball of their difference, when it depends on
+    x_j - x_i alone); and upper^2 >= the sum of their squares for L_1
+    (||[A_1 ... A_K]||^2 <= sum_k ||A_k||^2), upper >= their sum for L_2 (the triangle
+    inequality over D_{x_i} f_i = sum_k P_k)."""
+    agent = network.agents[k]
+    rows = b.get("blocks", [])
+    if [r.get("neighbor") for r in rows] != list(agent.neighbors):
+        report.fail(agent.name, label, "the parts are not one per neighbour, in order.")
+        return False
+    uppers = []
+    for m, (row, j) in enumerate(zip(rows, agent.neighbors, strict=True)):
+        u = exact(row["upper"], f"{label}.blocks[{m}].upper")
+        if u < 0:
+            report.fail(agent.name, label, f"the part of {j} bounds a norm: {float(u):g} < 0.")
+            return False
+        uppers.append(u)
+        difference = row.get("variables") == "difference"
+        for over in (False, True) if difference else (False,):  # separate, then d
+            if covers.programs.part(k, label, m, over) is None:
+                report.fail(agent.name, label, f"the part of {j} {_NOT_A_PART[over]}.")
+                return False
+        own, other = needed[0], needed[1 + m]
+        mark, radii = ("~", [own + other]) if difference else ("#", [own, other])
+        _claim_cover(report, covers, network, k, f"{label}{mark}{m}", row["cover"], u, radii,
+                     f"{label} part {j}")  # fmt: skip
+    enough = upper * upper >= sum(u * u for u in uppers) if label == "L1" else upper >= sum(uppers)
+    if not enough:
+        rule = "the root of the sum of its parts' squares" if label == "L1" else "its parts' sum"
+        report.fail(agent.name, label, f"the upper end {float(upper):.17g} is below {rule}.")
+    return True
 
 
 def over_ranges(

@@ -29,6 +29,7 @@ from certify.check.cover_trees import (
     square_below,
 )
 from certify.check.enclosures import FORMS, BoxBatch, domain_holds, form_upper
+from certify.check.parts import cover_centers
 from certify.check.quantities import AgentPrograms, QuantityPrograms
 from dynamics import Network
 
@@ -129,7 +130,7 @@ def _followers(
     classes: dict[Hashable, list[int]] = {}
     shapes: dict[int, Hashable] = {}  # per agent: its neighbourhood's shape, found once
     for t, task in enumerate(tasks):
-        if task.only is not None:
+        if task.only is not None or "#" in task.kind or "~" in task.kind:  # block rows
             continue
         agent = network.agents[task.agent]
         blocks = [task.agent, *(network.index(j) for j in agent.neighbors)]
@@ -181,15 +182,17 @@ def _prove(
     programs: dict[tuple[object, ...], QuantityPrograms] = {}
     n = network.n
     for t, task in enumerate(tasks):
-        agent = network.agents[task.agent]
-        blocks = [task.agent, *(network.index(j) for j in agent.neighbors)]
-        centers = [list(network.agents[b].x0) for b in blocks]
-        if len(task.radii) != len(blocks) or any(r < 0 for r in task.radii):
+        key = (*compiled.key(task.agent), task.kind)
+        try:
+            centers = cover_centers(network, task.agent, task.kind)
+            if key not in programs:
+                programs[key] = compiled.programs(task.agent, task.kind)
+        except (ValueError, IndexError) as exc:
+            outcomes[t].problem = f"the cover's quantity {task.kind!r} is not one: {exc}"
+            continue
+        if len(task.radii) != len(centers) or any(r < 0 for r in task.radii):
             outcomes[t].problem = "the cover's domain radii do not match the agent's blocks."
             continue
-        key = (*compiled.key(task.agent), task.kind)
-        if key not in programs:
-            programs[key] = compiled.programs(task.agent, task.kind)
         if programs[key].trivial:
             # phi is identically zero: every claim >= 0 holds without a cover.
             if task.claim < 0:

@@ -5,7 +5,13 @@ variables (own components first, then each neighbour's in order),
 
 - M: phi = |f_i|^2, whose square root bounds |f_i| (dynamics:bound);
 - L_1: the entries of G = A A^T with A = D_{x_N} f_i, lambda_max(G) = ||A||^2 (dynamics:bound1);
-- L_2: the same with A = D_{x_i} f_i (dynamics:bound2).
+- L_2: the same with A = D_{x_i} f_i (dynamics:bound2);
+- ``L1#k``, neighbour k's block row of L_1: the same with A = D_{x_k} f_i, in the variables
+  of the agent and that neighbour alone, for an f whose block depends on no other
+  neighbour's state (:meth:`AgentPrograms.part`; L_1^2 <= sum_k sup ||A_k||^2), over
+  (x_i, x_k) or, in ``L1~k``, over the difference x_k - x_i;
+- ``L2#k``, ``L2~k``: neighbour k's term part P_k of D_{x_i} f_i = sum_k P_k
+  (L_2 <= sum_k sup ||P_k||).
 
 Agents whose f_i is the same function of the canonical variables (every template agent of one
 degree) share one :class:`QuantityPrograms`, so their boxes are evaluated in one batch.
@@ -25,6 +31,7 @@ import sympy
 
 from certify.check.arb_program import ArbProgram
 from certify.check.congruence import shift_invariance
+from certify.check.parts import block_kind, canonical_symbols, part
 from dynamics import Agent, DomainCondition, Network, PairwiseCoupling, real_diff, real_jacobian
 
 __all__ = [
@@ -36,15 +43,6 @@ __all__ = [
     "canonical_symbols",
     "quantity_programs",
 ]
-
-
-def canonical_symbols(n: int, degree: int, parameters: int = 0) -> tuple[sympy.Symbol, ...]:
-    """The variables of a bound: ``o0..`` for the own state, ``n{k}_{c}`` for neighbour k,
-    then ``p0..`` for the agent's uncertain parameters in the order of their names."""
-    own = [sympy.Symbol(f"o{c}", real=True) for c in range(n)]
-    nbr = [sympy.Symbol(f"n{k}_{c}", real=True) for k in range(degree) for c in range(n)]
-    par = [sympy.Symbol(f"p{k}", real=True) for k in range(parameters)]
-    return tuple(own + nbr + par)
 
 
 def _mapping(agent: Agent) -> dict[sympy.Symbol, sympy.Symbol]:
@@ -112,11 +110,15 @@ class QuantityPrograms:
         kind: str,
         domain: tuple[DomainCondition, ...],
         parameters: int,
+        row: sympy.ImmutableMatrix | None = None,
     ) -> None:
         self.kind, self.n, self.blocks, self.parameters = kind, n, degree + 1, parameters
         self._f = f
         self._syms = canonical_symbols(n, degree, parameters)
-        if kind == "M":
+        if row is not None:  # one block row of L_1, over (x_i, x_k): degree 1
+            G = row * row.T
+            exprs = [G[a, b] for a in range(n) for b in range(a, n)]
+        elif kind == "M":
             exprs = [sum((e**2 for e in f), sympy.Integer(0))]
         else:
             block = self._syms[:n] if kind == "L2" else self._syms[n : n * (degree + 1)]
@@ -195,14 +197,15 @@ def quantity_programs(
     kind: str,
     domain: tuple[DomainCondition, ...] = (),
     parameters: int = 0,
+    row: sympy.ImmutableMatrix | None = None,
 ) -> QuantityPrograms:
     """Compile phi's entries (and, on first use, its derivatives) for ``kind`` of the
-    canonical ``f``.
+    canonical ``f`` (or of one block ``row`` of L_1, over one neighbour).
 
     The Jacobian blocks of L_1 and L_2 are taken in the states only; the parameters are
     variables of the supremum like the states.
     """
-    return QuantityPrograms(f, n, degree, kind, domain, parameters)
+    return QuantityPrograms(f, n, degree, kind, domain, parameters, row)
 
 
 _Canonical = tuple[sympy.ImmutableMatrix, tuple[DomainCondition, ...]]
@@ -250,12 +253,40 @@ class AgentPrograms:
         return shift_invariance(f, domain, self.network.n, blocks)
 
     def programs(self, index: int, kind: str) -> QuantityPrograms:
-        """The compiled programs of agent ``index``'s quantity ``kind``."""
+        """The compiled programs of agent ``index``'s quantity ``kind`` (``M``, ``L1``, ``L2``,
+        or a part ``L1#k``, ``L1~k``, ``L2#k``, ``L2~k``, which must be one: :meth:`part`).
+
+        Raises
+        ------
+        ValueError
+            For ``L1#k`` when neighbour k's block depends on another neighbour's state.
+        """
         f, domain = self._canonical(index)
         agent = self.network.agents[index]
-        return quantity_programs(
-            f, self.network.n, len(agent.neighbors), kind, domain, len(agent.parameter_names)
-        )
+        n, degree, parameters = self.network.n, len(agent.neighbors), len(agent.parameter_names)
+        which = block_kind(kind, degree)
+        if which is None:
+            return quantity_programs(f, n, degree, kind, domain, parameters)
+        head, k, difference = which
+        found = self.part(index, head, k, difference)
+        if found is None:
+            how = (
+                "does not depend on the two states through x_j - x_i alone"
+                if difference
+                else "depends on another neighbour's state"
+            )
+            raise ValueError(f"the part of neighbour {agent.neighbors[k]!r} in {head} {how}.")
+        row, row_domain = found
+        return quantity_programs(f, n, 0 if difference else 1, head, row_domain, parameters, row)
+
+    def part(
+        self, index: int, quantity: str, k: int, difference: bool = False
+    ) -> tuple[sympy.ImmutableMatrix, tuple[DomainCondition, ...]] | None:
+        """Neighbour k's part of agent ``index``'s L_1 or L_2 (:func:`certify.check.parts.part`)."""
+        f, domain = self._canonical(index)
+        agent = self.network.agents[index]
+        n, degree, parameters = self.network.n, len(agent.neighbors), len(agent.parameter_names)
+        return part(f, domain, n, degree, parameters, quantity, k, difference)
 
     def parameter_box(self, index: int) -> list[tuple[Fraction, Fraction]]:
         """The exact ranges of agent ``index``'s uncertain parameters, in variable order."""

@@ -29,6 +29,7 @@ from enum import Enum
 import sympy
 
 from certify.kernel.interval_program import IntervalProgram
+from certify.kernel.sets import Ball
 from dynamics import Agent, DomainCondition, Network, PairwiseCoupling, real_diff, real_jacobian
 from dynamics.symbols import neighbor_symbols
 
@@ -117,6 +118,15 @@ class LocalProblem:
     blocks: dict[int, tuple[int, ...]] = field(default_factory=dict)
     parameters: int = 0
     parameter_names: dict[int, tuple[str, ...]] = field(default_factory=dict)
+    #: For one part of L_1 or L_2 (:meth:`block_rows`, :meth:`term_sums`): its matrix, in
+    #: the canonical variables of one neighbour (or of the difference); phi = ||row||^2.
+    row: sympy.ImmutableMatrix | None = None
+    #: Which neighbour's part this problem is (its position among the neighbours), as a
+    #: cover's quantity names it: ``L1#k``, ``L2~k``.
+    row_of: int | None = None
+    #: A block row in the difference d = x_k - x_i alone (degree 0, variables d then the
+    #: parameters): its set is the ball B(x0_k - x0_i; r_i + r_k), the exact range of d.
+    difference: bool = False
     _programs: dict[Quantity, tuple[IntervalProgram, IntervalProgram, int]] = field(
         default_factory=dict, repr=False
     )
@@ -130,7 +140,96 @@ class LocalProblem:
 
     @property
     def _key(self) -> _Key:
+        if self.row is not None:
+            return (self.row, self.n, -2 if self.difference else -1, self.domain, self.parameters)
         return (self.f, self.n, self.degree, self.domain, self.parameters)
+
+    def cover_kind(self, quantity: Quantity) -> str:
+        """The quantity as a cover names it: ``L1``, or ``L1#k`` for neighbour k's block row."""
+        if self.row_of is None:
+            return quantity.value
+        return f"{quantity.value}{'~' if self.difference else '#'}{self.row_of}"
+
+    def block_balls(
+        self, index: int, balls: Sequence[Ball], own: Sequence[Ball] | None
+    ) -> list[Ball]:
+        """The balls agent ``index``'s variable blocks range over: its own (``own``, the
+        inflated set, when given) then its neighbours'; for a block row in the difference,
+        the one ball B(c_k - c_i; r_i + r_k) of x_k - x_i."""
+        mine = own[index] if own is not None else balls[index]
+        if not self.difference:
+            return [mine, *(balls[j] for j in self.blocks[index][1:])]
+        other = balls[self.blocks[index][1]]
+        center = tuple(b - a for a, b in zip(mine.center, other.center, strict=True))
+        return [Ball(center, mine.radius + other.radius)]
+
+    def block_rows(self) -> list[LocalProblem] | None:
+        """One problem per neighbour k whose L_1 is sup ||D_{x_k} f_i|| over (x_i, x_k) alone.
+
+        ||[A_1 ... A_K]||^2 = lambda_max(sum_k A_k A_k^T) <= sum_k ||A_k||^2, so
+        L_1 <= (sum_k sup ||A_k||^2)^(1/2); when each block A_k = D_{x_k} f_i depends on the
+        own state, neighbour k's and the parameters only, its supremum is over the 2n
+        dimensions of (x_i, x_k), or the n of x_k - x_i (dynamics:bound1). None when some
+        block depends on another neighbour's state.
+        """
+        if self.degree < 1 or self.row is not None:
+            return None
+        n = self.n
+        blocks = [
+            real_jacobian(self.f, list(self.symbols[n + k * n : n + (k + 1) * n]))
+            for k in range(self.degree)
+        ]
+        return self._parts(blocks)
+
+    def term_sums(self) -> list[LocalProblem] | None:
+        """One problem per neighbour k whose L_2 is sup ||P_k|| over (x_i, x_k) alone, where
+        D_{x_i} f_i = sum_k P_k.
+
+        Each entry of D_{x_i} f_i is split into its terms (SymPy's ``Add`` arguments, as
+        differentiated): J_0, the terms in no neighbour's state, and J_k, those in neighbour
+        k's alone; P_k = J_0 / K + J_k. Then L_2 <= sum_k sup ||P_k|| (the triangle
+        inequality; exact when the P_k align, as for a pair coupling's terms), each over
+        (x_i, x_k) or x_k - x_i (dynamics:bound2). None when a term reads two neighbours.
+        """
+        if self.degree < 1 or self.row is not None:
+            return None
+        n, K = self.n, self.degree
+        neighbours = [set(self.symbols[n + k * n : n + (k + 1) * n]) for k in range(K)]
+        J = real_jacobian(self.f, list(self.symbols[:n]))
+        parts = [sympy.zeros(n, n) for _ in range(K)]
+        for a in range(n):
+            for b in range(n):
+                for term in sympy.Add.make_args(J[a, b]):
+                    reads = [k for k in range(K) if term.free_symbols & neighbours[k]]
+                    if len(reads) > 1:
+                        return None
+                    for k in reads or range(K):
+                        parts[k][a, b] += term if reads else term / K
+        return self._parts([sympy.ImmutableMatrix(m) for m in parts])
+
+    def _parts(self, matrices: list[sympy.ImmutableMatrix]) -> list[LocalProblem] | None:
+        """The problems of ``matrices[k]`` (in the own, neighbour k's and the parameters'
+        variables only, else None) over agent and neighbour k."""
+        syms, n = self.symbols, self.n
+        own, params = set(syms[:n]), set(syms[self.state_variables :])
+        one = canonical_symbols(n, 1, self.parameters)
+        out = []
+        for k, A in enumerate(matrices):
+            block = syms[n + k * n : n + (k + 1) * n]
+            allowed = own | set(block) | params
+            if not A.free_symbols <= allowed:
+                return None
+            rename = dict(zip(block, one[n : 2 * n], strict=True))
+            rename.update(zip(syms[self.state_variables :], one[2 * n :], strict=True))
+            domain = tuple(
+                c.xreplace(rename) for c in self.domain if c.expr.free_symbols <= allowed
+            )
+            blocks: dict[int, tuple[int, ...]] = {
+                i: (b[0], b[1 + k]) for i, b in self.blocks.items()
+            }
+            row = sympy.ImmutableMatrix(A.xreplace(rename))
+            out.append(_row_problem(self, row, domain, blocks, k))
+        return out
 
     @property
     def key(self) -> _Key:
@@ -158,7 +257,8 @@ class LocalProblem:
             sympy.Symbol(f"_n{k}_{c}", real=True): own + sympy.Symbol(f"_d{k}", real=True)
             for k in range(self.degree)
         }
-        exprs = [*self.f, *(condition.expr for condition in self.domain)]
+        rows = [] if self.row is None else list(self.row)
+        exprs = [*self.f, *rows, *(condition.expr for condition in self.domain)]
         return all(own not in e.xreplace(mapping).free_symbols for e in exprs)
 
     def flow_program(self) -> IntervalProgram:
@@ -184,7 +284,8 @@ class LocalProblem:
             return [sum((e**2 for e in self.f), sympy.Integer(0))]
         # The Lipschitz constants are in the states only; the parameters are searched over.
         block = syms[: self.n] if quantity is Quantity.L2 else syms[self.n : self.state_variables]
-        A = real_jacobian(self.f, list(block))
+        # A part problem (block_rows, term_sums) states its matrix: phi = ||row||^2.
+        A = self.row if self.row is not None else real_jacobian(self.f, list(block))
         G = A * A.T
         return [G[a, b] for a in range(self.n) for b in range(a, self.n)]
 
@@ -227,9 +328,39 @@ class LocalProblem:
         be proven on the sets even where phi vanishes, as for ``log(x) - log(x)``)."""
         if self.domain:
             return False
-        if quantity is Quantity.L1 and self.degree == 0:
+        if quantity is Quantity.L1 and self.degree == 0 and self.row is None:
             return True
         return all(e == 0 for e in self.entries(quantity))
+
+
+def _row_problem(
+    parent: LocalProblem, row: sympy.ImmutableMatrix, domain: tuple[DomainCondition, ...],
+    blocks: dict[int, tuple[int, ...]], k: int,
+) -> LocalProblem:  # fmt: skip
+    """Neighbour k's block row of ``parent``, in the difference d = x_k - x_i when the block
+    and its domain conditions depend on (x_i, x_k) only through it (the common case of pair
+    couplings: the range of d over the two balls is one ball, and d carries no dependency
+    between the two), else over (x_i, x_k).
+
+    Decided symbolically: with x_k written as x_i + d, x_i must no longer occur.
+    """
+    n, parameters = parent.n, parent.parameters
+    one = canonical_symbols(n, 1, parameters)
+    own, other = one[:n], one[n : 2 * n]
+    pairs = enumerate(zip(own, other, strict=True))
+    step = {b: a + sympy.Symbol(f"_d{c}", real=True) for c, (a, b) in pairs}
+    exprs = [*row, *(c.expr for c in domain)]
+    zeros = sympy.ImmutableMatrix.zeros(n, 1)
+    names = dict(parent.parameter_names)
+    if all(not (e.xreplace(step).free_symbols & set(own)) for e in exprs):
+        # d takes the own variables' names; the parameters keep theirs.
+        to_d = {a: sympy.Integer(0) for a in own} | dict(zip(other, own, strict=True))
+        d_row = sympy.ImmutableMatrix(row.xreplace(to_d))
+        d_domain = tuple(c.xreplace(to_d) for c in domain)
+        return LocalProblem(zeros, n, 0, list(parent.agents), d_domain, blocks, parameters,
+                            names, d_row, k, True)  # fmt: skip
+    return LocalProblem(zeros, n, 1, list(parent.agents), domain, blocks, parameters, names,
+                        row, k)  # fmt: skip
 
 
 def group_agents(network: Network) -> list[LocalProblem]:

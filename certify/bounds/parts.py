@@ -1,0 +1,142 @@
+"""L_1 by block rows and L_2 by term sums: one search per neighbour, over the agent's and
+that neighbour's sets (or their difference) alone.
+
+D_{x_N} f_i = [A_1 ... A_K] with A_k = D_{x_k} f_i, and
+||[A_1 ... A_K]||^2 = lambda_max(sum_k A_k A_k^T) <= sum_k ||A_k||^2. When every block A_k
+depends on the own state, neighbour k's and the parameters only (every pairwise coupling,
+and any f whose terms separate so; decided symbolically by
+:meth:`certify.kernel.local_problem.LocalProblem.block_rows`), sup ||A_k|| is a supremum
+over the 2n dimensions of (x_i, x_k) instead of the (K + 1) n of the whole neighbourhood,
+and L_1 <= (sum_k sup ||A_k||^2)^(1/2). The bound is exact when the blocks' maximisers
+align (diagonal couplings) and looser otherwise, so it is tried only where the joint search
+stopped above its target, and kept only where it is the smaller: the certificate then states
+``form: block_rows`` with each block's upper end and cover, and the joint search's lower end
+and witness (a value attained by the whole quantity).
+
+L_2 likewise: D_{x_i} f_i = sum_k P_k with P_k = J_0 / K + J_k, the terms of its entries that
+read neighbour k (J_k) or none (J_0), so L_2 <= sum_k sup ||P_k||
+(:meth:`~certify.kernel.local_problem.LocalProblem.term_sums`, ``form: term_sums``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import replace
+from fractions import Fraction
+from typing import Any
+
+from certify.bounds.batch import BoundsContext, bound_all
+from certify.bounds.bound import Bound
+from certify.bounds.confirmation import CheckerConfirmation
+from certify.bounds.search import SearchSettings
+from certify.cluster import Executor, tune_worker_memory
+from certify.kernel.local_problem import LocalProblem, Quantity, group_agents
+from certify.kernel.sets import Ball
+from dynamics import Network
+
+__all__ = ["part_bounds", "root_of_squares", "sum_above"]
+
+#: Per quantity: the certificate's form, how the parts' upper ends combine.
+FORMS = {Quantity.L1: "block_rows", Quantity.L2: "term_sums"}
+
+
+def root_of_squares(values: list[float]) -> float:
+    """A binary64 c with c^2 >= sum of the values' squares, exactly (the nearest above)."""
+    total = sum((Fraction(v) ** 2 for v in values), Fraction(0))
+    c = math.sqrt(float(total))
+    while Fraction(c) ** 2 < total:
+        c = math.nextafter(c, math.inf)
+    return c
+
+
+def sum_above(values: list[float]) -> float:
+    """A binary64 c >= the exact sum of the values (the nearest above)."""
+    total = sum((Fraction(v) for v in values), Fraction(0))
+    c = float(total)
+    while Fraction(c) < total:
+        c = math.nextafter(c, math.inf)
+    return c
+
+
+def _combined(quantity: Quantity, uppers: list[float]) -> float:
+    return root_of_squares(uppers) if quantity is Quantity.L1 else sum_above(uppers)
+
+
+def parts_of(groups: list[LocalProblem], quantity: Quantity, k: int) -> list[LocalProblem]:
+    """Neighbour k's part problems of ``groups``, in their order (those with a k-th part)."""
+    out = []
+    for group in groups:
+        parts = group.block_rows() if quantity is Quantity.L1 else group.term_sums()
+        if parts is not None and k < len(parts):
+            out.append(parts[k])
+    return out
+
+
+class PartsContext(BoundsContext):
+    """The context of neighbour k's part searches: it travels as (network, quantity, k) and
+    derives its groups again wherever it is unpickled, in the same order."""
+
+    def __init__(
+        self, network: Network, quantity: Quantity, k: int,
+        confirm: CheckerConfirmation | None = None,
+    ) -> None:  # fmt: skip
+        super().__init__(network, None, confirm)
+        self.quantity, self.k = quantity, k
+
+    def __getstate__(self) -> dict[str, object]:
+        return {"network": self.network, "quantity": self.quantity.value, "k": self.k}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        tune_worker_memory()
+        self.__init__(state["network"], Quantity(state["quantity"]), state["k"])  # type: ignore[misc]
+
+    @property
+    def groups(self) -> list[LocalProblem]:
+        """Neighbour k's part problems of every group of the network."""
+        if self._groups is None:
+            self._groups = parts_of(group_agents(self.network), self.quantity, self.k)
+        return self._groups
+
+
+def part_bounds(
+    context: BoundsContext, executor: Executor, quantity: Quantity, balls: list[Ball],
+    inflated: list[Ball], settings: SearchSettings, joint: list[Bound],
+    tick: Callable[[str], Callable[[int], None]],
+) -> list[Bound]:  # fmt: skip
+    """``joint`` (every agent's L_1 or L_2) with the bound by parts wherever it is the
+    smaller (each part confirmed by the checker's replay of its cover), over the agents whose
+    joint search stopped above tol."""
+    network = context.network
+    need = {i for i, b in enumerate(joint) if b.gap > settings.tol and math.isfinite(b.upper)}
+    most = max((len(network.agents[i].neighbors) for i in need), default=0)
+    found: dict[int, list[Bound]] = {}
+    for k in range(most):
+        sub = PartsContext(network, quantity, k, context.confirm)
+        if not any(need.intersection(p.agents) for p in sub.groups):
+            continue
+        label = tick(f"{quantity.value} by parts, neighbour {k + 1}")
+        kind = {i: p.cover_kind(quantity) for p in sub.groups for i in p.agents}
+        for i, b in enumerate(
+            bound_all(sub, executor, quantity, balls, inflated, settings, label, True, need)
+        ):
+            if b is not None:  # each block keeps, as its form, the quantity its cover proves
+                found.setdefault(i, []).append(replace(b, form=kind[i]))
+    out = list(joint)
+    for i, blocks in found.items():
+        if len(blocks) != len(network.agents[i].neighbors):
+            continue
+        if not all(math.isfinite(b.upper) for b in blocks):
+            continue
+        upper, whole = _combined(quantity, [b.upper for b in blocks]), joint[i]
+        if not upper < whole.upper:
+            continue
+        if upper <= whole.lower * (1 + settings.tol):
+            stopped = "tol"
+        else:  # the block rows' sum is above the joint supremum, or a search ran out
+            stopped = "budget" if any(b.stopped == "budget" for b in blocks) else "widened"
+        out[i] = replace(
+            whole, upper=upper, tree="", boxes=sum(b.boxes for b in blocks), stopped=stopped,
+            form=FORMS[quantity], blocks=tuple(blocks),
+        )  # fmt: skip
+    return out
