@@ -103,8 +103,8 @@ def auv_saturating() -> dynamics.Network:
     state = ["x", "y", "z"]
     r = _norm(state)
     pair = [f"k*tanh({r} - d)*({c}_j - {c})/{r}" for c in state]
-    agents = _ring_agents(4, 1.5, [1, -1], 3, lambda k: 0.5 * k)
-    return _network("auv_saturating", state, {"pair": pair}, agents, {"k": "0.5", "d": "1.5"})
+    agents = _ring_agents(4, 3.0, [1, -1], 3, lambda k: 0.5 * k)
+    return _network("auv_saturating", state, {"pair": pair}, agents, {"k": "0.5", "d": "4"})
 
 
 def knn3d(k: int, count: int = 40) -> Callable[[], dynamics.Network]:
