@@ -26,10 +26,13 @@ from dataclasses import replace
 from fractions import Fraction
 from typing import Any
 
-from certify.bounds.batch import BoundsContext, bound_all
+import numpy as np
+
+from certify.bounds.batch import BoundsContext, ball_domain, bound_all, sqrt_down
 from certify.bounds.bound import Bound
 from certify.bounds.confirmation import CheckerConfirmation
-from certify.bounds.search import SearchSettings
+from certify.bounds.polish import polish
+from certify.bounds.search import SearchSettings, attained
 from certify.cluster import Executor, tune_worker_memory
 from certify.kernel.local_problem import LocalProblem, Quantity, group_agents
 from certify.kernel.sets import Ball
@@ -99,6 +102,62 @@ class PartsContext(BoundsContext):
         return self._groups
 
 
+def _candidates(network: Network, i: int, whole: Bound, blocks: list[Bound], n: int) -> np.ndarray:
+    """Points of the whole neighbourhood built from the joint witness and each part's: the
+    part's own state and neighbour (or, in the difference, the neighbour at the joint
+    witness's own state plus the part's d), the rest from the joint witness."""
+    base = np.array(whole.witness, dtype=float)
+    states = n * (1 + len(network.agents[i].neighbors))
+    out = [base]
+    for k, b in enumerate(blocks):
+        if not b.witness:
+            continue
+        w = np.array(b.witness, dtype=float)
+        point = base.copy()
+        at = slice(n * (1 + k), n * (2 + k))
+        if "~" in b.form:
+            point[at] = base[:n] + w[:n]
+            point[states:] = w[n:]
+        else:
+            point[:n], point[at], point[states:] = w[:n], w[n : 2 * n], w[2 * n :]
+        out.append(point)
+    return np.array(out)
+
+
+def _lower_from_parts(
+    context: BoundsContext, quantity: Quantity, balls: list[Ball], inflated: list[Ball],
+    i: int, whole: Bound, blocks: list[Bound],
+) -> tuple[float, tuple[float, ...]]:  # fmt: skip
+    """The joint lower end, raised where a point built from the parts' witnesses (moved into
+    the balls, then polished by gradient ascent) attains more: a value of the whole quantity
+    at a point of the whole set, as the checker evaluates it."""
+    if not whole.witness:
+        return whole.lower, whole.witness
+    (group,) = [g for g in context.groups if i in g.agents]
+    network = context.network
+    starts = _candidates(network, i, whole, blocks, network.n)
+    rows = [i] * starts.shape[0]
+    domain = ball_domain(network, group, balls, inflated, rows)
+    with np.errstate(all="ignore"):
+        _, moved = attained(group, quantity, domain, starts)
+        centers = 0.5 * (domain.center_lo + domain.center_hi)
+        _, _, p_lo, p_hi = domain.parameter_box()
+        polished = polish(group, quantity, centers, domain.radius_lo, moved, (p_lo, p_hi))
+        twice = ball_domain(network, group, balls, inflated, rows + rows)
+        values, points = attained(group, quantity, twice, np.vstack([moved, polished]))
+    best = int(np.argmax(values))
+    if not math.isfinite(values[best]):
+        return whole.lower, whole.witness
+    found = float(sqrt_down(np.array([values[best]]))[0])
+    if not found > whole.lower:
+        return whole.lower, whole.witness
+    witness = tuple(float(v) for v in points[best])
+    confirmed = context.confirm.lower(i, quantity.value, witness, found)
+    if not confirmed > whole.lower:
+        return whole.lower, whole.witness
+    return confirmed, witness
+
+
 def part_bounds(
     context: BoundsContext, executor: Executor, quantity: Quantity, balls: list[Ball],
     inflated: list[Ball], settings: SearchSettings, joint: list[Bound],
@@ -131,6 +190,8 @@ def part_bounds(
         upper, whole = _combined(quantity, [b.upper for b in blocks]), joint[i]
         if not upper < whole.upper:
             continue
+        lower, witness = _lower_from_parts(context, quantity, balls, inflated, i, whole, blocks)
+        whole = replace(whole, lower=lower, witness=witness)
         if upper <= whole.lower * (1 + settings.tol):
             stopped = "tol"
         else:  # the block rows' sum is above the joint supremum, or a search ran out
