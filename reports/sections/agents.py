@@ -224,10 +224,40 @@ def _tables(
     )  # fmt: skip
 
 
+def _by_parts(doc: Document, view: CertificateRecord) -> None:
+    """Which agents' L_1 and L_2 are proven by parts, one neighbour at a time."""
+    rows = [a.name for a in view.agents if a.L1.form == "block_rows"]
+    sums = [a.name for a in view.agents if a.L2.form == "term_sums"]
+    said = []
+    if rows:
+        said.append(
+            f"L₁ of {_some(rows)} is proven by block rows: one search per neighbour j of the "
+            "norm of f_i's Jacobian block in x_j, over the agent's and that neighbour's sets "
+            "(or the ball of their difference x_j − x_i), L₁ the root of the sum of their "
+            "squares"
+        )
+    if sums:
+        said.append(
+            f"L₂ of {_some(sums)} by term sums: the Jacobian in the own state split into the "
+            "terms that read each neighbour j, L₂ the sum of their norms' bounds"
+        )
+    if said:
+        paragraph(
+            doc,
+            "; ".join(said) + ": these were tighter than the search over the whole "
+            "neighbourhood, and the checker proves each part on its own.",
+        )
+
+
+def _some(names: list[str]) -> str:
+    return ", ".join(names) if len(names) <= 6 else f"{len(names)} agents"
+
+
 def _stops(doc: Document, view: CertificateRecord) -> None:
     """The reach sets' steps and why, and every bound whose search stopped short of tol."""
     if view.steps_choice:
         paragraph(doc, *with_code(f"Reach sets: {view.steps_choice}."))
+    _by_parts(doc, view)
     short = view.short_bounds()
     if not short:
         paragraph(doc, f"Every bound's gap is within the target tol {percent_up(view.tol)}.")

@@ -225,3 +225,14 @@ def test_block_rows_claimed_for_a_coupling_of_two_neighbours_are_caught(
     forged["spec"], forged["spec_sha256"] = spec, spec_hash(spec)
     failures = _failures(forged)
     assert any("another neighbour's state" in f for f in failures), failures[:5]
+
+
+def test_the_report_says_which_bounds_are_proven_by_parts(
+    gauss_cert: dict[str, Any], tmp_path: Any
+) -> None:
+    from reports import write_reports
+
+    write_reports(gauss_cert, tmp_path, formats=("md",))
+    text = (tmp_path / "report.md").read_text()
+    assert "is proven by block rows" in text
+    assert "by term sums" in text
