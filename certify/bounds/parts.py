@@ -40,6 +40,9 @@ from dynamics import Network
 
 __all__ = ["part_bounds", "root_of_squares", "sum_above"]
 
+#: The fewest boxes a part's search may use, however many neighbours share the budget.
+PART_BOXES = 1000
+
 #: Per quantity: the certificate's form, how the parts' upper ends combine.
 FORMS = {Quantity.L1: "block_rows", Quantity.L2: "term_sums"}
 
@@ -169,6 +172,9 @@ def part_bounds(
     network = context.network
     need = {i for i, b in enumerate(joint) if b.gap > settings.tol and math.isfinite(b.upper)}
     most = max((len(network.agents[i].neighbors) for i in need), default=0)
+    # The parts of an agent share one joint search's budget, so that a bound by parts costs
+    # at most about one more search of the quantity.
+    share = replace(settings, max_boxes=max(PART_BOXES, settings.max_boxes // max(most, 1)))
     found: dict[int, list[Bound]] = {}
     for k in range(most):
         sub = PartsContext(network, quantity, k, context.confirm)
@@ -177,7 +183,7 @@ def part_bounds(
         label = tick(f"{quantity.value} by parts, neighbour {k + 1}")
         kind = {i: p.cover_kind(quantity) for p in sub.groups for i in p.agents}
         for i, b in enumerate(
-            bound_all(sub, executor, quantity, balls, inflated, settings, label, True, need)
+            bound_all(sub, executor, quantity, balls, inflated, share, label, True, need)
         ):
             if b is not None:  # each block keeps, as its form, the quantity its cover proves
                 found.setdefault(i, []).append(replace(b, form=kind[i]))
