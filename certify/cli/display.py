@@ -206,6 +206,13 @@ def bounds_notes(bounds: BoundsResult, limit: int = 8) -> list[str]:
     summary = ", ".join(f"{k} {gap_text(v)}" for k, v in worst.items())
     within = "every gap within" if not short else f"{len(short)} bound(s) above"
     lines.append(f"largest gaps: {summary} ({within} tol {gap_text(settings.tol)})")
+    rows = sum(a.L1.form == "block_rows" for a in bounds.agents)
+    sums = sum(a.L2.form == "term_sums" for a in bounds.agents)
+    if rows or sums:
+        lines.append(
+            f"by parts, one neighbour at a time (tighter than the whole neighbourhood): L_1 of "
+            f"{rows} agent(s) by block rows, L_2 of {sums} by term sums"
+        )
     lines += short[:limit]
     if len(short) > limit:
         lines.append(f"... {len(short) - limit} more bounds stopped above tol")

@@ -236,3 +236,10 @@ def test_the_report_says_which_bounds_are_proven_by_parts(
     text = (tmp_path / "report.md").read_text()
     assert "is proven by block rows" in text
     assert "by term sums" in text
+
+
+def test_the_terminal_says_which_bounds_are_proven_by_parts(gauss_run: Certification) -> None:
+    from certify.cli.display import bounds_notes
+
+    lines = bounds_notes(gauss_run.bounds)
+    assert any("L_1 of 3 agent(s) by block rows, L_2 of 3 by term sums" in line for line in lines)
