@@ -81,14 +81,15 @@ def parts_of(groups: list[LocalProblem], quantity: Quantity, k: int) -> list[Loc
 
 class PartsContext(BoundsContext):
     """The context of neighbour k's part searches: it travels as (network, quantity, k) and
-    derives its groups again wherever it is unpickled, in the same order."""
+    derives its groups again wherever it is unpickled, in the same order; where it is made,
+    from the run's own groups (``parents``), whose parts are derived once for every k."""
 
     def __init__(
         self, network: Network, quantity: Quantity, k: int,
-        confirm: CheckerConfirmation | None = None,
+        confirm: CheckerConfirmation | None = None, parents: list[LocalProblem] | None = None,
     ) -> None:  # fmt: skip
         super().__init__(network, None, confirm)
-        self.quantity, self.k = quantity, k
+        self.quantity, self.k, self._parents = quantity, k, parents
 
     def __getstate__(self) -> dict[str, object]:
         return {"network": self.network, "quantity": self.quantity.value, "k": self.k}
@@ -101,7 +102,8 @@ class PartsContext(BoundsContext):
     def groups(self) -> list[LocalProblem]:
         """Neighbour k's part problems of every group of the network."""
         if self._groups is None:
-            self._groups = parts_of(group_agents(self.network), self.quantity, self.k)
+            parents = self._parents if self._parents is not None else group_agents(self.network)
+            self._groups = parts_of(parents, self.quantity, self.k)
         return self._groups
 
 
@@ -177,7 +179,7 @@ def part_bounds(
     share = replace(settings, max_boxes=max(PART_BOXES, settings.max_boxes // max(most, 1)))
     found: dict[int, list[Bound]] = {}
     for k in range(most):
-        sub = PartsContext(network, quantity, k, context.confirm)
+        sub = PartsContext(network, quantity, k, context.confirm, context.groups)
         if not any(need.intersection(p.agents) for p in sub.groups):
             continue
         label = tick(f"{quantity.value} by parts, neighbour {k + 1}")
@@ -200,7 +202,7 @@ def part_bounds(
         whole = replace(whole, lower=lower, witness=witness)
         if upper <= whole.lower * (1 + settings.tol):
             stopped = "tol"
-        else:  # the block rows' sum is above the joint supremum, or a search ran out
+        else:  # the parts' combination is above the joint supremum, or a search ran out
             stopped = "budget" if any(b.stopped == "budget" for b in blocks) else "widened"
         out[i] = replace(
             whole, upper=upper, tree="", boxes=sum(b.boxes for b in blocks), stopped=stopped,

@@ -131,6 +131,10 @@ class LocalProblem:
         default_factory=dict, repr=False
     )
     _points: dict[Quantity, tuple[IntervalProgram, int]] = field(default_factory=dict, repr=False)
+    #: block_rows() and term_sums(), derived once (every neighbour's search reads them).
+    _parts: dict[Quantity, list[LocalProblem] | None] = field(
+        default_factory=dict, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         # Compiled programs are shared by every LocalProblem with the same canonical f, so
@@ -145,7 +149,8 @@ class LocalProblem:
         return (self.f, self.n, self.degree, self.domain, self.parameters)
 
     def cover_kind(self, quantity: Quantity) -> str:
-        """The quantity as a cover names it: ``L1``, or ``L1#k`` for neighbour k's block row."""
+        """The quantity as a cover names it: ``L1``, ``L2``, or for neighbour k's part
+        ``L1#k``, ``L2#k`` (over the two states) and ``L1~k``, ``L2~k`` (over the difference)."""
         if self.row_of is None:
             return quantity.value
         return f"{quantity.value}{'~' if self.difference else '#'}{self.row_of}"
@@ -174,12 +179,14 @@ class LocalProblem:
         """
         if self.degree < 1 or self.row is not None:
             return None
-        n = self.n
-        blocks = [
-            real_jacobian(self.f, list(self.symbols[n + k * n : n + (k + 1) * n]))
-            for k in range(self.degree)
-        ]
-        return self._parts(blocks)
+        if Quantity.L1 not in self._parts:
+            n = self.n
+            blocks = [
+                real_jacobian(self.f, list(self.symbols[n + k * n : n + (k + 1) * n]))
+                for k in range(self.degree)
+            ]
+            self._parts[Quantity.L1] = self._problems_of(blocks)
+        return self._parts[Quantity.L1]
 
     def term_sums(self) -> list[LocalProblem] | None:
         """One problem per neighbour k whose L_2 is sup ||P_k|| over (x_i, x_k) alone, where
@@ -193,6 +200,12 @@ class LocalProblem:
         """
         if self.degree < 1 or self.row is not None:
             return None
+        if Quantity.L2 not in self._parts:
+            self._parts[Quantity.L2] = self._term_parts()
+        return self._parts[Quantity.L2]
+
+    def _term_parts(self) -> list[LocalProblem] | None:
+        """The problems of :meth:`term_sums`, derived."""
         n, K = self.n, self.degree
         neighbours = [set(self.symbols[n + k * n : n + (k + 1) * n]) for k in range(K)]
         J = real_jacobian(self.f, list(self.symbols[:n]))
@@ -205,9 +218,9 @@ class LocalProblem:
                         return None
                     for k in reads or range(K):
                         parts[k][a, b] += term if reads else term / K
-        return self._parts([sympy.ImmutableMatrix(m) for m in parts])
+        return self._problems_of([sympy.ImmutableMatrix(m) for m in parts])
 
-    def _parts(self, matrices: list[sympy.ImmutableMatrix]) -> list[LocalProblem] | None:
+    def _problems_of(self, matrices: list[sympy.ImmutableMatrix]) -> list[LocalProblem] | None:
         """The problems of ``matrices[k]`` (in the own, neighbour k's and the parameters'
         variables only, else None) over agent and neighbour k."""
         syms, n = self.symbols, self.n
